@@ -1,0 +1,128 @@
+//! The subcommands: read, prepare, fit, write; all messages for people go to stderr, so that
+//! `--json` leaves exactly one JSON object on stdout.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+use facefactor::fsutil::write_atomically;
+use facefactor::mocap::{self, MarkerSet, ReadOptions};
+use facefactor::model::{self, FactorModel};
+use facefactor::prep;
+use facefactor::synth;
+
+use super::{FitArgs, SynthArgs};
+
+fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
+    let loaded = mocap::read(path, options).with_context(|| format!("reading {}", path.display()))?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded.markers)
+}
+
+pub fn fit(args: &FitArgs) -> Result<()> {
+    let raw = read_recording(&args.input, &args.read_options())?;
+    let axis_map = args.axis_map()?;
+    let set = match &axis_map {
+        Some(map) => map.apply(&raw).context("applying --axes")?,
+        None => raw,
+    };
+    let model = fit_recording(set, &args.prep_config(), axis_map, args)?;
+    if args.reference.is_empty() && !args.no_align {
+        eprintln!("note: no --reference markers given: head motion is not removed (use --no-align to say so)");
+    }
+    if let Some(out) = &args.output {
+        model.save(out).with_context(|| format!("writing the model to {}", out.display()))?;
+        eprintln!("model written to {}", out.display());
+    }
+    print_report(&model.report, args.json)
+}
+
+fn fit_recording(set: MarkerSet, prep_config: &prep::PrepConfig, axis_map: Option<mocap::AxisMap>, args: &FitArgs) -> Result<FactorModel> {
+    let config = args.fit_config(set.axes_present)?;
+    let resolved = prep_config.resolve(&set).with_context(|| format!("preparing {}", args.input.display()))?;
+    let prepared = prep::prepare(set, &resolved).with_context(|| format!("preparing {}", args.input.display()))?;
+    model::fit(&prepared, &resolved, axis_map, &config).with_context(|| format!("fitting {}", args.input.display()))
+}
+
+fn print_report(report: &model::FitReport, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(&report.to_json())?);
+    } else {
+        print!("{report}");
+    }
+    Ok(())
+}
+
+pub fn report(path: &Path, json: bool) -> Result<()> {
+    let model = FactorModel::load(path)?;
+    print_report(&model.report, json)
+}
+
+pub fn scores(model_path: &Path, input: &Path, output: &Path, rate: Option<f64>) -> Result<()> {
+    let model = FactorModel::load(model_path)?;
+    let set = read_recording(input, &ReadOptions { rate_hz: rate })?;
+    let prepared = model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
+    let (frames, values) = model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
+    write_atomically(output, |w| {
+        write!(w, "frame,time")?;
+        for f in &model.factors {
+            write!(w, ",{}", f.name)?;
+        }
+        writeln!(w)?;
+        for (i, &frame) in frames.iter().enumerate() {
+            write!(w, "{frame},{:.6}", prepared.markers.time_s(frame))?;
+            for k in 0..values.ncols() {
+                write!(w, ",{:.6}", values[(i, k)])?;
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    })
+    .with_context(|| format!("writing {}", output.display()))?;
+    let skipped = prepared.markers.frames() - frames.len();
+    eprintln!("{} frames scored, {skipped} skipped (unaligned or too many markers missing); written to {}", frames.len(), output.display());
+    Ok(())
+}
+
+pub fn synth(args: &SynthArgs) -> Result<()> {
+    if args.frames < 10 {
+        bail!("--frames must be at least 10");
+    }
+    let config = synth::SpeakerConfig { frames: args.frames, seed: args.seed, noise_mm: args.noise_mm, capture_artifacts: !args.clean, ..Default::default() };
+    let recording = synth::generate(&config);
+    mocap::write(&args.output, &recording.observed).with_context(|| format!("writing {}", args.output.display()))?;
+    eprintln!("synthetic speaker: {} markers, {} frames at {} Hz, written to {}", recording.observed.markers(), args.frames, config.rate_hz, args.output.display());
+    if let Some(truth) = &args.truth {
+        write_atomically(truth, |w| serde_json::to_writer(&mut *w, &recording.truth).map_err(std::io::Error::other))
+            .with_context(|| format!("writing {}", truth.display()))?;
+        eprintln!("ground truth written to {}", truth.display());
+    }
+    Ok(())
+}
+
+/// The fit flags the built-in speaker needs, as a user would type them.
+fn demo_fit_args(input: PathBuf, output: PathBuf) -> Vec<String> {
+    let mut a = vec!["fit".to_string(), input.display().to_string(), "-o".into(), output.display().to_string()];
+    a.extend(["--reference".into(), synth::REFERENCE.join(",")]);
+    a.extend(["--exclude".into(), synth::NECK.join(",")]);
+    a.extend(["--jaw".into(), synth::JAW_MARKER.into()]);
+    a.extend(["--proxy-test".into(), synth::CHIN.join(",")]);
+    a
+}
+
+pub fn demo(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let recording = dir.join("speaker.c3d");
+    let truth = dir.join("truth.json");
+    let model_path = dir.join("model.json");
+    synth(&SynthArgs { output: recording.clone(), frames: 9000, seed: 1, truth: Some(truth), noise_mm: 0.15, clean: false })?;
+    let argv = demo_fit_args(recording, model_path);
+    eprintln!("facefactor {}", argv.join(" "));
+    let cli = <super::Cli as clap::Parser>::try_parse_from(std::iter::once("facefactor".to_string()).chain(argv))?;
+    match cli.command {
+        super::Command::Fit(args) => fit(&args),
+        _ => unreachable!("the demo builds a fit command"),
+    }
+}

@@ -1,0 +1,211 @@
+//! The command line: argument types (raw, as typed) and their resolution into the library's
+//! configuration structs; `commands` runs them.
+
+pub mod commands;
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use facefactor::mocap::{AXIS_NAMES, AxisMap, ReadOptions};
+use facefactor::model::{EigenMethod, FitConfig, Metric, Variable};
+use facefactor::prep::{PrepConfig, Selection};
+
+#[derive(Parser, Debug)]
+#[command(name = "facefactor", version, about = "A functional face model from speech motion capture: jaw factors guided by a chin marker, lip factors by PCA of the rest.")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Fit the model to a recording (C3D, TRC or CSV) and print its variance table.
+    Fit(FitArgs),
+    /// Print the report of a saved model.
+    Report {
+        /// The model file written by `fit`.
+        model: PathBuf,
+        /// Print the report as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Score a recording with a saved model (the model's own preparation is applied).
+    Scores {
+        /// The model file written by `fit`.
+        model: PathBuf,
+        /// The recording to score.
+        input: PathBuf,
+        /// Output CSV: frame,time,f1,...
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate in Hz, for a CSV without a time column (overrides the file's rate).
+        #[arg(long)]
+        rate: Option<f64>,
+    },
+    /// Write the built-in synthetic speaker's recording (and its ground truth).
+    Synth(SynthArgs),
+    /// Synthesise the built-in speaker, fit it, and print the table: the whole method on default data.
+    Demo {
+        /// Folder for the demo's files (recording, truth, model).
+        #[arg(short, long, default_value = "facefactor-demo")]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// Output recording; the extension picks the format (.c3d, .trc, .csv).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Number of frames at 120 Hz.
+    #[arg(long, default_value_t = 9000)]
+    pub frames: usize,
+    /// Seed of the random time courses and capture faults.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the ground truth (gestures, head poses, displacement fields) as JSON here.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Measurement noise, standard deviation per coordinate in mm.
+    #[arg(long, default_value_t = 0.15)]
+    pub noise_mm: f64,
+    /// No head motion, spikes or dropouts.
+    #[arg(long)]
+    pub clean: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum MetricArg {
+    /// Correlations: every coordinate weighs the same (the method's choice).
+    Correlation,
+    /// Covariances: coordinates weigh by their variance in mm².
+    Covariance,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// The recording: .c3d, .trc or .csv (wide: frame,time,NAME_x,NAME_y,NAME_z,...).
+    pub input: PathBuf,
+    /// Write the model here (JSON).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Print the report as one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+
+    /// Frame rate in Hz (required for a CSV without a time column; overrides the file's rate).
+    #[arg(long, help_heading = "Input")]
+    pub rate: Option<f64>,
+    /// Map file axes to the model's (x lateral, y frontal, z vertical), with signs: e.g.
+    /// `x=y,y=x,z=z`, or `y=-x,z=y` for a 2D file. Unmapped model axes are absent.
+    #[arg(long, help_heading = "Input")]
+    pub axes: Option<String>,
+
+    /// Skull-fixed markers to align each frame on (rigid, no scale), e.g. A1,A2,A3,A4,A5,B5.
+    #[arg(long, value_delimiter = ',', help_heading = "Preparation")]
+    pub reference: Vec<String>,
+    /// The frame the head is aligned to.
+    #[arg(long, default_value_t = 0, help_heading = "Preparation")]
+    pub reference_frame: usize,
+    /// Skip head alignment (for data already head-corrected).
+    #[arg(long, help_heading = "Preparation")]
+    pub no_align: bool,
+    /// Longest gap to interpolate, in frames [default: 0.1 s of frames].
+    #[arg(long, help_heading = "Preparation")]
+    pub max_gap: Option<usize>,
+    /// Cut-off of the zero-phase 4th-order Butterworth low-pass, Hz.
+    #[arg(long, default_value_t = 10.0, help_heading = "Preparation")]
+    pub lowpass: f64,
+    /// Do not low-pass filter.
+    #[arg(long, help_heading = "Preparation")]
+    pub no_filter: bool,
+    /// Markers not to analyse (reference markers never are).
+    #[arg(long, value_delimiter = ',', conflicts_with = "markers", help_heading = "Preparation")]
+    pub exclude: Vec<String>,
+    /// Analyse only these markers.
+    #[arg(long, value_delimiter = ',', help_heading = "Preparation")]
+    pub markers: Vec<String>,
+    /// Drop a frame with more than this many analysed markers missing before gap filling.
+    #[arg(long, default_value_t = 5, help_heading = "Preparation")]
+    pub max_missing: usize,
+
+    /// Correlation (default, as the method's authors used) or covariance.
+    #[arg(long, value_enum, default_value_t = MetricArg::Correlation, help_heading = "Model")]
+    pub metric: MetricArg,
+    /// The jaw (chin) marker whose coordinates guide the arbitrary jaw factors.
+    #[arg(long, help_heading = "Model")]
+    pub jaw: Option<String>,
+    /// Order of the jaw marker's axes as guides [default: z,y,x, those the data has].
+    #[arg(long, value_delimiter = ',', help_heading = "Model")]
+    pub jaw_order: Vec<String>,
+    /// Guide coordinates instead of --jaw, in order: e.g. E7.z,E7.y,LL.z.
+    #[arg(long, value_delimiter = ',', conflicts_with = "jaw", help_heading = "Model")]
+    pub guide: Vec<String>,
+    /// Principal factors extracted after the arbitrary ones (the lips).
+    #[arg(long, default_value_t = 2, help_heading = "Model")]
+    pub pca: usize,
+    /// Plain-PCA components given to JADE ICA for comparison.
+    #[arg(long, default_value_t = 5, help_heading = "Model")]
+    pub ica: usize,
+    /// Markers for the jaw-proxy test: the share of their variance the jaw factors leave.
+    #[arg(long, value_delimiter = ',', help_heading = "Model")]
+    pub proxy_test: Vec<String>,
+}
+
+impl FitArgs {
+    pub fn read_options(&self) -> ReadOptions {
+        ReadOptions { rate_hz: self.rate }
+    }
+
+    pub fn axis_map(&self) -> Result<Option<AxisMap>> {
+        self.axes.as_deref().map(AxisMap::parse).transpose().context("reading --axes")
+    }
+
+    pub fn prep_config(&self) -> PrepConfig {
+        PrepConfig {
+            reference: if self.no_align { Vec::new() } else { self.reference.clone() },
+            reference_frame: self.reference_frame,
+            max_gap_frames: self.max_gap,
+            lowpass_hz: (!self.no_filter).then_some(self.lowpass),
+            selection: if self.markers.is_empty() { Selection::Exclude(self.exclude.clone()) } else { Selection::Only(self.markers.clone()) },
+            max_missing: self.max_missing,
+        }
+    }
+
+    /// The fit settings; `axes_present` decides the default jaw order.
+    pub fn fit_config(&self, axes_present: [bool; 3]) -> Result<FitConfig> {
+        let guides = if let Some(jaw) = &self.jaw {
+            let order: Vec<usize> = if self.jaw_order.is_empty() {
+                [2, 1, 0].into_iter().filter(|&a| axes_present[a]).collect()
+            } else {
+                self.jaw_order
+                    .iter()
+                    .map(|a| match AXIS_NAMES.iter().position(|c| a.trim() == c.to_string()) {
+                        Some(i) if axes_present[i] => Ok(i),
+                        Some(_) => bail!("--jaw-order: the data has no {a} axis"),
+                        None => bail!("--jaw-order: '{a}' is not an axis (x, y or z)"),
+                    })
+                    .collect::<Result<_>>()?
+            };
+            order.into_iter().map(|axis| Variable { marker: jaw.clone(), axis }).collect()
+        } else {
+            self.guide
+                .iter()
+                .map(|g| Variable::parse(g).with_context(|| format!("--guide '{g}' is not NAME.axis, e.g. E7.z")))
+                .collect::<Result<Vec<_>>>()?
+        };
+        Ok(FitConfig {
+            metric: match self.metric {
+                MetricArg::Correlation => Metric::Correlation,
+                MetricArg::Covariance => Metric::Covariance,
+            },
+            guides,
+            principal: self.pca,
+            ica: self.ica,
+            proxy_test: self.proxy_test.clone(),
+            eigen: EigenMethod::Auto,
+        })
+    }
+}

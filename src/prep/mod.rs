@@ -1,0 +1,242 @@
+//! Preparation of a recording for the model: head alignment, gap filling, zero-phase low-pass,
+//! and the selection of analysed markers and usable frames. Knows nothing of factors.
+
+mod align;
+mod filter;
+mod gapfill;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::mocap::{MarkerSet, MocapError};
+
+pub use align::{Rigid, align_frames, kabsch_2d, kabsch_3d};
+pub use filter::{Biquad, butterworth4, filter_runs, filtfilt};
+pub use gapfill::fill_gaps;
+
+/// Which markers the model analyses (reference markers never are).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Selection {
+    /// Every marker except these (and the reference markers).
+    Exclude(Vec<String>),
+    /// Only these markers.
+    Only(Vec<String>),
+}
+
+/// The preparation settings, as the user gives them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrepConfig {
+    /// Rigid skull markers to align on; empty = no alignment.
+    pub reference: Vec<String>,
+    pub reference_frame: usize,
+    /// Longest gap to fill, in frames; `None` = 0.1 s of frames.
+    pub max_gap_frames: Option<usize>,
+    /// Low-pass cut-off; `None` = no filtering.
+    pub lowpass_hz: Option<f64>,
+    pub selection: Selection,
+    /// A frame with more analysed markers missing than this (before gap filling) is dropped.
+    pub max_missing: usize,
+}
+
+impl Default for PrepConfig {
+    fn default() -> Self {
+        PrepConfig {
+            reference: Vec::new(),
+            reference_frame: 0,
+            max_gap_frames: None,
+            lowpass_hz: Some(10.0),
+            selection: Selection::Exclude(Vec::new()),
+            max_missing: 5,
+        }
+    }
+}
+
+/// Settings resolved against one recording, stored in the model so that new recordings are
+/// prepared the same way (aligned to the same head position).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedPrep {
+    pub reference: Vec<String>,
+    /// The reference markers' positions in the reference frame (mm; `NaN` written as null).
+    pub reference_positions: Vec<[Option<f64>; 3]>,
+    pub max_gap_frames: usize,
+    pub lowpass_hz: Option<f64>,
+    pub analysed: Vec<String>,
+    pub max_missing: usize,
+}
+
+/// Why a frame is not used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameStatus {
+    Complete,
+    /// Some analysed markers missing after gap filling, but no more than `max_missing`.
+    Incomplete,
+    TooManyMissing,
+    Unaligned,
+}
+
+/// What preparation did, for the report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PrepReport {
+    pub frames_total: usize,
+    pub frames_used: usize,
+    pub dropped_unaligned: usize,
+    pub dropped_too_many_missing: usize,
+    pub dropped_incomplete: usize,
+    pub samples_gap_filled: usize,
+}
+
+/// A prepared recording: every marker aligned, filled and filtered; the analysed ones named.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    pub markers: MarkerSet,
+    pub analysed: Vec<usize>,
+    pub status: Vec<FrameStatus>,
+    pub report: PrepReport,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PrepError {
+    #[error(transparent)]
+    Marker(#[from] MocapError),
+    #[error("--reference-frame {frame} is past the recording's last frame ({frames} frames)")]
+    ReferenceFrame { frame: usize, frames: usize },
+    #[error("reference frame {frame} shows only {visible} of the reference markers; alignment needs {needed}")]
+    ReferenceVisible { frame: usize, visible: usize, needed: usize },
+    #[error("low-pass cut-off {cutoff_hz} Hz must lie between 0 and half the {rate_hz} Hz frame rate")]
+    Cutoff { cutoff_hz: f64, rate_hz: f64 },
+    #[error("no markers left to analyse after selection")]
+    NoMarkers,
+}
+
+impl PrepConfig {
+    /// Resolves the settings against the recording they are fitted on.
+    pub fn resolve(&self, set: &MarkerSet) -> Result<ResolvedPrep, PrepError> {
+        let refs = set.indices_of(&self.reference, "--reference")?;
+        let frames = set.frames();
+        let mut reference_positions = Vec::new();
+        if !refs.is_empty() {
+            if self.reference_frame >= frames {
+                return Err(PrepError::ReferenceFrame { frame: self.reference_frame, frames });
+            }
+            let needed = if set.dims() == 3 { 3 } else { 2 };
+            let visible = refs.iter().filter(|&&r| set.is_visible(self.reference_frame, r)).count();
+            if visible < needed {
+                return Err(PrepError::ReferenceVisible { frame: self.reference_frame, visible, needed });
+            }
+            reference_positions = refs.iter().map(|&r| set.point(self.reference_frame, r).map(|v| v.is_finite().then_some(v))).collect();
+        }
+        let analysed: Vec<String> = match &self.selection {
+            Selection::Only(names) => {
+                set.indices_of(names, "--markers")?;
+                names.iter().filter(|n| !self.reference.contains(n)).cloned().collect()
+            }
+            Selection::Exclude(names) => {
+                set.indices_of(names, "--exclude")?;
+                set.names.iter().filter(|n| !names.contains(n) && !self.reference.contains(n)).cloned().collect()
+            }
+        };
+        if analysed.is_empty() {
+            return Err(PrepError::NoMarkers);
+        }
+        if let Some(fc) = self.lowpass_hz {
+            if !(fc > 0.0 && fc < set.rate_hz / 2.0) {
+                return Err(PrepError::Cutoff { cutoff_hz: fc, rate_hz: set.rate_hz });
+            }
+        }
+        Ok(ResolvedPrep {
+            reference: self.reference.clone(),
+            reference_positions,
+            max_gap_frames: self.max_gap_frames.unwrap_or((0.1 * set.rate_hz).round() as usize),
+            lowpass_hz: self.lowpass_hz,
+            analysed,
+            max_missing: self.max_missing,
+        })
+    }
+}
+
+/// Applies resolved preparation to a recording (the one fitted, or a new one to be scored).
+pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, PrepError> {
+    let frames = set.frames();
+    let analysed = set.indices_of(&prep.analysed, "the model's analysed markers")?;
+    let mut status = vec![FrameStatus::Complete; frames];
+
+    if !prep.reference.is_empty() {
+        let refs = set.indices_of(&prep.reference, "the model's reference markers")?;
+        let target: Vec<[f64; 3]> = prep.reference_positions.iter().map(|p| p.map(|v| v.unwrap_or(f64::NAN))).collect();
+        for (s, ok) in status.iter_mut().zip(align_frames(&mut set, &refs, &target)) {
+            if !ok {
+                *s = FrameStatus::Unaligned;
+            }
+        }
+    }
+    let missing_before: Vec<usize> = (0..frames).map(|f| analysed.iter().filter(|&&m| !set.is_visible(f, m)).count()).collect();
+
+    let sections = prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz));
+    let filled = smooth_series(&mut set, prep.max_gap_frames, sections.as_ref());
+
+    let mut report = PrepReport { frames_total: frames, samples_gap_filled: filled, ..Default::default() };
+    for f in 0..frames {
+        if status[f] == FrameStatus::Complete {
+            status[f] = if missing_before[f] > prep.max_missing {
+                FrameStatus::TooManyMissing
+            } else if analysed.iter().any(|&m| !set.is_visible(f, m)) {
+                FrameStatus::Incomplete
+            } else {
+                FrameStatus::Complete
+            };
+        }
+        match status[f] {
+            FrameStatus::Complete => report.frames_used += 1,
+            FrameStatus::Incomplete => report.dropped_incomplete += 1,
+            FrameStatus::TooManyMissing => report.dropped_too_many_missing += 1,
+            FrameStatus::Unaligned => report.dropped_unaligned += 1,
+        }
+    }
+    Ok(Prepared { markers: set, analysed, status, report })
+}
+
+/// Gap-fills and filters every coordinate series. Series are gathered eight adjacent coordinates
+/// at a time, so that the frame-major layout is read one cache line per frame.
+fn smooth_series(set: &mut MarkerSet, max_gap: usize, sections: Option<&[Biquad; 2]>) -> usize {
+    const LANES: usize = 8;
+    let frames = set.frames();
+    let width = set.markers() * 3;
+    let present = set.axes_present;
+    let positions = &set.positions;
+    let chunks: Vec<(usize, Vec<Vec<f64>>, usize)> = (0..width.div_ceil(LANES))
+        .into_par_iter()
+        .map(|chunk| {
+            let c0 = chunk * LANES;
+            let lanes = LANES.min(width - c0);
+            let mut series: Vec<Vec<f64>> = (0..lanes).map(|_| Vec::with_capacity(frames)).collect();
+            for f in 0..frames {
+                let row = &positions[f * width + c0..f * width + c0 + lanes];
+                for (s, &v) in series.iter_mut().zip(row) {
+                    s.push(v);
+                }
+            }
+            let mut filled = 0;
+            let mut scratch = Vec::new();
+            for (l, s) in series.iter_mut().enumerate() {
+                if !present[(c0 + l) % 3] {
+                    continue;
+                }
+                filled += fill_gaps(s, max_gap);
+                if let Some(sections) = sections {
+                    filter_runs(sections, s, &mut scratch);
+                }
+            }
+            (c0, series, filled)
+        })
+        .collect();
+    let mut total = 0;
+    for (c0, series, filled) in chunks {
+        total += filled;
+        for (l, s) in series.iter().enumerate() {
+            for (f, &v) in s.iter().enumerate() {
+                set.positions[f * width + c0 + l] = v;
+            }
+        }
+    }
+    total
+}
