@@ -76,6 +76,11 @@ fn check_layout(bytes: &[u8]) -> Result<(), (usize, String)> {
     if word(8) < word(6) {
         return Err((8, format!("last frame {} is before first frame {}", word(8), word(6))));
     }
+    // Every frame the header announces takes at least 8 bytes per point (integer format).
+    let (points, frames) = (word(2), word(8) - word(6) + 1);
+    if points * frames * 8 > bytes.len() {
+        return Err((2, format!("{points} points × {frames} frames cannot fit in the {}-byte file", bytes.len())));
+    }
     Ok(())
 }
 

@@ -68,7 +68,9 @@ pub fn layout() -> Vec<MarkerSpec> {
     for i in 0..13 {
         let theta = (-80.0 + 160.0 * i as f64 / 12.0_f64).to_radians();
         let (x, z) = (66.0 * theta.sin(), -62.0 + 40.0 * (1.0 - theta.cos()));
-        let jaw = 1.0 - 0.45 * (theta.abs() / 80f64.to_radians()).powi(2);
+        // The chin (E5–E9) is on the bone; toward the ears the skin follows the jaw less.
+        let side = ((theta.abs() - 27f64.to_radians()).max(0.0) / 53f64.to_radians()).min(1.0);
+        let jaw = 1.0 - 0.45 * side * side;
         out.push(spec(format!("E{}", i + 1), x, z, jaw, 0.0, 0.0));
     }
     for (i, x) in [-30.0, -10.0, 10.0, 30.0].into_iter().enumerate() {

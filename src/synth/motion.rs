@@ -109,15 +109,57 @@ pub fn gesture_tracks(rng: &mut impl Rng, frames: usize, rate_hz: f64) -> Vec<Ge
         smooth_path(&lateral, frames, rate_hz),
         smooth_path(&protrude, frames, rate_hz),
     );
+    let protrude: Vec<f64> = (0..frames).map(|f| 0.12 * open[f] + protrude[f]).collect();
+    // The method assumes the lips move independently of the jaw; make that hold in this sample
+    // too (finite, slow processes are otherwise correlated by chance).
+    let jaw = [&open, &protrude, &lateral];
+    let (round, lips) = (decorrelate(round, &jaw), decorrelate(lips, &jaw));
     (0..frames)
         .map(|f| Gestures {
             jaw_open_deg: open[f],
-            jaw_protrusion_mm: 0.12 * open[f] + protrude[f],
+            jaw_protrusion_mm: protrude[f],
             jaw_lateral_mm: lateral[f],
             lip_round: round[f],
             lip_open: lips[f],
         })
         .collect()
+}
+
+/// `y` minus its least-squares fit on the regressors (and a constant), plus its own mean.
+fn decorrelate(y: Vec<f64>, regressors: &[&Vec<f64>; 3]) -> Vec<f64> {
+    let n = y.len() as f64;
+    let centre = |v: &[f64]| -> Vec<f64> {
+        let m = v.iter().sum::<f64>() / n;
+        v.iter().map(|x| x - m).collect()
+    };
+    let x: Vec<Vec<f64>> = regressors.iter().map(|r| centre(r)).collect();
+    let yc = centre(&y);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    // Normal equations, 3 × 3, by Gauss–Jordan elimination.
+    let mut m = [[0.0; 4]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i][j] = dot(&x[i], &x[j]);
+        }
+        m[i][3] = dot(&x[i], &yc);
+    }
+    for c in 0..3 {
+        let pivot = (c..3).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);
+        m.swap(c, pivot);
+        if m[c][c].abs() < 1e-300 {
+            return y;
+        }
+        for r in 0..3 {
+            if r != c {
+                let k = m[r][c] / m[c][c];
+                for j in 0..4 {
+                    m[r][j] -= k * m[c][j];
+                }
+            }
+        }
+    }
+    let beta = [0, 1, 2].map(|i| m[i][3] / m[i][i]);
+    y.iter().enumerate().map(|(t, v)| v - (0..3).map(|i| beta[i] * x[i][t]).sum::<f64>()).collect()
 }
 
 /// A rigid head pose: x ↦ R (x − pivot) + pivot + t.

@@ -1,0 +1,11 @@
+//! facefactor's integration tests, one binary. Each module guards one stage of the pipeline;
+//! numbers are checked against independent computations (closed forms, the synthetic speaker's
+//! ground truth, brute-force references), never against the code's own earlier output.
+
+mod cli;
+mod hprc;
+mod io;
+mod model;
+mod prep;
+mod synth;
+mod util;

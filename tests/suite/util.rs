@@ -1,0 +1,62 @@
+//! Shared helpers: a temporary folder, the shared data folder, small random recordings.
+
+use std::path::PathBuf;
+
+use facefactor::mocap::MarkerSet;
+
+/// `../shared/data/hprc-ema` beside the checkout, or `None` (the caller says it skips).
+pub fn hprc_dir() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/hprc-ema");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("SKIPPED: ../shared/data/hprc-ema is absent on this machine");
+        None
+    }
+}
+
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("a temporary folder")
+}
+
+/// A small deterministic pseudo-random generator for test data (xorshift64*).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// A recording of `markers` markers whose coordinates mix a few random smooth sources.
+pub fn random_recording(frames: usize, markers: usize, seed: u64) -> MarkerSet {
+    mixed_recording(frames, markers, seed, 0.05)
+}
+
+/// Four sources mixed into every coordinate, plus independent noise of `noise_mm`; without noise
+/// the centred data have rank 4.
+pub fn mixed_recording(frames: usize, markers: usize, seed: u64, noise_mm: f64) -> MarkerSet {
+    let mut rng = Lcg(seed.max(1));
+    let sources = 4;
+    let mix: Vec<f64> = (0..markers * 3 * sources).map(|_| rng.normal()).collect();
+    let phases: Vec<f64> = (0..sources).map(|_| rng.uniform() * 6.28).collect();
+    let names = (0..markers).map(|m| format!("M{m}")).collect();
+    let mut set = MarkerSet::new_missing(names, 100.0, [true; 3], frames);
+    for f in 0..frames {
+        let t = f as f64 / 100.0;
+        let s: Vec<f64> = (0..sources).map(|k| (t * (1.0 + k as f64 * 0.7) + phases[k]).sin() + 0.3 * rng.normal()).collect();
+        for m in 0..markers {
+            let p = [0, 1, 2].map(|a| 10.0 * m as f64 + (0..sources).map(|k| mix[(m * 3 + a) * sources + k] * s[k]).sum::<f64>() + noise_mm * rng.normal());
+            set.set_point(f, m, p);
+        }
+    }
+    set
+}
