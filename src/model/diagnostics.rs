@@ -81,16 +81,16 @@ pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>
         .into_par_iter()
         .map(|m| {
             let vars: Vec<usize> = (0..var_marker.len()).filter(|&j| var_marker[j] == m).collect();
-            let mut residual: Vec<Vec<f64>> = vars.iter().map(|&j| (0..n).map(|t| z[(t, j)]).collect()).collect();
+            let mut residual: Vec<Vec<f64>> = vars.iter().map(|&j| z.col(j).iter().copied().collect()).collect();
             let (mut rms, mut max) = (Vec::with_capacity(k), Vec::with_capacity(k));
             for c in 0..k {
                 let mut dist2 = vec![0.0; n];
+                let score = scores.col_as_slice(c);
                 for (res, &j) in residual.iter_mut().zip(&vars) {
-                    let a = model.factors[c].loading[j];
-                    let s = model.scale[j];
-                    for t in 0..n {
-                        res[t] -= scores[(t, c)] * a;
-                        dist2[t] += (res[t] * s).powi(2);
+                    let (a, s) = (model.factors[c].loading[j], model.scale[j]);
+                    for ((r, d), f) in res.iter_mut().zip(dist2.iter_mut()).zip(score) {
+                        *r -= f * a;
+                        *d += (*r * s).powi(2);
                     }
                 }
                 rms.push((dist2.iter().sum::<f64>() / n as f64).sqrt());

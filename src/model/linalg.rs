@@ -1,8 +1,10 @@
-//! The symmetric matrices of the method (R, and R deflated by the arbitrary factors) as operators,
-//! and their leading eigenpairs: a dense decomposition for small problems, a block Krylov method
+//! The symmetric matrix R of the method as an operator, and the leading eigenpairs of R and of R
+//! deflated by the arbitrary factors: a dense decomposition for small problems, a block Krylov method
 //! for dense-mesh captures, where forming a P × P matrix would cost more than the whole fit.
 
-use faer::{Mat, MatRef, Side};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par, Side};
+use rayon::prelude::*;
 use rand::{RngExt, SeedableRng};
 
 /// A symmetric P × P matrix that can be multiplied by a block of vectors.
@@ -44,17 +46,33 @@ impl SymOperator for Gram<'_> {
     fn dim(&self) -> usize {
         self.z.ncols()
     }
+    /// Zᵀ (Z V) in row blocks small enough to stay in cache, so that Z is read from memory once:
+    /// for a dense capture this product is bound by memory traffic, not arithmetic.
     fn apply(&self, v: MatRef<'_, f64>) -> Mat<f64> {
-        let zv = self.z * v;
-        let mut out = self.z.transpose() * &zv;
-        out *= faer::Scale(1.0 / (self.z.nrows() as f64 - 1.0));
+        const ROWS: usize = 256;
+        let (n, p, b) = (self.z.nrows(), self.z.ncols(), v.ncols());
+        let blocks: Vec<usize> = (0..n).step_by(ROWS).collect();
+        let mut out = blocks
+            .par_iter()
+            .fold(
+                || (Mat::<f64>::zeros(p, b), Mat::<f64>::zeros(ROWS, b)),
+                |(mut acc, mut w), &start| {
+                    let rows = ROWS.min(n - start);
+                    let block = self.z.subrows(start, rows);
+                    matmul(w.as_mut().subrows_mut(0, rows), Accum::Replace, block, v, 1.0, Par::Seq);
+                    matmul(acc.as_mut(), Accum::Add, block.transpose(), w.as_ref().subrows(0, rows), 1.0, Par::Seq);
+                    (acc, w)
+                },
+            )
+            .map(|(acc, _)| acc)
+            .reduce(|| Mat::<f64>::zeros(p, b), |a, b| a + b);
+        out *= faer::Scale(1.0 / (n as f64 - 1.0));
         out
     }
     fn column(&self, j: usize) -> Vec<f64> {
-        let zj = self.z.col(j);
-        let c = self.z.transpose() * zj;
         let d = self.z.nrows() as f64 - 1.0;
-        (0..c.nrows()).map(|i| c[i] / d).collect()
+        let zj = column_slice(self.z, j);
+        (0..self.z.ncols()).into_par_iter().map(|i| column_slice(self.z, i).iter().zip(zj).map(|(a, b)| a * b).sum::<f64>() / d).collect()
     }
     fn diagonal(&self) -> Vec<f64> {
         let d = self.z.nrows() as f64 - 1.0;
@@ -67,40 +85,9 @@ impl SymOperator for Gram<'_> {
     }
 }
 
-/// `base − A Aᵀ`: R after the arbitrary factors (columns of A) are extracted.
-pub struct Deflated<'a> {
-    pub base: &'a dyn SymOperator,
-    pub a: MatRef<'a, f64>,
-}
-
-impl SymOperator for Deflated<'_> {
-    fn dim(&self) -> usize {
-        self.base.dim()
-    }
-    fn apply(&self, v: MatRef<'_, f64>) -> Mat<f64> {
-        let atv = self.a.transpose() * v;
-        self.base.apply(v) - self.a * &atv
-    }
-    fn column(&self, j: usize) -> Vec<f64> {
-        let mut c = self.base.column(j);
-        for k in 0..self.a.ncols() {
-            let ajk = self.a[(j, k)];
-            for (i, ci) in c.iter_mut().enumerate() {
-                *ci -= self.a[(i, k)] * ajk;
-            }
-        }
-        c
-    }
-    fn diagonal(&self) -> Vec<f64> {
-        let mut d = self.base.diagonal();
-        for (i, di) in d.iter_mut().enumerate() {
-            *di -= (0..self.a.ncols()).map(|k| self.a[(i, k)].powi(2)).sum::<f64>();
-        }
-        d
-    }
-    fn dense(&self) -> Mat<f64> {
-        self.base.dense() - self.a * self.a.transpose()
-    }
+/// Column `j` of a column-major matrix as a slice.
+fn column_slice<'a>(m: MatRef<'a, f64>, j: usize) -> &'a [f64] {
+    m.col(j).try_as_col_major().expect("data matrices are column-major").as_slice()
 }
 
 /// How to find leading eigenpairs.
@@ -128,14 +115,30 @@ pub enum EigenError {
 /// The `k` largest eigenpairs of a symmetric operator. Either way the vectors are Ritz vectors of
 /// the operator itself, so factor scores built from them are uncorrelated to rounding error.
 pub fn top_eigen(op: &dyn SymOperator, k: usize, method: EigenMethod) -> Result<Eigen, EigenError> {
-    let p = op.dim();
-    let k = k.min(p);
+    let none = Mat::<f64>::zeros(op.dim(), 0);
+    Ok(leading_eigenpairs(op, none.as_ref(), 0, k, method)?.1)
+}
+
+/// The leading eigenpairs of both matrices the method needs: `k_deflated` of R − A Aᵀ (the
+/// principal factors) and `k_plain` of R (plain PCA). The Krylov route builds one basis from the
+/// starting block [Ω, A], whose span holds the Krylov spaces of both, so R is applied once per
+/// step for the two problems together; the dense route forms R once.
+pub fn leading_eigenpairs(r: &dyn SymOperator, a: MatRef<'_, f64>, k_deflated: usize, k_plain: usize, method: EigenMethod) -> Result<(Eigen, Eigen), EigenError> {
+    let p = r.dim();
+    let (kd, kp) = (k_deflated.min(p), k_plain.min(p));
+    let k = kd.max(kp);
     let dense = match method {
         EigenMethod::Dense => true,
         EigenMethod::Krylov => false,
-        EigenMethod::Auto => p <= 1024 || 4 * (k + 8) >= p,
+        EigenMethod::Auto => p <= 1024 || 4 * (k + 8 + a.ncols()) >= p,
     };
-    if dense { dense_eigen(&op.dense(), k) } else { krylov_eigen(op, k) }
+    if dense {
+        let plain = r.dense();
+        let deflated = &plain - a * a.transpose();
+        Ok((dense_eigen(&deflated, kd)?, dense_eigen(&plain, kp)?))
+    } else {
+        krylov_pair(r, a, kd, kp)
+    }
 }
 
 fn dense_eigen(r: &Mat<f64>, k: usize) -> Result<Eigen, EigenError> {
@@ -166,42 +169,65 @@ fn orthonormal_complement(v: Mat<f64>, basis: &[Mat<f64>]) -> Mat<f64> {
     Mat::from_fn(q.nrows(), keep.len(), |i, j| q[(i, keep[j])])
 }
 
-/// Randomised block Krylov (block Lanczos with full reorthogonalisation): the Rayleigh–Ritz
-/// projection onto span{Ω, RΩ, R²Ω, …}, grown one block at a time until the leading `k` Ritz pairs
-/// have residuals below 1e-9 of the largest eigenvalue.
-fn krylov_eigen(op: &dyn SymOperator, k: usize) -> Result<Eigen, EigenError> {
-    let p = op.dim();
-    let block = (k + 8).min(p);
+/// Randomised block Krylov (block Lanczos with full reorthogonalisation): Rayleigh–Ritz
+/// projections of R and of R − A Aᵀ onto span{[Ω, A], R[Ω, A], R²[Ω, A], …}, grown one block at a
+/// time until the wanted Ritz pairs of both have residuals below 1e-9 of the largest eigenvalue.
+fn krylov_pair(r: &dyn SymOperator, a: MatRef<'_, f64>, kd: usize, kp: usize) -> Result<(Eigen, Eigen), EigenError> {
+    let p = r.dim();
+    let block = (kd.max(kp) + 8).min(p);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_fac7);
-    let omega = Mat::from_fn(p, block, |_, _| rng.random::<f64>() - 0.5);
-    let mut qs = vec![orthonormal_complement(omega, &[])];
+    let mut start = Mat::from_fn(p, block + a.ncols(), |_, _| rng.random::<f64>() - 0.5);
+    start.subcols_mut(block, a.ncols()).copy_from(a);
+    let mut qs = vec![orthonormal_complement(start, &[])];
     let mut ws: Vec<Mat<f64>> = Vec::new();
     for _ in 0..200 {
         let last = qs.last().expect("at least one block");
-        ws.push(op.apply(last.as_ref()));
+        ws.push(r.apply(last.as_ref()));
         let q = concat(&qs);
         let w = concat(&ws);
-        let mut t = q.transpose() * &w;
-        let m = t.nrows();
-        for i in 0..m {
-            for j in 0..i {
-                let s = 0.5 * (t[(i, j)] + t[(j, i)]);
-                t[(i, j)] = s;
-                t[(j, i)] = s;
-            }
-        }
-        let ritz = dense_eigen(&t, k.min(m))?;
-        let x = &q * &ritz.vectors;
-        let residual = &w * &ritz.vectors - &x * faer::Mat::from_fn(ritz.values.len(), ritz.values.len(), |i, j| if i == j { ritz.values[i] } else { 0.0 });
-        let top = ritz.values.first().copied().unwrap_or(0.0).abs().max(f64::MIN_POSITIVE);
-        let converged = (0..residual.ncols()).all(|j| residual.col(j).norm_l2() <= 1e-9 * top);
+        let t = symmetrized(q.transpose() * &w);
+        let qa = q.transpose() * a;
+        let td = &t - &qa * qa.transpose();
+        let plain = ritz(&q, &w, None, &t, kp)?;
+        let deflated = ritz(&q, &w, Some((a, &qa)), &td, kd)?;
         let next = orthonormal_complement(w.subcols(w.ncols() - last.ncols(), last.ncols()).to_owned(), &qs);
-        if (converged && ritz.values.len() == k) || next.ncols() == 0 || q.ncols() + next.ncols() > p {
-            return Ok(Eigen { values: ritz.values, vectors: x });
+        let done = plain.1 && deflated.1;
+        if done || next.ncols() == 0 || q.ncols() + next.ncols() > p {
+            return Ok((deflated.0, plain.0));
         }
         qs.push(next);
     }
     Err(EigenError::NoConvergence)
+}
+
+fn symmetrized(mut t: Mat<f64>) -> Mat<f64> {
+    for i in 0..t.nrows() {
+        for j in 0..i {
+            let s = 0.5 * (t[(i, j)] + t[(j, i)]);
+            t[(i, j)] = s;
+            t[(j, i)] = s;
+        }
+    }
+    t
+}
+
+/// The top `k` Ritz pairs of the projected matrix `t` (of R, or of R − A Aᵀ when `deflate` gives
+/// A and QᵀA), and whether their residuals ‖M x − θ x‖ are all converged.
+fn ritz(q: &Mat<f64>, w: &Mat<f64>, deflate: Option<(MatRef<'_, f64>, &Mat<f64>)>, t: &Mat<f64>, k: usize) -> Result<(Eigen, bool), EigenError> {
+    let small = dense_eigen(t, k.min(t.nrows()))?;
+    let x = q * &small.vectors;
+    let mut mx = w * &small.vectors;
+    if let Some((a, qa)) = deflate {
+        mx -= a * (qa.transpose() * &small.vectors);
+    }
+    let top = small.values.first().copied().unwrap_or(0.0).abs().max(f64::MIN_POSITIVE);
+    let converged = small.values.len() == k
+        && (0..k).all(|j| {
+            let theta = small.values[j];
+            let res: f64 = (0..x.nrows()).map(|i| (mx[(i, j)] - theta * x[(i, j)]).powi(2)).sum::<f64>().sqrt();
+            res <= 1e-9 * top
+        });
+    Ok((Eigen { values: small.values, vectors: x }, converged))
 }
 
 fn concat(blocks: &[Mat<f64>]) -> Mat<f64> {

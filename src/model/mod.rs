@@ -21,7 +21,7 @@ pub use arbitrary::{ArbitraryError, ArbitraryFactor, arbitrary_factors};
 pub use diagnostics::{ProxyTest, Reconstruction, WithinMarker};
 pub use file::{FORMAT_VERSION, ModelFileError};
 pub use jade::jade_rotation;
-pub use linalg::{Deflated, Eigen, EigenError, EigenMethod, Gram, SymOperator, top_eigen};
+pub use linalg::{Eigen, EigenError, EigenMethod, Gram, SymOperator, leading_eigenpairs, top_eigen};
 pub use report::{FactorRow, FitReport, IcaReport};
 pub use scores::{ScoreError, score_prepared, score_standardized};
 
@@ -180,7 +180,19 @@ impl DataMatrix {
         let columns: Vec<usize> = prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
         let frames: Vec<usize> = (0..set.frames()).filter(|&f| prepared.status[f] == FrameStatus::Complete).collect();
         let width = set.markers() * 3;
-        let x = Mat::from_fn(frames.len(), columns.len(), |i, j| set.positions[frames[i] * width + columns[j]]);
+        // Filled a few columns at a time for all frames, so that the frame-major source is read
+        // in short runs and each destination column is written in order.
+        let mut x = Mat::<f64>::zeros(frames.len(), columns.len());
+        const CHUNK: usize = 16;
+        for (b, chunk) in columns.chunks(CHUNK).enumerate() {
+            let mut dst = x.as_mut().subcols_mut(b * CHUNK, chunk.len());
+            for (i, &f) in frames.iter().enumerate() {
+                let row = &set.positions[f * width..(f + 1) * width];
+                for (j, &c) in chunk.iter().enumerate() {
+                    dst[(i, j)] = row[c];
+                }
+            }
+        }
         DataMatrix { variables, frames, x }
     }
 }
@@ -241,10 +253,7 @@ fn fit_matrix(
 
     let arbitrary = arbitrary_factors(&r, &guides)?;
     let a = Mat::from_fn(p, arbitrary.len(), |i, j| arbitrary[j].loading[i]);
-    let deflated = Deflated { base: &r, a: a.as_ref() };
-    let principal = top_eigen(&deflated, config.principal.min(p - arbitrary.len()), config.eigen)?;
-    let pca_count = 6.max(config.ica).min(p);
-    let pca = top_eigen(&r, pca_count, config.eigen)?;
+    let (principal, pca) = leading_eigenpairs(&r, a.as_ref(), config.principal.min(p - arbitrary.len()), 6.max(config.ica), config.eigen)?;
 
     let mut factors = Vec::new();
     let mut cumulative = 0.0;
@@ -309,7 +318,7 @@ fn fit_matrix(
         report: FitReport::default(),
     };
     let scores = scores::score_standardized(&model, z.as_ref());
-    let ica = report::ica_report(&model, z.as_ref(), &pca, config.ica);
+    let ica = report::ica_report(&model, z.as_ref(), &scores, &pca, config.ica);
     model.report = report::build(&model, prep_report, &pca, ica, &z, &scores, &sd, config)?;
     Ok(model)
 }

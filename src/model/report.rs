@@ -67,7 +67,7 @@ pub struct FitReport {
 }
 
 /// JADE on the first `k` plain-PCA component scores.
-pub(super) fn ica_report(model: &FactorModel, z: MatRef<'_, f64>, pca: &Eigen, k: usize) -> Option<IcaReport> {
+pub(super) fn ica_report(model: &FactorModel, z: MatRef<'_, f64>, factor_scores: &Mat<f64>, pca: &Eigen, k: usize) -> Option<IcaReport> {
     let k = k.min(pca.values.len());
     if k < 2 || pca.values[..k].iter().any(|&l| l <= 0.0) {
         return None;
@@ -82,7 +82,6 @@ pub(super) fn ica_report(model: &FactorModel, z: MatRef<'_, f64>, pca: &Eigen, k
     // Mixing: z ≈ s · Mᵀ with M = U diag(√λ) W; each component explains |M_j|² of the variance.
     let mixing = Mat::from_fn(u.nrows(), k, |r, c| (0..k).map(|i| u[(r, i)] * pca.values[i].sqrt() * w[(i, c)]).sum::<f64>());
     let sources = &white * &w;
-    let factor_scores = super::scores::score_standardized(model, z);
     let mut rows: Vec<(f64, (String, f64))> = (0..k)
         .map(|c| {
             let explained = 100.0 * mixing.col(c).squared_norm_l2() / model.total_variance;

@@ -37,11 +37,11 @@ pub fn score_standardized(model: &FactorModel, z: MatRef<'_, f64>) -> Mat<f64> {
         let lambda = f.eigenvalue.expect("principal factors have an eigenvalue");
         let b = Mat::from_fn(f.loading.len(), 1, |r, _| f.loading[r]);
         let zb = z * &b;
+        let aib: Vec<f64> = arbitrary.iter().map(|&i| model.factors[i].loading.iter().zip(&f.loading).map(|(x, y)| x * y).sum()).collect();
         for t in 0..n {
             let mut v = zb[(t, 0)];
-            for &i in &arbitrary {
-                let aib: f64 = model.factors[i].loading.iter().zip(&f.loading).map(|(x, y)| x * y).sum();
-                v -= scores[(t, i)] * aib;
+            for (&i, c) in arbitrary.iter().zip(&aib) {
+                v -= scores[(t, i)] * c;
             }
             scores[(t, j)] = v / lambda;
         }

@@ -70,3 +70,69 @@ pub fn filter_runs(sections: &[Biquad; 2], series: &mut [f64], scratch: &mut Vec
         start = end;
     }
 }
+
+/// Runs both sections over one frame of every column, updating the per-column states.
+#[inline]
+fn step_row(sections: &[Biquad; 2], row: &mut [f64], state: &mut [Vec<f64>; 4]) {
+    let [s0, s1] = sections;
+    let [z1, z2, z3, z4] = state;
+    for ((((v, a), b), c), d) in row.iter_mut().zip(z1.iter_mut()).zip(z2.iter_mut()).zip(z3.iter_mut()).zip(z4.iter_mut()) {
+        let x = *v;
+        let y = s0.b[0] * x + *a;
+        *a = s0.b[1] * x - s0.a[0] * y + *b;
+        *b = s0.b[2] * x - s0.a[1] * y;
+        let w = s1.b[0] * y + *c;
+        *c = s1.b[1] * y - s1.a[0] * w + *d;
+        *d = s1.b[2] * y - s1.a[1] * w;
+        *v = w;
+    }
+}
+
+fn steady_state(sections: &[Biquad; 2], x0: &[f64]) -> [Vec<f64>; 4] {
+    let [s0, s1] = sections;
+    [
+        x0.iter().map(|x| (1.0 - s0.b[0]) * x).collect(),
+        x0.iter().map(|x| (s0.b[2] - s0.a[1]) * x).collect(),
+        x0.iter().map(|x| (1.0 - s1.b[0]) * x).collect(),
+        x0.iter().map(|x| (s1.b[2] - s1.a[1]) * x).collect(),
+    ]
+}
+
+/// [`filtfilt`] of every column of a frame-major matrix at once (`width` columns), the same
+/// arithmetic vectorised across columns and read row by row. A column holding a `NaN` comes out
+/// all `NaN`: filter those per series instead.
+pub fn filtfilt_columns(sections: &[Biquad; 2], data: &mut [f64], width: usize) {
+    let n = data.len() / width;
+    if n < 4 || width == 0 {
+        return;
+    }
+    let pad = PAD.min(n - 1);
+    let row = |data: &[f64], i: usize| data[i * width..(i + 1) * width].to_vec();
+    let (first, last) = (row(data, 0), row(data, n - 1));
+    let head: Vec<Vec<f64>> = (0..=pad).map(|i| row(data, i)).collect();
+    let tail: Vec<Vec<f64>> = (0..=pad).map(|i| row(data, n - 1 - i)).collect();
+    let reflect = |edge: &[f64], other: &[f64]| -> Vec<f64> { edge.iter().zip(other).map(|(e, o)| 2.0 * e - o).collect() };
+
+    let mut buf = reflect(&first, &head[pad]);
+    let mut state = steady_state(sections, &buf);
+    for i in (1..=pad).rev() {
+        buf = reflect(&first, &head[i]);
+        step_row(sections, &mut buf, &mut state);
+    }
+    for r in data.chunks_exact_mut(width) {
+        step_row(sections, r, &mut state);
+    }
+    let mut post: Vec<Vec<f64>> = Vec::with_capacity(pad);
+    for t in tail.iter().skip(1) {
+        let mut b = reflect(&last, t);
+        step_row(sections, &mut b, &mut state);
+        post.push(b);
+    }
+    let mut state = steady_state(sections, post.last().map_or(&last, |p| p));
+    for b in post.iter_mut().rev() {
+        step_row(sections, b, &mut state);
+    }
+    for r in data.chunks_exact_mut(width).rev() {
+        step_row(sections, r, &mut state);
+    }
+}

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::mocap::{MarkerSet, MocapError};
 
 pub use align::{Rigid, align_frames, kabsch_2d, kabsch_3d};
-pub use filter::{Biquad, butterworth4, filter_runs, filtfilt};
+pub use filter::{Biquad, butterworth4, filter_runs, filtfilt, filtfilt_columns};
 pub use gapfill::fill_gaps;
 
 /// Which markers the model analyses (reference markers never are).
@@ -169,17 +169,18 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
             }
         }
     }
-    let missing_before: Vec<usize> = (0..frames).map(|f| analysed.iter().filter(|&&m| !set.is_visible(f, m)).count()).collect();
+    let missing_before = missing_counts(&set, &analysed);
 
     let sections = prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz));
     let filled = smooth_series(&mut set, prep.max_gap_frames, sections.as_ref());
 
+    let missing_after = missing_counts(&set, &analysed);
     let mut report = PrepReport { frames_total: frames, samples_gap_filled: filled, ..Default::default() };
     for f in 0..frames {
         if status[f] == FrameStatus::Complete {
             status[f] = if missing_before[f] > prep.max_missing {
                 FrameStatus::TooManyMissing
-            } else if analysed.iter().any(|&m| !set.is_visible(f, m)) {
+            } else if missing_after[f] > 0 {
                 FrameStatus::Incomplete
             } else {
                 FrameStatus::Complete
@@ -195,48 +196,49 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
     Ok(Prepared { markers: set, analysed, status, report })
 }
 
-/// Gap-fills and filters every coordinate series. Series are gathered eight adjacent coordinates
-/// at a time, so that the frame-major layout is read one cache line per frame.
+/// Gap-fills and filters every coordinate series. Complete series are filtered all at once in the
+/// frame-major layout; series with missing samples are gathered, filled and filtered one by one.
 fn smooth_series(set: &mut MarkerSet, max_gap: usize, sections: Option<&[Biquad; 2]>) -> usize {
-    const LANES: usize = 8;
     let frames = set.frames();
     let width = set.markers() * 3;
     let present = set.axes_present;
+    let mut gappy = vec![false; width];
+    for row in set.positions.chunks_exact(width) {
+        for (g, v) in gappy.iter_mut().zip(row) {
+            *g |= v.is_nan();
+        }
+    }
+    let gappy: Vec<usize> = (0..width).filter(|&c| gappy[c] && present[c % 3]).collect();
     let positions = &set.positions;
-    let chunks: Vec<(usize, Vec<Vec<f64>>, usize)> = (0..width.div_ceil(LANES))
-        .into_par_iter()
-        .map(|chunk| {
-            let c0 = chunk * LANES;
-            let lanes = LANES.min(width - c0);
-            let mut series: Vec<Vec<f64>> = (0..lanes).map(|_| Vec::with_capacity(frames)).collect();
-            for f in 0..frames {
-                let row = &positions[f * width + c0..f * width + c0 + lanes];
-                for (s, &v) in series.iter_mut().zip(row) {
-                    s.push(v);
-                }
+    let repaired: Vec<(Vec<f64>, usize)> = gappy
+        .par_iter()
+        .map(|&c| {
+            let mut series: Vec<f64> = (0..frames).map(|f| positions[f * width + c]).collect();
+            let filled = fill_gaps(&mut series, max_gap);
+            if let Some(sections) = sections {
+                filter_runs(sections, &mut series, &mut Vec::new());
             }
-            let mut filled = 0;
-            let mut scratch = Vec::new();
-            for (l, s) in series.iter_mut().enumerate() {
-                if !present[(c0 + l) % 3] {
-                    continue;
-                }
-                filled += fill_gaps(s, max_gap);
-                if let Some(sections) = sections {
-                    filter_runs(sections, s, &mut scratch);
-                }
-            }
-            (c0, series, filled)
+            (series, filled)
         })
         .collect();
+    if let Some(sections) = sections {
+        filtfilt_columns(sections, &mut set.positions, width);
+    }
     let mut total = 0;
-    for (c0, series, filled) in chunks {
+    for (&c, (series, filled)) in gappy.iter().zip(repaired) {
         total += filled;
-        for (l, s) in series.iter().enumerate() {
-            for (f, &v) in s.iter().enumerate() {
-                set.positions[f * width + c0 + l] = v;
-            }
+        for (f, v) in series.into_iter().enumerate() {
+            set.positions[f * width + c] = v;
         }
     }
     total
+}
+
+/// How many of the given markers are missing in each frame.
+fn missing_counts(set: &MarkerSet, markers: &[usize]) -> Vec<usize> {
+    let axes = set.present_axes();
+    set.positions
+        .par_chunks_exact(set.markers() * 3)
+        .map(|frame| markers.iter().filter(|&&m| axes.iter().any(|&a| frame[m * 3 + a].is_nan())).count())
+        .collect()
 }

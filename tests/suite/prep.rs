@@ -176,3 +176,21 @@ fn resolve_rejects_bad_settings_with_clear_errors() {
     let e = PrepConfig { reference: vec!["M0".into(), "M1".into(), "M2".into()], reference_frame: 99, ..Default::default() }.resolve(&set).unwrap_err().to_string();
     assert!(e.contains("99"), "{e}");
 }
+
+#[test]
+fn frame_major_filtering_equals_filtering_each_series() {
+    let (frames, width) = (500, 7);
+    let mut rng = crate::util::Lcg(17);
+    let data: Vec<f64> = (0..frames * width).map(|_| rng.normal()).collect();
+    let sections = butterworth4(10.0, 120.0);
+    let mut together = data.clone();
+    prep::filtfilt_columns(&sections, &mut together, width);
+    let mut scratch = Vec::new();
+    for c in 0..width {
+        let mut series: Vec<f64> = (0..frames).map(|f| data[f * width + c]).collect();
+        filtfilt(&sections, &mut series, &mut scratch);
+        for f in 0..frames {
+            assert!((series[f] - together[f * width + c]).abs() < 1e-12, "column {c}, frame {f}");
+        }
+    }
+}
