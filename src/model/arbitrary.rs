@@ -23,9 +23,11 @@ pub enum ArbitraryError {
 /// Extracts one arbitrary factor per guide, in order, from a symmetric matrix R.
 pub fn arbitrary_factors(r: &dyn SymOperator, guides: &[usize]) -> Result<Vec<ArbitraryFactor>, ArbitraryError> {
     let diag = r.diagonal();
+    // All guide columns of R in one product: for a dense capture each pass over the data counts.
+    let columns = r.columns(guides);
     let mut factors: Vec<ArbitraryFactor> = Vec::with_capacity(guides.len());
-    for &g in guides {
-        let mut column = r.column(g);
+    for (k, &g) in guides.iter().enumerate() {
+        let mut column: Vec<f64> = columns.col_as_slice(k).to_vec();
         for f in &factors {
             let fg = f.loading[g];
             for (c, a) in column.iter_mut().zip(&f.loading) {

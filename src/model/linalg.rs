@@ -12,8 +12,10 @@ pub trait SymOperator: Sync {
     fn dim(&self) -> usize;
     /// `self · v` for a P × b block.
     fn apply(&self, v: MatRef<'_, f64>) -> Mat<f64>;
-    /// Column `j`.
-    fn column(&self, j: usize) -> Vec<f64>;
+    /// The columns `js`, as a P × |js| block.
+    fn columns(&self, js: &[usize]) -> Mat<f64> {
+        self.apply(selector(self.dim(), js).as_ref())
+    }
     fn diagonal(&self) -> Vec<f64>;
     /// The whole matrix (for small P).
     fn dense(&self) -> Mat<f64>;
@@ -25,9 +27,6 @@ impl SymOperator for Mat<f64> {
     }
     fn apply(&self, v: MatRef<'_, f64>) -> Mat<f64> {
         self * v
-    }
-    fn column(&self, j: usize) -> Vec<f64> {
-        self.col_as_slice(j).to_vec()
     }
     fn diagonal(&self) -> Vec<f64> {
         (0..self.nrows()).map(|i| self[(i, i)]).collect()
@@ -69,11 +68,6 @@ impl SymOperator for Gram<'_> {
         out *= faer::Scale(1.0 / (n as f64 - 1.0));
         out
     }
-    fn column(&self, j: usize) -> Vec<f64> {
-        let d = self.z.nrows() as f64 - 1.0;
-        let zj = column_slice(self.z, j);
-        (0..self.z.ncols()).into_par_iter().map(|i| column_slice(self.z, i).iter().zip(zj).map(|(a, b)| a * b).sum::<f64>() / d).collect()
-    }
     fn diagonal(&self) -> Vec<f64> {
         let d = self.z.nrows() as f64 - 1.0;
         (0..self.z.ncols()).map(|j| self.z.col(j).squared_norm_l2() / d).collect()
@@ -85,9 +79,9 @@ impl SymOperator for Gram<'_> {
     }
 }
 
-/// Column `j` of a column-major matrix as a slice.
-fn column_slice<'a>(m: MatRef<'a, f64>, j: usize) -> &'a [f64] {
-    m.col(j).try_as_col_major().expect("data matrices are column-major").as_slice()
+/// The P × k matrix whose columns are the unit vectors e_j, j ∈ js.
+fn selector(p: usize, js: &[usize]) -> Mat<f64> {
+    Mat::from_fn(p, js.len(), |i, c| if js[c] == i { 1.0 } else { 0.0 })
 }
 
 /// How to find leading eigenpairs.

@@ -118,7 +118,8 @@ pub(super) fn build(
     sd: &[f64],
     config: &FitConfig,
 ) -> Result<FitReport, FitError> {
-    let r_diag: Vec<f64> = (0..z.ncols()).map(|j| z.col(j).squared_norm_l2() / (z.nrows() as f64 - 1.0)).collect();
+    // R's diagonal: 1 for correlations, the variances for covariances.
+    let r_diag: Vec<f64> = sd.iter().zip(&model.scale).map(|(s, k)| (s / k).powi(2)).collect();
     let pca_explained: Vec<f64> = pca.values.iter().map(|l| 100.0 * l / model.total_variance).collect();
     let pca_cumulative = pca_explained.iter().scan(0.0, |c, v| { *c += v; Some(*c) }).collect();
     let jaw_marker = model.factors.iter().find(|f| f.kind == FactorKind::Jaw).and_then(|f| f.guide_index).map(|g| model.variables[g].marker.clone());
