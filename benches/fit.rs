@@ -23,14 +23,25 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn peak_rss_mib() -> f64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<f64>().ok()).map_or(f64::NAN, |kb| kb / 1024.0)
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
 fn time_command(bin: &str, input: &Path) -> f64 {
     let runs: Vec<f64> = (0..7)
         .map(|_| {
             let start = Instant::now();
-            let out = Command::new(bin).arg("fit").arg(input).args(SPEAKER_FLAGS).arg("--json").output().expect("runs facefactor");
+            let out = Command::new(bin)
+                .arg("fit")
+                .arg(input)
+                .args(SPEAKER_FLAGS)
+                .arg("--json")
+                .output()
+                .expect("runs facefactor");
             assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
             start.elapsed().as_secs_f64()
         })
@@ -39,7 +50,14 @@ fn time_command(bin: &str, input: &Path) -> f64 {
 }
 
 fn speaker_fit_config(guides: &[&str]) -> FitConfig {
-    FitConfig { metric: Metric::Correlation, guides: guides.iter().map(|g| Variable::parse(g).unwrap()).collect(), principal: 2, ica: 5, proxy_test: vec![], eigen: EigenMethod::Auto }
+    FitConfig {
+        metric: Metric::Correlation,
+        guides: guides.iter().map(|g| Variable::parse(g).unwrap()).collect(),
+        principal: 2,
+        ica: 5,
+        proxy_test: vec![],
+        eigen: EigenMethod::Auto,
+    }
 }
 
 fn speaker_case() {
@@ -95,7 +113,8 @@ fn dense_recording(frames: usize, markers: usize) -> MarkerSet {
     let freqs: Vec<f64> = (0..sources).map(|k| 0.5 + 0.4 * k as f64).collect();
     for f in 0..frames {
         let t = f as f64 / 120.0;
-        let s: Vec<f64> = freqs.iter().enumerate().map(|(k, w)| (t * w + k as f64).sin() * (sources - k) as f64 / 4.0).collect();
+        let s: Vec<f64> =
+            freqs.iter().enumerate().map(|(k, w)| (t * w + k as f64).sin() * (sources - k) as f64 / 4.0).collect();
         let yaw = 0.03 * (0.3 * t).sin();
         let (sy, cy) = yaw.sin_cos();
         let frame = set.frame_mut(f);
@@ -141,7 +160,10 @@ fn dense_case() {
             println!("| {frames} × {markers} | failed: {} |", String::from_utf8_lossy(&out.stderr));
             continue;
         }
-        println!("| {frames} × {markers} | {} | {:.2} s | {:.2} s | {:.0} MiB ({:.0} MiB) |", v[4], v[0], v[1], v[3], v[2]);
+        println!(
+            "| {frames} × {markers} | {} | {:.2} s | {:.2} s | {:.0} MiB ({:.0} MiB) |",
+            v[4], v[0], v[1], v[3], v[2]
+        );
     }
 }
 

@@ -39,7 +39,12 @@ pub fn fit(args: &FitArgs) -> Result<()> {
     print_report(&model.report, args.json)
 }
 
-fn fit_recording(set: MarkerSet, prep_config: &prep::PrepConfig, axis_map: Option<mocap::AxisMap>, args: &FitArgs) -> Result<FactorModel> {
+fn fit_recording(
+    set: MarkerSet,
+    prep_config: &prep::PrepConfig,
+    axis_map: Option<mocap::AxisMap>,
+    args: &FitArgs,
+) -> Result<FactorModel> {
     let config = args.fit_config(set.axes_present)?;
     let resolved = prep_config.resolve(&set).with_context(|| format!("preparing {}", args.input.display()))?;
     let prepared = prep::prepare(set, &resolved).with_context(|| format!("preparing {}", args.input.display()))?;
@@ -63,8 +68,10 @@ pub fn report(path: &Path, json: bool) -> Result<()> {
 pub fn scores(model_path: &Path, input: &Path, output: &Path, rate: Option<f64>) -> Result<()> {
     let model = FactorModel::load(model_path)?;
     let set = read_recording(input, &ReadOptions { rate_hz: rate })?;
-    let prepared = model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
-    let (frames, values) = model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
+    let prepared =
+        model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
+    let (frames, values) =
+        model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
     write_atomically(output, |w| {
         write!(w, "frame,time")?;
         for f in &model.factors {
@@ -82,7 +89,11 @@ pub fn scores(model_path: &Path, input: &Path, output: &Path, rate: Option<f64>)
     })
     .with_context(|| format!("writing {}", output.display()))?;
     let skipped = prepared.markers.frames() - frames.len();
-    eprintln!("{} frames scored, {skipped} skipped (unaligned or too many markers missing); written to {}", frames.len(), output.display());
+    eprintln!(
+        "{} frames scored, {skipped} skipped (unaligned or too many markers missing); written to {}",
+        frames.len(),
+        output.display()
+    );
     Ok(())
 }
 
@@ -90,10 +101,22 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
     if args.frames < 10 {
         bail!("--frames must be at least 10");
     }
-    let config = synth::SpeakerConfig { frames: args.frames, seed: args.seed, noise_mm: args.noise_mm, capture_artifacts: !args.clean, ..Default::default() };
+    let config = synth::SpeakerConfig {
+        frames: args.frames,
+        seed: args.seed,
+        noise_mm: args.noise_mm,
+        capture_artifacts: !args.clean,
+        ..Default::default()
+    };
     let recording = synth::generate(&config);
     mocap::write(&args.output, &recording.observed).with_context(|| format!("writing {}", args.output.display()))?;
-    eprintln!("synthetic speaker: {} markers, {} frames at {} Hz, written to {}", recording.observed.markers(), args.frames, config.rate_hz, args.output.display());
+    eprintln!(
+        "synthetic speaker: {} markers, {} frames at {} Hz, written to {}",
+        recording.observed.markers(),
+        args.frames,
+        config.rate_hz,
+        args.output.display()
+    );
     if let Some(truth) = &args.truth {
         write_atomically(truth, |w| serde_json::to_writer(&mut *w, &recording.truth).map_err(std::io::Error::other))
             .with_context(|| format!("writing {}", truth.display()))?;
@@ -117,7 +140,14 @@ pub fn demo(dir: &Path) -> Result<()> {
     let recording = dir.join("speaker.c3d");
     let truth = dir.join("truth.json");
     let model_path = dir.join("model.json");
-    synth(&SynthArgs { output: recording.clone(), frames: 9000, seed: 1, truth: Some(truth), noise_mm: 0.15, clean: false })?;
+    synth(&SynthArgs {
+        output: recording.clone(),
+        frames: 9000,
+        seed: 1,
+        truth: Some(truth),
+        noise_mm: 0.15,
+        clean: false,
+    })?;
     let argv = demo_fit_args(recording, model_path);
     eprintln!("facefactor {}", argv.join(" "));
     let cli = <super::Cli as clap::Parser>::try_parse_from(std::iter::once("facefactor".to_string()).chain(argv))?;

@@ -13,7 +13,11 @@ use facefactor::model::{EigenMethod, FitConfig, Metric, Variable};
 use facefactor::prep::{PrepConfig, Selection};
 
 #[derive(Parser, Debug)]
-#[command(name = "facefactor", version, about = "A functional face model from speech motion capture: jaw factors guided by a chin marker, lip factors by PCA of the rest.")]
+#[command(
+    name = "facefactor",
+    version,
+    about = "A functional face model from speech motion capture: jaw factors guided by a chin marker, lip factors by PCA of the rest."
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -89,68 +93,68 @@ pub struct FitArgs {
     /// The recording: .c3d, .trc or .csv (wide: frame,time,NAME_x,NAME_y,NAME_z,...).
     pub input: PathBuf,
     /// Write the model here (JSON).
-    #[arg(short, long)]
+    #[arg(short, long, value_name = "MODEL.json")]
     pub output: Option<PathBuf>,
     /// Print the report as one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
 
     /// Frame rate in Hz (required for a CSV without a time column; overrides the file's rate).
-    #[arg(long, help_heading = "Input")]
+    #[arg(long, value_name = "HZ", help_heading = "Input")]
     pub rate: Option<f64>,
     /// Map file axes to the model's (x lateral, y frontal, z vertical), with signs: e.g.
     /// `x=y,y=x,z=z`, or `y=-x,z=y` for a 2D file. Unmapped model axes are absent.
-    #[arg(long, help_heading = "Input")]
+    #[arg(long, value_name = "MAP", help_heading = "Input")]
     pub axes: Option<String>,
 
     /// Skull-fixed markers to align each frame on (rigid, no scale), e.g. A1,A2,A3,A4,A5,B5.
-    #[arg(long, value_delimiter = ',', help_heading = "Preparation")]
+    #[arg(long, value_delimiter = ',', value_name = "NAMES", help_heading = "Preparation")]
     pub reference: Vec<String>,
     /// The frame the head is aligned to.
-    #[arg(long, default_value_t = 0, help_heading = "Preparation")]
+    #[arg(long, default_value_t = 0, value_name = "N", help_heading = "Preparation")]
     pub reference_frame: usize,
     /// Skip head alignment (for data already head-corrected).
     #[arg(long, help_heading = "Preparation")]
     pub no_align: bool,
     /// Longest gap to interpolate, in frames [default: 0.1 s of frames].
-    #[arg(long, help_heading = "Preparation")]
+    #[arg(long, value_name = "FRAMES", help_heading = "Preparation")]
     pub max_gap: Option<usize>,
     /// Cut-off of the zero-phase 4th-order Butterworth low-pass, Hz.
-    #[arg(long, default_value_t = 10.0, help_heading = "Preparation")]
+    #[arg(long, default_value_t = 10.0, value_name = "HZ", help_heading = "Preparation")]
     pub lowpass: f64,
     /// Do not low-pass filter.
     #[arg(long, help_heading = "Preparation")]
     pub no_filter: bool,
     /// Markers not to analyse (reference markers never are).
-    #[arg(long, value_delimiter = ',', conflicts_with = "markers", help_heading = "Preparation")]
+    #[arg(long, value_delimiter = ',', conflicts_with = "markers", value_name = "NAMES", help_heading = "Preparation")]
     pub exclude: Vec<String>,
     /// Analyse only these markers.
-    #[arg(long, value_delimiter = ',', help_heading = "Preparation")]
+    #[arg(long, value_delimiter = ',', value_name = "NAMES", help_heading = "Preparation")]
     pub markers: Vec<String>,
     /// Drop a frame with more than this many analysed markers missing before gap filling.
-    #[arg(long, default_value_t = 5, help_heading = "Preparation")]
+    #[arg(long, default_value_t = 5, value_name = "N", help_heading = "Preparation")]
     pub max_missing: usize,
 
     /// Correlation (default, as the method's authors used) or covariance.
     #[arg(long, value_enum, default_value_t = MetricArg::Correlation, help_heading = "Model")]
     pub metric: MetricArg,
     /// The jaw (chin) marker whose coordinates guide the arbitrary jaw factors.
-    #[arg(long, help_heading = "Model")]
+    #[arg(long, value_name = "NAME", help_heading = "Model")]
     pub jaw: Option<String>,
     /// Order of the jaw marker's axes as guides [default: z,y,x, those the data has].
-    #[arg(long, value_delimiter = ',', help_heading = "Model")]
+    #[arg(long, value_delimiter = ',', value_name = "AXES", help_heading = "Model")]
     pub jaw_order: Vec<String>,
     /// Guide coordinates instead of --jaw, in order: e.g. E7.z,E7.y,LL.z.
-    #[arg(long, value_delimiter = ',', conflicts_with = "jaw", help_heading = "Model")]
+    #[arg(long, value_delimiter = ',', conflicts_with = "jaw", value_name = "NAME.AXIS", help_heading = "Model")]
     pub guide: Vec<String>,
     /// Principal factors extracted after the arbitrary ones (the lips).
-    #[arg(long, default_value_t = 2, help_heading = "Model")]
+    #[arg(long, default_value_t = 2, value_name = "K", help_heading = "Model")]
     pub pca: usize,
     /// Plain-PCA components given to JADE ICA for comparison.
-    #[arg(long, default_value_t = 5, help_heading = "Model")]
+    #[arg(long, default_value_t = 5, value_name = "K", help_heading = "Model")]
     pub ica: usize,
     /// Markers for the jaw-proxy test: the share of their variance the jaw factors leave.
-    #[arg(long, value_delimiter = ',', help_heading = "Model")]
+    #[arg(long, value_delimiter = ',', value_name = "NAMES", help_heading = "Model")]
     pub proxy_test: Vec<String>,
 }
 
@@ -169,7 +173,11 @@ impl FitArgs {
             reference_frame: self.reference_frame,
             max_gap_frames: self.max_gap,
             lowpass_hz: (!self.no_filter).then_some(self.lowpass),
-            selection: if self.markers.is_empty() { Selection::Exclude(self.exclude.clone()) } else { Selection::Only(self.markers.clone()) },
+            selection: if self.markers.is_empty() {
+                Selection::Exclude(self.exclude.clone())
+            } else {
+                Selection::Only(self.markers.clone())
+            },
             max_missing: self.max_missing,
         }
     }

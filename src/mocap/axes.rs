@@ -26,7 +26,8 @@ impl AxisMap {
         };
         let mut sources = [None; 3];
         for part in spec.split(',').filter(|p| !p.trim().is_empty()) {
-            let (lhs, rhs) = part.split_once('=').ok_or_else(|| err(format!("'{part}' is not MODEL=FILE, e.g. x=-y")))?;
+            let (lhs, rhs) =
+                part.split_once('=').ok_or_else(|| err(format!("'{part}' is not MODEL=FILE, e.g. x=-y")))?;
             let model = axis(lhs).ok_or_else(|| err(format!("'{}' is not a model axis (x, y or z)", lhs.trim())))?;
             let rhs = rhs.trim();
             let (sign, name) = match rhs.strip_prefix('-') {

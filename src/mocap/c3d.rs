@@ -18,15 +18,20 @@ pub(super) fn read(path: &Path, options: &ReadOptions) -> Result<Loaded, MocapEr
 }
 
 pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<Loaded, MocapError> {
-    let binary = |offset: usize, message: String| MocapError::Binary { path: path.into(), offset: offset as u64, message };
+    let binary =
+        |offset: usize, message: String| MocapError::Binary { path: path.into(), offset: offset as u64, message };
     check_layout(bytes).map_err(|(offset, message)| binary(offset, message))?;
     // c3dio indexes without bounds checks in places; a corrupt file must be an error, not a crash.
     let parsed = std::panic::catch_unwind(|| c3dio::C3d::from_bytes(bytes))
         .map_err(|_| binary(BLOCK, "corrupt parameter or data section".into()))?
         .map_err(|e| binary(BLOCK, format!("{e:?}")))?;
     let points = &parsed.points;
-    let units: String = points.units.iter().collect::<String>().trim_matches(|c: char| c == '\0' || c.is_whitespace()).to_string();
-    let scale = mm_per_unit(&units).ok_or_else(|| MocapError::File { path: path.into(), message: format!("POINT:UNITS '{units}' is not mm, cm or m") })?;
+    let units: String =
+        points.units.iter().collect::<String>().trim_matches(|c: char| c == '\0' || c.is_whitespace()).to_string();
+    let scale = mm_per_unit(&units).ok_or_else(|| MocapError::File {
+        path: path.into(),
+        message: format!("POINT:UNITS '{units}' is not mm, cm or m"),
+    })?;
     let m = points.cols();
     let names: Vec<String> = (0..m)
         .map(|i| match points.labels.get(i).map(|l| l.trim_matches(|c: char| c == '\0' || c.is_whitespace())) {
@@ -40,7 +45,8 @@ pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<
     for f in 0..frames {
         for j in 0..m {
             let p = points.points[f][j];
-            let missing = p.residual < 0.0 || p.point.iter().all(|&v| v == 0.0) || p.point.iter().any(|v| !v.is_finite());
+            let missing =
+                p.residual < 0.0 || p.point.iter().all(|&v| v == 0.0) || p.point.iter().any(|v| !v.is_finite());
             if !missing {
                 set.set_point(f, j, p.point.map(|v| v as f64 * scale));
             }
@@ -125,7 +131,9 @@ fn encode(set: &MarkerSet, options: &C3dOptions) -> io::Result<Vec<u8>> {
     if frames > u16::MAX as usize {
         return Err(invalid(format!("C3D output holds at most 65535 frames here; this recording has {frames}")));
     }
-    let per_unit = mm_per_unit(&options.units).filter(|_| !options.units.is_empty()).ok_or_else(|| invalid(format!("unknown C3D unit '{}'", options.units)))?;
+    let per_unit = mm_per_unit(&options.units)
+        .filter(|_| !options.units.is_empty())
+        .ok_or_else(|| invalid(format!("unknown C3D unit '{}'", options.units)))?;
     let scale_param = match options.format {
         C3dFormat::Float => -1.0f32,
         C3dFormat::Integer { scale } if scale > 0.0 => scale,
@@ -198,7 +206,10 @@ fn encode(set: &MarkerSet, options: &C3dOptions) -> io::Result<Vec<u8>> {
                     for v in q {
                         let n = (v / scale as f64).round();
                         if n.abs() > i16::MAX as f64 {
-                            return Err(invalid(format!("{} at frame {f} exceeds the integer range at scale {scale}", set.names[j])));
+                            return Err(invalid(format!(
+                                "{} at frame {f} exceeds the integer range at scale {scale}",
+                                set.names[j]
+                            )));
                         }
                         out.extend_from_slice(&(n as i16).to_le_bytes());
                     }

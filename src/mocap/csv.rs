@@ -104,7 +104,10 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
             match column {
                 Column::Coord { marker, axis } => row[marker * 3 + axis] = parse_sample(field).map_err(field_err)?,
                 Column::Time => {
-                    let t = field.trim().parse::<f64>().map_err(|_| field_err(format!("'{}' is not a time in seconds", field.trim())))?;
+                    let t = field
+                        .trim()
+                        .parse::<f64>()
+                        .map_err(|_| field_err(format!("'{}' is not a time in seconds", field.trim())))?;
                     times.push(t);
                 }
                 Column::Frame | Column::Ignored => {}
@@ -122,12 +125,20 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
             message: "the time column does not increase steadily; give --rate".into(),
         })?,
         (None, None) => {
-            return Err(MocapError::File { path: path.into(), message: "no time or time_s column: give the rate with --rate".into() });
+            return Err(MocapError::File {
+                path: path.into(),
+                message: "no time or time_s column: give the rate with --rate".into(),
+            });
         }
     };
     let mut warnings = Vec::new();
     if !ignored.is_empty() {
-        warnings.push(format!("{}: ignored {} column(s) that are not marker coordinates: {}", path.display(), ignored.len(), ignored.join(", ")));
+        warnings.push(format!(
+            "{}: ignored {} column(s) that are not marker coordinates: {}",
+            path.display(),
+            ignored.len(),
+            ignored.join(", ")
+        ));
     }
     Ok(Loaded { markers: MarkerSet { names, rate_hz, axes_present, positions }, warnings })
 }

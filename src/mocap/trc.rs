@@ -34,11 +34,21 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
     };
     let number = |key: &str| -> Result<f64, MocapError> {
         let v = field(key)?;
-        v.parse::<f64>().map_err(|_| MocapError::Field { path: path.into(), line: 3, field: key.into(), message: format!("'{v}' is not a number") })
+        v.parse::<f64>().map_err(|_| MocapError::Field {
+            path: path.into(),
+            line: 3,
+            field: key.into(),
+            message: format!("'{v}' is not a number"),
+        })
     };
     let scale = {
         let units = field("Units")?;
-        mm_per_unit(units).ok_or_else(|| MocapError::Field { path: path.into(), line: 3, field: "Units".into(), message: format!("unknown unit '{units}' (mm, cm or m)") })?
+        mm_per_unit(units).ok_or_else(|| MocapError::Field {
+            path: path.into(),
+            line: 3,
+            field: "Units".into(),
+            message: format!("unknown unit '{units}' (mm, cm or m)"),
+        })?
     };
     let rate_hz = match options.rate_hz {
         Some(r) => r,
@@ -47,9 +57,13 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
     let declared_markers = number("NumMarkers")? as usize;
 
     let name_fields: Vec<&str> = lines[3].split('\t').collect();
-    let names: Vec<String> = name_fields.iter().skip(2).map(|s| s.trim()).filter(|s| !s.is_empty()).map(String::from).collect();
+    let names: Vec<String> =
+        name_fields.iter().skip(2).map(|s| s.trim()).filter(|s| !s.is_empty()).map(String::from).collect();
     if names.len() != declared_markers {
-        return Err(line_err(4, format!("NumMarkers says {declared_markers} but the name row has {} names", names.len())));
+        return Err(line_err(
+            4,
+            format!("NumMarkers says {declared_markers} but the name row has {} names", names.len()),
+        ));
     }
     let m = names.len();
     let mut positions = Vec::new();

@@ -39,7 +39,11 @@ pub fn arbitrary_factors(r: &dyn SymOperator, guides: &[usize]) -> Result<Vec<Ar
             return Err(ArbitraryError::Exhausted { index: g });
         }
         let inv = 1.0 / d.sqrt();
-        factors.push(ArbitraryFactor { guide: g, guide_variance: d, loading: column.iter().map(|c| c * inv).collect() });
+        factors.push(ArbitraryFactor {
+            guide: g,
+            guide_variance: d,
+            loading: column.iter().map(|c| c * inv).collect(),
+        });
     }
     Ok(factors)
 }

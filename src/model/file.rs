@@ -37,7 +37,10 @@ impl FactorModel {
     pub fn from_json(path: &Path, text: &str) -> Result<FactorModel, ModelFileError> {
         let malformed = |source| ModelFileError::Malformed { path: path.into(), source };
         let value: serde_json::Value = serde_json::from_str(text).map_err(malformed)?;
-        let version = value.get("format_version").and_then(|v| v.as_u64()).ok_or_else(|| ModelFileError::NotAModel { path: path.into() })?;
+        let version = value
+            .get("format_version")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| ModelFileError::NotAModel { path: path.into() })?;
         if version > FORMAT_VERSION as u64 {
             return Err(ModelFileError::Newer { path: path.into(), found: version });
         }

@@ -27,7 +27,8 @@ pub fn jade_rotation(white: &Mat<f64>) -> Mat<f64> {
             for p in 0..k {
                 for r in p..k {
                     let delta = |a: usize, b: usize| if a == b { 1.0 } else { 0.0 };
-                    let c = q[(p, r)] - delta(i, j) * delta(p, r) - delta(i, p) * delta(j, r) - delta(i, r) * delta(j, p);
+                    let c =
+                        q[(p, r)] - delta(i, j) * delta(p, r) - delta(i, p) * delta(j, r) - delta(i, r) * delta(j, p);
                     let c = if i == j { c } else { c * std::f64::consts::SQRT_2 };
                     q[(p, r)] = c;
                     q[(r, p)] = c;

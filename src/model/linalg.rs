@@ -4,8 +4,8 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par, Side};
-use rayon::prelude::*;
 use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
 
 /// A symmetric P × P matrix that can be multiplied by a block of vectors.
 pub trait SymOperator: Sync {
@@ -117,7 +117,13 @@ pub fn top_eigen(op: &dyn SymOperator, k: usize, method: EigenMethod) -> Result<
 /// principal factors) and `k_plain` of R (plain PCA). The Krylov route builds one basis from the
 /// starting block [Ω, A], whose span holds the Krylov spaces of both, so R is applied once per
 /// step for the two problems together; the dense route forms R once.
-pub fn leading_eigenpairs(r: &dyn SymOperator, a: MatRef<'_, f64>, k_deflated: usize, k_plain: usize, method: EigenMethod) -> Result<(Eigen, Eigen), EigenError> {
+pub fn leading_eigenpairs(
+    r: &dyn SymOperator,
+    a: MatRef<'_, f64>,
+    k_deflated: usize,
+    k_plain: usize,
+    method: EigenMethod,
+) -> Result<(Eigen, Eigen), EigenError> {
     let p = r.dim();
     let (kd, kp) = (k_deflated.min(p), k_plain.min(p));
     let k = kd.max(kp);
@@ -159,7 +165,8 @@ fn orthonormal_complement(v: Mat<f64>, basis: &[Mat<f64>]) -> Mat<f64> {
     let qr = v.qr();
     let q = qr.compute_thin_Q();
     let r = qr.thin_R();
-    let keep: Vec<usize> = (0..r.ncols().min(r.nrows())).filter(|&j| r[(j, j)].abs() > 1e-10 * scale.max(f64::MIN_POSITIVE)).collect();
+    let keep: Vec<usize> =
+        (0..r.ncols().min(r.nrows())).filter(|&j| r[(j, j)].abs() > 1e-10 * scale.max(f64::MIN_POSITIVE)).collect();
     Mat::from_fn(q.nrows(), keep.len(), |i, j| q[(i, keep[j])])
 }
 
@@ -207,7 +214,13 @@ fn symmetrized(mut t: Mat<f64>) -> Mat<f64> {
 
 /// The top `k` Ritz pairs of the projected matrix `t` (of R, or of R − A Aᵀ when `deflate` gives
 /// A and QᵀA), and whether their residuals ‖M x − θ x‖ are all converged.
-fn ritz(q: &Mat<f64>, w: &Mat<f64>, deflate: Option<(MatRef<'_, f64>, &Mat<f64>)>, t: &Mat<f64>, k: usize) -> Result<(Eigen, bool), EigenError> {
+fn ritz(
+    q: &Mat<f64>,
+    w: &Mat<f64>,
+    deflate: Option<(MatRef<'_, f64>, &Mat<f64>)>,
+    t: &Mat<f64>,
+    k: usize,
+) -> Result<(Eigen, bool), EigenError> {
     let small = dense_eigen(t, k.min(t.nrows()))?;
     let x = q * &small.vectors;
     let mut mx = w * &small.vectors;

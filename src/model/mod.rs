@@ -156,7 +156,10 @@ impl FactorModel {
 
     /// Index of each variable's marker in `markers`.
     pub fn variable_markers(&self) -> Vec<usize> {
-        self.variables.iter().map(|v| self.markers.iter().position(|m| *m == v.marker).expect("variables name analysed markers")).collect()
+        self.variables
+            .iter()
+            .map(|v| self.markers.iter().position(|m| *m == v.marker).expect("variables name analysed markers"))
+            .collect()
     }
 }
 
@@ -177,7 +180,8 @@ impl DataMatrix {
             .iter()
             .flat_map(|&m| axes.iter().map(move |&a| Variable { marker: set.names[m].clone(), axis: a }))
             .collect();
-        let columns: Vec<usize> = prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
+        let columns: Vec<usize> =
+            prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
         let frames: Vec<usize> = (0..set.frames()).filter(|&f| prepared.status[f] == FrameStatus::Complete).collect();
         let width = set.markers() * 3;
         // Filled a few columns at a time for all frames, so that the frame-major source is read
@@ -253,7 +257,8 @@ fn fit_matrix(
 
     let arbitrary = arbitrary_factors(&r, &guides)?;
     let a = Mat::from_fn(p, arbitrary.len(), |i, j| arbitrary[j].loading[i]);
-    let (principal, pca) = leading_eigenpairs(&r, a.as_ref(), config.principal.min(p - arbitrary.len()), 6.max(config.ica), config.eigen)?;
+    let (principal, pca) =
+        leading_eigenpairs(&r, a.as_ref(), config.principal.min(p - arbitrary.len()), 6.max(config.ica), config.eigen)?;
 
     let mut factors = Vec::new();
     let mut cumulative = 0.0;

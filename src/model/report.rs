@@ -67,7 +67,13 @@ pub struct FitReport {
 }
 
 /// JADE on the first `k` plain-PCA component scores.
-pub(super) fn ica_report(model: &FactorModel, z: MatRef<'_, f64>, factor_scores: &Mat<f64>, pca: &Eigen, k: usize) -> Option<IcaReport> {
+pub(super) fn ica_report(
+    model: &FactorModel,
+    z: MatRef<'_, f64>,
+    factor_scores: &Mat<f64>,
+    pca: &Eigen,
+    k: usize,
+) -> Option<IcaReport> {
     let k = k.min(pca.values.len());
     if k < 2 || pca.values[..k].iter().any(|&l| l <= 0.0) {
         return None;
@@ -80,19 +86,29 @@ pub(super) fn ica_report(model: &FactorModel, z: MatRef<'_, f64>, factor_scores:
     }
     let w = super::jade_rotation(&white);
     // Mixing: z ≈ s · Mᵀ with M = U diag(√λ) W; each component explains |M_j|² of the variance.
-    let mixing = Mat::from_fn(u.nrows(), k, |r, c| (0..k).map(|i| u[(r, i)] * pca.values[i].sqrt() * w[(i, c)]).sum::<f64>());
+    let mixing =
+        Mat::from_fn(u.nrows(), k, |r, c| (0..k).map(|i| u[(r, i)] * pca.values[i].sqrt() * w[(i, c)]).sum::<f64>());
     let sources = &white * &w;
     let mut rows: Vec<(f64, (String, f64))> = (0..k)
         .map(|c| {
             let explained = 100.0 * mixing.col(c).squared_norm_l2() / model.total_variance;
             let best = (0..model.factors.len())
-                .map(|f| (model.factors[f].name.clone(), correlation(sources.col_as_slice(c), factor_scores.col_as_slice(f)).abs()))
+                .map(|f| {
+                    (
+                        model.factors[f].name.clone(),
+                        correlation(sources.col_as_slice(c), factor_scores.col_as_slice(f)).abs(),
+                    )
+                })
                 .fold((String::new(), -1.0), |a, b| if b.1 > a.1 { b } else { a });
             (explained, best)
         })
         .collect();
     rows.sort_by(|a, b| b.0.total_cmp(&a.0));
-    Some(IcaReport { components: k, explained_pct: rows.iter().map(|r| r.0).collect(), best_factor: rows.into_iter().map(|r| r.1).collect() })
+    Some(IcaReport {
+        components: k,
+        explained_pct: rows.iter().map(|r| r.0).collect(),
+        best_factor: rows.into_iter().map(|r| r.1).collect(),
+    })
 }
 
 fn correlation(a: &[f64], b: &[f64]) -> f64 {
@@ -121,8 +137,19 @@ pub(super) fn build(
     // R's diagonal: 1 for correlations, the variances for covariances.
     let r_diag: Vec<f64> = sd.iter().zip(&model.scale).map(|(s, k)| (s / k).powi(2)).collect();
     let pca_explained: Vec<f64> = pca.values.iter().map(|l| 100.0 * l / model.total_variance).collect();
-    let pca_cumulative = pca_explained.iter().scan(0.0, |c, v| { *c += v; Some(*c) }).collect();
-    let jaw_marker = model.factors.iter().find(|f| f.kind == FactorKind::Jaw).and_then(|f| f.guide_index).map(|g| model.variables[g].marker.clone());
+    let pca_cumulative = pca_explained
+        .iter()
+        .scan(0.0, |c, v| {
+            *c += v;
+            Some(*c)
+        })
+        .collect();
+    let jaw_marker = model
+        .factors
+        .iter()
+        .find(|f| f.kind == FactorKind::Jaw)
+        .and_then(|f| f.guide_index)
+        .map(|g| model.variables[g].marker.clone());
     let mut jaw_sigma = AxisSigma::default();
     if let Some(jaw) = &jaw_marker {
         for (j, v) in model.variables.iter().enumerate().filter(|(_, v)| v.marker == *jaw) {
@@ -143,7 +170,11 @@ pub(super) fn build(
     Ok(FitReport {
         frames_total: prep.frames_total,
         frames_used: prep.frames_used,
-        frames_dropped: FramesDropped { unaligned: prep.dropped_unaligned, too_many_missing: prep.dropped_too_many_missing, incomplete: prep.dropped_incomplete },
+        frames_dropped: FramesDropped {
+            unaligned: prep.dropped_unaligned,
+            too_many_missing: prep.dropped_too_many_missing,
+            incomplete: prep.dropped_incomplete,
+        },
         samples_gap_filled: prep.samples_gap_filled,
         markers: model.markers.len(),
         variables: model.variables.len(),
@@ -151,7 +182,14 @@ pub(super) fn build(
         factors: model
             .factors
             .iter()
-            .map(|f| FactorRow { name: f.name.clone(), label: f.label.clone(), kind: f.kind, guide: f.guide.clone(), explained_pct: f.explained_pct, cumulative_pct: f.cumulative_pct })
+            .map(|f| FactorRow {
+                name: f.name.clone(),
+                label: f.label.clone(),
+                kind: f.kind,
+                guide: f.guide.clone(),
+                explained_pct: f.explained_pct,
+                cumulative_pct: f.cumulative_pct,
+            })
             .collect(),
         pca_explained_pct: pca_explained,
         pca_cumulative_pct: pca_cumulative,
@@ -174,15 +212,37 @@ impl FitReport {
 impl fmt::Display for FitReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let d = &self.frames_dropped;
-        writeln!(f, "Frames: {} in the recording, {} used (dropped: {} unaligned, {} with too many markers missing, {} incomplete after gap filling; {} samples gap-filled)",
-            self.frames_total, self.frames_used, d.unaligned, d.too_many_missing, d.incomplete, self.samples_gap_filled)?;
-        let metric = match self.metric { Some(Metric::Covariance) => "covariance", _ => "correlation" };
+        writeln!(
+            f,
+            "Frames: {} in the recording, {} used (dropped: {} unaligned, {} with too many markers missing, {} incomplete after gap filling; {} samples gap-filled)",
+            self.frames_total, self.frames_used, d.unaligned, d.too_many_missing, d.incomplete, self.samples_gap_filled
+        )?;
+        let metric = match self.metric {
+            Some(Metric::Covariance) => "covariance",
+            _ => "correlation",
+        };
         writeln!(f, "Data: {} markers, {} variables, metric {metric}", self.markers, self.variables)?;
         writeln!(f)?;
-        writeln!(f, "{:<6} {:<10} {:<8} {:>12} {:>13}  {}", "factor", "kind", "guide", "explained %", "cumulative %", "label")?;
+        writeln!(
+            f,
+            "{:<6} {:<10} {:<8} {:>12} {:>13}  {}",
+            "factor", "kind", "guide", "explained %", "cumulative %", "label"
+        )?;
         for r in &self.factors {
-            let kind = match r.kind { FactorKind::Jaw => "jaw", FactorKind::Principal => "principal" };
-            writeln!(f, "{:<6} {:<10} {:<8} {:>12.1} {:>13.1}  {}", r.name, kind, r.guide.as_deref().unwrap_or("-"), r.explained_pct, r.cumulative_pct, r.label)?;
+            let kind = match r.kind {
+                FactorKind::Jaw => "jaw",
+                FactorKind::Principal => "principal",
+            };
+            writeln!(
+                f,
+                "{:<6} {:<10} {:<8} {:>12.1} {:>13.1}  {}",
+                r.name,
+                kind,
+                r.guide.as_deref().unwrap_or("-"),
+                r.explained_pct,
+                r.cumulative_pct,
+                r.label
+            )?;
         }
         writeln!(f)?;
         let list = |v: &[f64]| v.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>().join(" ");
@@ -199,18 +259,34 @@ impl fmt::Display for FitReport {
             writeln!(f, "Jaw marker {jaw}: sigma x {}, y {}, z {}", show(s.x), show(s.y), show(s.z))?;
         }
         for w in &self.within_marker_residual {
-            writeln!(f, "Within-marker residual: {:.1} % of {}'s variance is left after {}", w.residual_pct, w.guide, w.after.join(", "))?;
+            writeln!(
+                f,
+                "Within-marker residual: {:.1} % of {}'s variance is left after {}",
+                w.residual_pct,
+                w.guide,
+                w.after.join(", ")
+            )?;
         }
         if let Some(p) = &self.proxy_test {
             let per: Vec<String> = p.per_marker.iter().map(|(n, v)| format!("{n} {v:.1} %")).collect();
-            writeln!(f, "Jaw-proxy test: the jaw factors leave {:.1} % of the variance of {} unexplained ({})", p.unexplained_pct, p.markers.join(", "), per.join(", "))?;
+            writeln!(
+                f,
+                "Jaw-proxy test: the jaw factors leave {:.1} % of the variance of {} unexplained ({})",
+                p.unexplained_pct,
+                p.markers.join(", "),
+                per.join(", ")
+            )?;
         }
         let rec = &self.reconstruction;
         if !rec.markers.is_empty() {
-            writeln!(f, "Reconstruction error from the first k factors (mm; mean over markers of the RMS, and the largest error):")?;
+            writeln!(
+                f,
+                "Reconstruction error from the first k factors (mm; mean over markers of the RMS, and the largest error):"
+            )?;
             for (k, (rms, max)) in rec.rms_mm.iter().zip(&rec.max_mm).enumerate() {
                 let mean = rms.iter().sum::<f64>() / rms.len() as f64;
-                let (worst, value) = max.iter().enumerate().fold((0, 0.0), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+                let (worst, value) =
+                    max.iter().enumerate().fold((0, 0.0), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
                 writeln!(f, "  k = {}: RMS {mean:.2}, max {value:.2} ({})", k + 1, rec.markers[worst])?;
             }
         }

@@ -37,7 +37,10 @@ pub fn score_standardized(model: &FactorModel, z: MatRef<'_, f64>) -> Mat<f64> {
         let lambda = f.eigenvalue.expect("principal factors have an eigenvalue");
         let b = Mat::from_fn(f.loading.len(), 1, |r, _| f.loading[r]);
         let zb = z * &b;
-        let aib: Vec<f64> = arbitrary.iter().map(|&i| model.factors[i].loading.iter().zip(&f.loading).map(|(x, y)| x * y).sum()).collect();
+        let aib: Vec<f64> = arbitrary
+            .iter()
+            .map(|&i| model.factors[i].loading.iter().zip(&f.loading).map(|(x, y)| x * y).sum())
+            .collect();
         for t in 0..n {
             let mut v = zb[(t, 0)];
             for (&i, c) in arbitrary.iter().zip(&aib) {
@@ -56,7 +59,11 @@ pub fn score_prepared(model: &FactorModel, prepared: &Prepared) -> Result<(Vec<u
     let columns: Vec<usize> = model
         .variables
         .iter()
-        .map(|v| set.marker_index(&v.marker).map(|m| m * 3 + v.axis).ok_or_else(|| ScoreError::MissingMarker(v.marker.clone())))
+        .map(|v| {
+            set.marker_index(&v.marker)
+                .map(|m| m * 3 + v.axis)
+                .ok_or_else(|| ScoreError::MissingMarker(v.marker.clone()))
+        })
         .collect::<Result<_, _>>()?;
     let p = columns.len();
     let k = model.factors.len();

@@ -28,7 +28,8 @@ pub fn align_frames(set: &mut MarkerSet, refs: &[usize], target: &[[f64; 3]]) ->
                     dst.push(zeroed(&t));
                 }
             }
-            let transform = if axes.len() == 3 { kabsch_3d(&src, &dst) } else { kabsch_2d(&src, &dst, axes[0], axes[1]) };
+            let transform =
+                if axes.len() == 3 { kabsch_3d(&src, &dst) } else { kabsch_2d(&src, &dst, axes[0], axes[1]) };
             match transform {
                 Some(t) => {
                     for p in frame.chunks_exact_mut(3) {
@@ -85,7 +86,8 @@ pub fn kabsch_3d(src: &[[f64; 3]], dst: &[[f64; 3]]) -> Option<Rigid> {
         - vut[(0, 1)] * (vut[(1, 0)] * vut[(2, 2)] - vut[(1, 2)] * vut[(2, 0)])
         + vut[(0, 2)] * (vut[(1, 0)] * vut[(2, 1)] - vut[(1, 1)] * vut[(2, 0)]);
     let d = if det < 0.0 { -1.0 } else { 1.0 };
-    let rotation = [0, 1, 2].map(|i| [0, 1, 2].map(|j| v[(i, 0)] * u[(j, 0)] + v[(i, 1)] * u[(j, 1)] + d * v[(i, 2)] * u[(j, 2)]));
+    let rotation =
+        [0, 1, 2].map(|i| [0, 1, 2].map(|j| v[(i, 0)] * u[(j, 0)] + v[(i, 1)] * u[(j, 1)] + d * v[(i, 2)] * u[(j, 2)]));
     Some(Rigid { rotation, from: cs, to: cd })
 }
 

@@ -15,7 +15,10 @@ pub fn butterworth4(cutoff_hz: f64, rate_hz: f64) -> [Biquad; 2] {
     [1.0f64, 3.0].map(|i| {
         let c = 2.0 * (i * std::f64::consts::PI / 8.0).sin();
         let a0 = 1.0 + c * k + k * k;
-        Biquad { b: [k * k / a0, 2.0 * k * k / a0, k * k / a0], a: [(2.0 * k * k - 2.0) / a0, (1.0 - c * k + k * k) / a0] }
+        Biquad {
+            b: [k * k / a0, 2.0 * k * k / a0, k * k / a0],
+            a: [(2.0 * k * k - 2.0) / a0, (1.0 - c * k + k * k) / a0],
+        }
     })
 }
 
@@ -76,7 +79,9 @@ pub fn filter_runs(sections: &[Biquad; 2], series: &mut [f64], scratch: &mut Vec
 fn step_row(sections: &[Biquad; 2], row: &mut [f64], state: &mut [Vec<f64>; 4]) {
     let [s0, s1] = sections;
     let [z1, z2, z3, z4] = state;
-    for ((((v, a), b), c), d) in row.iter_mut().zip(z1.iter_mut()).zip(z2.iter_mut()).zip(z3.iter_mut()).zip(z4.iter_mut()) {
+    for ((((v, a), b), c), d) in
+        row.iter_mut().zip(z1.iter_mut()).zip(z2.iter_mut()).zip(z3.iter_mut()).zip(z4.iter_mut())
+    {
         let x = *v;
         let y = s0.b[0] * x + *a;
         *a = s0.b[1] * x - s0.a[0] * y + *b;
@@ -111,7 +116,8 @@ pub fn filtfilt_columns(sections: &[Biquad; 2], data: &mut [f64], width: usize) 
     let (first, last) = (row(data, 0), row(data, n - 1));
     let head: Vec<Vec<f64>> = (0..=pad).map(|i| row(data, i)).collect();
     let tail: Vec<Vec<f64>> = (0..=pad).map(|i| row(data, n - 1 - i)).collect();
-    let reflect = |edge: &[f64], other: &[f64]| -> Vec<f64> { edge.iter().zip(other).map(|(e, o)| 2.0 * e - o).collect() };
+    let reflect =
+        |edge: &[f64], other: &[f64]| -> Vec<f64> { edge.iter().zip(other).map(|(e, o)| 2.0 * e - o).collect() };
 
     let mut buf = reflect(&first, &head[pad]);
     let mut state = steady_state(sections, &buf);

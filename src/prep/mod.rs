@@ -123,7 +123,8 @@ impl PrepConfig {
             if visible < needed {
                 return Err(PrepError::ReferenceVisible { frame: self.reference_frame, visible, needed });
             }
-            reference_positions = refs.iter().map(|&r| set.point(self.reference_frame, r).map(|v| v.is_finite().then_some(v))).collect();
+            reference_positions =
+                refs.iter().map(|&r| set.point(self.reference_frame, r).map(|v| v.is_finite().then_some(v))).collect();
         }
         let analysed: Vec<String> = match &self.selection {
             Selection::Only(names) => {

@@ -69,7 +69,11 @@ pub fn generate(config: &SpeakerConfig) -> Recording {
     let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
     let gestures = motion::gesture_tracks(&mut rng, config.frames, config.rate_hz);
-    let head = if config.capture_artifacts { motion::head_track(&mut rng, config.frames, config.rate_hz) } else { vec![HeadPose::identity(); config.frames] };
+    let head = if config.capture_artifacts {
+        motion::head_track(&mut rng, config.frames, config.rate_hz)
+    } else {
+        vec![HeadPose::identity(); config.frames]
+    };
 
     let mut head_fixed = MarkerSet::new_missing(names.clone(), config.rate_hz, [true; 3], config.frames);
     let mut observed = head_fixed.clone();

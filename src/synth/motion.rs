@@ -212,7 +212,10 @@ pub fn head_track(rng: &mut impl Rng, frames: usize, rate_hz: f64) -> Vec<HeadPo
     let angles: Vec<Vec<f64>> = (0..3).map(|_| channel(2.5f64.to_radians())).collect();
     let shifts: Vec<Vec<f64>> = (0..3).map(|_| channel(4.0)).collect();
     (0..frames)
-        .map(|f| HeadPose { rotation: rotation_xyz(angles[0][f], angles[1][f], angles[2][f]), translation_mm: [shifts[0][f], shifts[1][f], shifts[2][f]] })
+        .map(|f| HeadPose {
+            rotation: rotation_xyz(angles[0][f], angles[1][f], angles[2][f]),
+            translation_mm: [shifts[0][f], shifts[1][f], shifts[2][f]],
+        })
         .collect()
 }
 
@@ -245,7 +248,8 @@ pub fn add_spikes_and_dropouts(rng: &mut impl Rng, set: &mut MarkerSet) {
         }
     }
     let lips: Vec<usize> = (0..m).filter(|&j| set.names[j].starts_with('L')).collect();
-    let refs: Vec<usize> = (0..m).filter(|&j| matches!(set.names[j].as_str(), "A1" | "A2" | "A3" | "A4" | "B5")).collect();
+    let refs: Vec<usize> =
+        (0..m).filter(|&j| matches!(set.names[j].as_str(), "A1" | "A2" | "A3" | "A4" | "B5")).collect();
     for _ in 0..(seconds / 15.0).ceil() as usize {
         let start = (rng.random::<f64>() * frames as f64) as usize;
         let len = 5 + (rng.random::<f64>() * 15.0) as usize;

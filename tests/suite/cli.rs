@@ -22,7 +22,8 @@ fn synth_file(dir: &Path, name: &str, frames: &str) -> String {
     path
 }
 
-const SPEAKER_FLAGS: [&str; 8] = ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7", "--proxy-test", "E6,E7,E8"];
+const SPEAKER_FLAGS: [&str; 8] =
+    ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7", "--proxy-test", "E6,E7,E8"];
 
 #[test]
 fn fit_json_is_one_object_with_the_contract_fields_and_report_repeats_it() {
@@ -83,7 +84,18 @@ fn scores_write_one_row_per_scoreable_frame() {
 fn hprc_fit_from_the_command_line() {
     let Some(dir) = hprc_dir() else { return };
     let input = dir.join("M01_B01_S01_R01_N.ema.csv").display().to_string();
-    let out = ok(&["fit", &input, "--axes", "x=y,y=x,z=z", "--no-align", "--jaw", "JAW", "--markers", "UL,LL,ML,JAW,JAWL", "--json"]);
+    let out = ok(&[
+        "fit",
+        &input,
+        "--axes",
+        "x=y,y=x,z=z",
+        "--no-align",
+        "--jaw",
+        "JAW",
+        "--markers",
+        "UL,LL,ML,JAW,JAWL",
+        "--json",
+    ]);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["frames_total"], 270);
     assert_eq!(json["variables"], 15);
@@ -111,13 +123,36 @@ fn errors_name_the_problem_and_write_nothing() {
     assert!(!out.status.success() && err.contains("NOSE") && err.contains("--reference"), "{err}");
     let out = facefactor(&["report", &input]);
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("not a facefactor model"));
-    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(".tmp")), "no temporary files left");
+    assert!(
+        std::fs::read_dir(dir.path()).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(".tmp")),
+        "no temporary files left"
+    );
 }
 
 #[test]
 fn help_explains_every_flag() {
     let text = String::from_utf8(ok(&["fit", "--help"]).stdout).unwrap();
-    for flag in ["--axes", "--reference", "--reference-frame", "--no-align", "--max-gap", "--lowpass", "--no-filter", "--exclude", "--markers", "--max-missing", "--metric", "--jaw", "--jaw-order", "--guide", "--pca", "--ica", "--proxy-test", "--json", "--rate"] {
+    for flag in [
+        "--axes",
+        "--reference",
+        "--reference-frame",
+        "--no-align",
+        "--max-gap",
+        "--lowpass",
+        "--no-filter",
+        "--exclude",
+        "--markers",
+        "--max-missing",
+        "--metric",
+        "--jaw",
+        "--jaw-order",
+        "--guide",
+        "--pca",
+        "--ica",
+        "--proxy-test",
+        "--json",
+        "--rate",
+    ] {
         assert!(text.contains(flag), "fit --help lacks {flag}");
     }
 }

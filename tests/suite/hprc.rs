@@ -20,7 +20,14 @@ fn fit(file: &str, markers: &[&str], filter: bool) -> Option<(mocap::MarkerSet, 
     let resolved = config.resolve(&set).unwrap();
     let prepared = prep::prepare(set.clone(), &resolved).unwrap();
     let guides = ["JAW.z", "JAW.y", "JAW.x"].iter().map(|g| Variable::parse(g).unwrap()).collect();
-    let fit = FitConfig { metric: Metric::Correlation, guides, principal: 2, ica: 4, proxy_test: markers.iter().filter(|m| **m == "JAWL").map(|m| m.to_string()).collect(), eigen: EigenMethod::Auto };
+    let fit = FitConfig {
+        metric: Metric::Correlation,
+        guides,
+        principal: 2,
+        ica: 4,
+        proxy_test: markers.iter().filter(|m| **m == "JAWL").map(|m| m.to_string()).collect(),
+        eigen: EigenMethod::Auto,
+    };
     Some((set, model::fit(&prepared, &resolved, Some(map), &fit).unwrap()))
 }
 
@@ -73,7 +80,9 @@ fn hprc_tables_satisfy_the_methods_invariants() {
 #[test]
 fn hprc_first_jaw_factor_equals_the_mean_squared_correlation_with_jaw_height() {
     // Unfiltered, every frame used: f1 explains Σ_j r(JAW.z, x_j)² / P, computed here from the data.
-    let Some((set, model)) = fit("F01_B01_S01_R01_N.ema.csv", &["UL", "LL", "ML", "JAW", "JAWL"], false) else { return };
+    let Some((set, model)) = fit("F01_B01_S01_R01_N.ema.csv", &["UL", "LL", "ML", "JAW", "JAWL"], false) else {
+        return;
+    };
     let series = |marker: &str, axis: usize| -> Vec<f64> {
         let m = set.marker_index(marker).unwrap();
         (0..set.frames()).map(|f| set.point(f, m)[axis]).collect()

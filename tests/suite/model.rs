@@ -2,7 +2,10 @@
 //! complete model, Krylov against dense eigenpairs, JADE on a known mixture, recovery of the
 //! synthetic speaker's jaw and lip fields, scores with missing markers, and the model file.
 
-use facefactor::model::{self, EigenMethod, FactorKind, FactorModel, FitConfig, Metric, Variable, arbitrary_factors, jade_rotation, top_eigen};
+use facefactor::model::{
+    self, EigenMethod, FactorKind, FactorModel, FitConfig, Metric, Variable, arbitrary_factors, jade_rotation,
+    top_eigen,
+};
 use facefactor::prep::{self, PrepConfig, Selection};
 use facefactor::synth::{self, SpeakerConfig};
 use faer::Mat;
@@ -37,7 +40,14 @@ fn prepared_random(frames: usize, markers: usize, seed: u64) -> (prep::Prepared,
 }
 
 fn fit_config(guides: &[&str], principal: usize, metric: Metric) -> FitConfig {
-    FitConfig { metric, guides: guides.iter().map(|g| Variable::parse(g).unwrap()).collect(), principal, ica: 4, proxy_test: vec![], eigen: EigenMethod::Auto }
+    FitConfig {
+        metric,
+        guides: guides.iter().map(|g| Variable::parse(g).unwrap()).collect(),
+        principal,
+        ica: 4,
+        proxy_test: vec![],
+        eigen: EigenMethod::Auto,
+    }
 }
 
 fn covariance(a: &[f64], b: &[f64]) -> f64 {
@@ -98,7 +108,13 @@ fn scores_of_frames_with_missing_markers_are_least_squares_on_the_rest() {
     let (frames, partial) = model::score_prepared(&model, &holey).unwrap();
     let row = frames.iter().position(|&f| f == 50).expect("frame 50 is scored");
     for c in 0..full.ncols() {
-        assert!((partial[(row, c)] - full[(50, c)]).abs() < 1e-6, "f{}: {} vs {}", c + 1, partial[(row, c)], full[(50, c)]);
+        assert!(
+            (partial[(row, c)] - full[(50, c)]).abs() < 1e-6,
+            "f{}: {} vs {}",
+            c + 1,
+            partial[(row, c)],
+            full[(50, c)]
+        );
     }
 }
 
@@ -222,7 +238,8 @@ fn the_synthetic_speakers_jaw_and_lip_fields_are_recovered() {
 
     let all_truth = cols(rec.truth.jaw_fields.iter().chain(&rec.truth.lip_fields).map(field_on_vars).collect());
     let all_model = cols((0..5).map(|k| model.loading_mm(k)).collect());
-    let angles: Vec<f64> = principal_cosines(&all_model, &all_truth).iter().map(|c| c.clamp(-1.0, 1.0).acos().to_degrees()).collect();
+    let angles: Vec<f64> =
+        principal_cosines(&all_model, &all_truth).iter().map(|c| c.clamp(-1.0, 1.0).acos().to_degrees()).collect();
     eprintln!("principal angles, f1–f5 vs all five generator fields: {angles:.2?} degrees");
     assert!(angles.iter().all(|&a| a < 6.0), "all angles {angles:?}");
 
@@ -247,4 +264,38 @@ fn the_model_file_round_trips_and_rejects_newer_or_malformed_files() {
     assert!(e.contains("not a facefactor model") && e.contains("line 1"), "{e}");
     let e = FactorModel::from_json(&path, "[1, 2").unwrap_err().to_string();
     assert!(e.contains("m.json"), "{e}");
+}
+
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    covariance(a, b) / (covariance(a, a) * covariance(b, b)).sqrt()
+}
+
+#[test]
+fn the_factor_scores_follow_the_generators_gestures() {
+    // f1 tracks jaw opening, f4 lip rounding, f5 lip opening (signs are the method's to choose).
+    let rec = synth::generate(&SpeakerConfig { frames: 6000, seed: 3, ..Default::default() });
+    let config = PrepConfig {
+        reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
+        selection: Selection::Exclude(synth::NECK.iter().map(|s| s.to_string()).collect()),
+        ..Default::default()
+    };
+    let resolved = config.resolve(&rec.observed).unwrap();
+    let prepared = prep::prepare(rec.observed.clone(), &resolved).unwrap();
+    let model =
+        model::fit(&prepared, &resolved, None, &fit_config(&["E7.z", "E7.y", "E7.x"], 2, Metric::Correlation)).unwrap();
+    let (frames, scores) = model::score_prepared(&model, &prepared).unwrap();
+    let truth = |pick: fn(&synth::Gestures) -> f64| -> Vec<f64> {
+        frames.iter().map(|&f| pick(&rec.truth.gestures[f])).collect()
+    };
+    let r = |k: usize, t: &[f64]| pearson(scores.col_as_slice(k), t).abs();
+    let (open, round, lips) = (truth(|g| g.jaw_open_deg), truth(|g| g.lip_round), truth(|g| g.lip_open));
+    eprintln!(
+        "|r|: f1–jaw opening {:.3}, f4–rounding {:.3}, f5–lip opening {:.3}",
+        r(0, &open),
+        r(3, &round),
+        r(4, &lips)
+    );
+    assert!(r(0, &open) > 0.95);
+    assert!(r(3, &round) > 0.9);
+    assert!(r(4, &lips) > 0.8);
 }

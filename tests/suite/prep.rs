@@ -55,7 +55,11 @@ fn rotation(ax: f64, ay: f64, az: f64) -> [[f64; 3]; 3] {
     let (sx, cx) = ax.sin_cos();
     let (sy, cy) = ay.sin_cos();
     let (sz, cz) = az.sin_cos();
-    [[cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx], [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx], [-sy, cy * sx, cy * cx]]
+    [
+        [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+        [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+        [-sy, cy * sx, cy * cx],
+    ]
 }
 
 #[test]
@@ -63,7 +67,8 @@ fn kabsch_recovers_a_known_rigid_transform() {
     let src = [[0.0, 0.0, 0.0], [50.0, 3.0, 1.0], [10.0, 40.0, -5.0], [-20.0, 7.0, 30.0]];
     let r = rotation(0.3, -0.2, 0.9);
     let t = [5.0, -7.0, 12.0];
-    let dst: Vec<[f64; 3]> = src.iter().map(|p| [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i])).collect();
+    let dst: Vec<[f64; 3]> =
+        src.iter().map(|p| [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + t[i])).collect();
     let fit = kabsch_3d(&src, &dst).unwrap();
     for (s, d) in src.iter().zip(&dst) {
         let q = fit.apply(*s);
@@ -75,13 +80,15 @@ fn kabsch_recovers_a_known_rigid_transform() {
     let mirrored: Vec<[f64; 3]> = src.iter().map(|p| [-p[0], p[1], p[2]]).collect();
     let fit = kabsch_3d(&src, &mirrored).unwrap();
     let r = fit.rotation;
-    let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+        + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
     assert!((det - 1.0).abs() < 1e-9);
     assert!(kabsch_3d(&src[..2], &dst[..2]).is_none(), "two points do not fix a 3D rotation");
 
     let (s, c) = 0.4f64.sin_cos();
     let flat = [[0.0, 1.0, 2.0], [0.0, 30.0, 5.0], [0.0, -4.0, 20.0]];
-    let turned: Vec<[f64; 3]> = flat.iter().map(|p| [0.0, c * p[1] - s * p[2] + 3.0, s * p[1] + c * p[2] - 1.0]).collect();
+    let turned: Vec<[f64; 3]> =
+        flat.iter().map(|p| [0.0, c * p[1] - s * p[2] + 3.0, s * p[1] + c * p[2] - 1.0]).collect();
     let fit = kabsch_2d(&flat, &turned, 1, 2).unwrap();
     for (p, q) in flat.iter().zip(&turned) {
         let r = fit.apply(*p);
@@ -112,17 +119,25 @@ fn alignment_returns_the_synthetic_speaker_to_its_head_fixed_positions() {
     let (mut sum, mut raw_sum, mut worst) = (0.0, 0.0, 0.0f64);
     for j in 0..m {
         let offset = [0, 1, 2].map(|i| used.iter().map(|&f| diff(f, j)[i]).sum::<f64>() / used.len() as f64);
-        let ms = used.iter().map(|&f| (0..3).map(|i| (diff(f, j)[i] - offset[i]).powi(2)).sum::<f64>()).sum::<f64>() / used.len() as f64;
+        let ms = used.iter().map(|&f| (0..3).map(|i| (diff(f, j)[i] - offset[i]).powi(2)).sum::<f64>()).sum::<f64>()
+            / used.len() as f64;
         sum += ms;
         worst = worst.max(ms.sqrt());
-        raw_sum += used.iter().map(|&f| {
-            let (raw, want) = (rec.observed.point(f, j), pose0.apply(rec.head_fixed.point(f, j)));
-            (0..3).map(|i| (raw[i] - want[i]).powi(2)).sum::<f64>()
-        }).filter(|v| v.is_finite()).sum::<f64>() / used.len() as f64;
+        raw_sum += used
+            .iter()
+            .map(|&f| {
+                let (raw, want) = (rec.observed.point(f, j), pose0.apply(rec.head_fixed.point(f, j)));
+                (0..3).map(|i| (raw[i] - want[i]).powi(2)).sum::<f64>()
+            })
+            .filter(|v| v.is_finite())
+            .sum::<f64>()
+            / used.len() as f64;
     }
     let (rms, raw_rms) = ((sum / m as f64).sqrt(), (raw_sum / m as f64).sqrt());
     let noise_3d = noise_mm * 3f64.sqrt();
-    eprintln!("aligned RMS {rms:.3} mm (worst marker {worst:.3}), before alignment {raw_rms:.2} mm, noise {noise_3d:.3} mm");
+    eprintln!(
+        "aligned RMS {rms:.3} mm (worst marker {worst:.3}), before alignment {raw_rms:.2} mm, noise {noise_3d:.3} mm"
+    );
     assert!(rms < noise_3d, "aligned RMS error {rms} mm exceeds the noise level {noise_3d}");
     assert!(worst < 1.5 * noise_3d, "worst marker {worst} mm");
     assert!(raw_rms > 3.0, "the head moved (unaligned RMS {raw_rms} mm)");
@@ -130,7 +145,8 @@ fn alignment_returns_the_synthetic_speaker_to_its_head_fixed_positions() {
 
 #[test]
 fn dropped_frames_are_counted_by_cause() {
-    let names: Vec<String> = ["R1", "R2", "R3", "A", "B", "C", "D", "E", "F", "G"].iter().map(|s| s.to_string()).collect();
+    let names: Vec<String> =
+        ["R1", "R2", "R3", "A", "B", "C", "D", "E", "F", "G"].iter().map(|s| s.to_string()).collect();
     let mut set = MarkerSet::new_missing(names, 100.0, [true; 3], 40);
     for f in 0..40 {
         for m in 0..10 {
@@ -169,11 +185,21 @@ fn dropped_frames_are_counted_by_cause() {
 #[test]
 fn resolve_rejects_bad_settings_with_clear_errors() {
     let set = crate::util::random_recording(10, 4, 2);
-    let e = PrepConfig { reference: vec!["M0".into(), "NOPE".into()], ..Default::default() }.resolve(&set).unwrap_err().to_string();
+    let e = PrepConfig { reference: vec!["M0".into(), "NOPE".into()], ..Default::default() }
+        .resolve(&set)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("NOPE") && e.contains("--reference"), "{e}");
     let e = PrepConfig { lowpass_hz: Some(60.0), ..Default::default() }.resolve(&set).unwrap_err().to_string();
     assert!(e.contains("60"), "{e}");
-    let e = PrepConfig { reference: vec!["M0".into(), "M1".into(), "M2".into()], reference_frame: 99, ..Default::default() }.resolve(&set).unwrap_err().to_string();
+    let e = PrepConfig {
+        reference: vec!["M0".into(), "M1".into(), "M2".into()],
+        reference_frame: 99,
+        ..Default::default()
+    }
+    .resolve(&set)
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("99"), "{e}");
 }
 

@@ -34,7 +34,13 @@ fn chin_markers_move_as_one_rigid_body_with_the_jaw() {
     // Fully attached markers (weight 1) keep their mutual distances however the jaw moves.
     let specs = synth::layout();
     let rest = synth::Gestures::rest();
-    let moved = synth::Gestures { jaw_open_deg: 10.0, jaw_protrusion_mm: 2.0, jaw_lateral_mm: -1.0, lip_round: 1.0, lip_open: 1.0 };
+    let moved = synth::Gestures {
+        jaw_open_deg: 10.0,
+        jaw_protrusion_mm: 2.0,
+        jaw_lateral_mm: -1.0,
+        lip_round: 1.0,
+        lip_open: 1.0,
+    };
     let (p0, p1) = (synth::pose(&specs, &rest), synth::pose(&specs, &moved));
     let chin: Vec<usize> = (0..specs.len()).filter(|&i| specs[i].jaw_weight == 1.0).collect();
     assert!(chin.len() >= 3);

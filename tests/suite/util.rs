@@ -52,9 +52,14 @@ pub fn mixed_recording(frames: usize, markers: usize, seed: u64, noise_mm: f64) 
     let mut set = MarkerSet::new_missing(names, 100.0, [true; 3], frames);
     for f in 0..frames {
         let t = f as f64 / 100.0;
-        let s: Vec<f64> = (0..sources).map(|k| (t * (1.0 + k as f64 * 0.7) + phases[k]).sin() + 0.3 * rng.normal()).collect();
+        let s: Vec<f64> =
+            (0..sources).map(|k| (t * (1.0 + k as f64 * 0.7) + phases[k]).sin() + 0.3 * rng.normal()).collect();
         for m in 0..markers {
-            let p = [0, 1, 2].map(|a| 10.0 * m as f64 + (0..sources).map(|k| mix[(m * 3 + a) * sources + k] * s[k]).sum::<f64>() + noise_mm * rng.normal());
+            let p = [0, 1, 2].map(|a| {
+                10.0 * m as f64
+                    + (0..sources).map(|k| mix[(m * 3 + a) * sources + k] * s[k]).sum::<f64>()
+                    + noise_mm * rng.normal()
+            });
             set.set_point(f, m, p);
         }
     }
