@@ -172,6 +172,11 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
     }
     let missing_before = missing_counts(&set, &analysed);
 
+    if let Some(fc) = prep.lowpass_hz {
+        if fc >= set.rate_hz / 2.0 {
+            return Err(PrepError::Cutoff { cutoff_hz: fc, rate_hz: set.rate_hz });
+        }
+    }
     let sections = prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz));
     let filled = smooth_series(&mut set, prep.max_gap_frames, sections.as_ref());
 

@@ -195,7 +195,7 @@ fn principal_cosines(a: &Mat<f64>, b: &Mat<f64>) -> Vec<f64> {
     (0..s.nrows()).map(|i| s[i]).collect()
 }
 
-fn speaker_model(frames: usize) -> (synth::Recording, FactorModel) {
+fn speaker_model(frames: usize) -> (synth::Recording, prep::Prepared, FactorModel) {
     let rec = synth::generate(&SpeakerConfig { frames, seed: 3, ..Default::default() });
     let config = PrepConfig {
         reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
@@ -207,12 +207,12 @@ fn speaker_model(frames: usize) -> (synth::Recording, FactorModel) {
     let mut fit = fit_config(&["E7.z", "E7.y", "E7.x"], 2, Metric::Correlation);
     fit.proxy_test = synth::CHIN.iter().map(|s| s.to_string()).collect();
     let model = model::fit(&prepared, &resolved, None, &fit).unwrap();
-    (rec, model)
+    (rec, prepared, model)
 }
 
 #[test]
 fn the_synthetic_speakers_jaw_and_lip_fields_are_recovered() {
-    let (rec, model) = speaker_model(6000);
+    let (rec, _, model) = speaker_model(6000);
     // The generator's fields on the model's variables, in mm, rotated by frame 0's head pose
     // (alignment puts the data in that frame).
     let rot = rec.truth.head[0].rotation;
@@ -250,7 +250,7 @@ fn the_synthetic_speakers_jaw_and_lip_fields_are_recovered() {
 
 #[test]
 fn the_model_file_round_trips_and_rejects_newer_or_malformed_files() {
-    let (_, model) = speaker_model(1500);
+    let (_, _, model) = speaker_model(1500);
     let dir = crate::util::tempdir();
     let path = dir.path().join("m.json");
     model.save(&path).unwrap();
@@ -273,16 +273,7 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn the_factor_scores_follow_the_generators_gestures() {
     // f1 tracks jaw opening, f4 lip rounding, f5 lip opening (signs are the method's to choose).
-    let rec = synth::generate(&SpeakerConfig { frames: 6000, seed: 3, ..Default::default() });
-    let config = PrepConfig {
-        reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
-        selection: Selection::Exclude(synth::NECK.iter().map(|s| s.to_string()).collect()),
-        ..Default::default()
-    };
-    let resolved = config.resolve(&rec.observed).unwrap();
-    let prepared = prep::prepare(rec.observed.clone(), &resolved).unwrap();
-    let model =
-        model::fit(&prepared, &resolved, None, &fit_config(&["E7.z", "E7.y", "E7.x"], 2, Metric::Correlation)).unwrap();
+    let (rec, prepared, model) = speaker_model(6000);
     let (frames, scores) = model::score_prepared(&model, &prepared).unwrap();
     let truth = |pick: fn(&synth::Gestures) -> f64| -> Vec<f64> {
         frames.iter().map(|&f| pick(&rec.truth.gestures[f])).collect()
