@@ -32,19 +32,21 @@ pub fn score_standardized(model: &FactorModel, z: MatRef<'_, f64>) -> Mat<f64> {
             scores[(t, j)] = v * inv;
         }
     }
-    for j in (0..k).filter(|&j| model.factors[j].kind == FactorKind::Principal) {
+    // All principal factors in one product (one pass over the data): f = (Z b − Σ f_i (a_iᵀ b)) / λ.
+    let principal: Vec<usize> = (0..k).filter(|&j| model.factors[j].kind == FactorKind::Principal).collect();
+    let b = Mat::from_fn(z.ncols(), principal.len(), |r, c| model.factors[principal[c]].loading[r]);
+    let zb = z * &b;
+    for (c, &j) in principal.iter().enumerate() {
         let f = &model.factors[j];
         let lambda = f.eigenvalue.expect("principal factors have an eigenvalue");
-        let b = Mat::from_fn(f.loading.len(), 1, |r, _| f.loading[r]);
-        let zb = z * &b;
         let aib: Vec<f64> = arbitrary
             .iter()
             .map(|&i| model.factors[i].loading.iter().zip(&f.loading).map(|(x, y)| x * y).sum())
             .collect();
         for t in 0..n {
-            let mut v = zb[(t, 0)];
-            for (&i, c) in arbitrary.iter().zip(&aib) {
-                v -= scores[(t, i)] * c;
+            let mut v = zb[(t, c)];
+            for (&i, a) in arbitrary.iter().zip(&aib) {
+                v -= scores[(t, i)] * a;
             }
             scores[(t, j)] = v / lambda;
         }
