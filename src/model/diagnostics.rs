@@ -72,35 +72,46 @@ pub fn within_marker(model: &FactorModel, r_diag: &[f64]) -> Vec<WithinMarker> {
     out
 }
 
-/// Errors of x̂_k = μ + Σ_{j≤k} f_j (S a_j) against the data, from standardised data and scores.
+/// Errors of x̂_k = μ + Σ_{j≤k} f_j (S a_j) against the data, from standardised data and scores,
+/// frame by frame (each frame's row of Z is contiguous).
 pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>) -> Reconstruction {
-    let n = z.nrows();
-    let k = model.factors.len();
+    let (n, p, k, m) = (z.nrows(), z.ncols(), model.factors.len(), model.markers.len());
     let var_marker = model.variable_markers();
-    let per_marker: Vec<(Vec<f64>, Vec<f64>)> = (0..model.markers.len())
+    let zero = || (vec![vec![0.0; m]; k], vec![vec![0.0f64; m]; k]);
+    let (sum, max) = (0..n)
         .into_par_iter()
-        .map(|m| {
-            let vars: Vec<usize> = (0..var_marker.len()).filter(|&j| var_marker[j] == m).collect();
-            let mut residual: Vec<Vec<f64>> = vars.iter().map(|&j| z.col(j).iter().copied().collect()).collect();
-            let (mut rms, mut max) = (Vec::with_capacity(k), Vec::with_capacity(k));
-            for c in 0..k {
-                let mut dist2 = vec![0.0; n];
-                let score = scores.col_as_slice(c);
-                for (res, &j) in residual.iter_mut().zip(&vars) {
-                    let (a, s) = (model.factors[c].loading[j], model.scale[j]);
-                    for ((r, d), f) in res.iter_mut().zip(dist2.iter_mut()).zip(score) {
-                        *r -= f * a;
-                        *d += (*r * s).powi(2);
+        .fold(
+            || (zero(), vec![0.0; p], vec![0.0; m]),
+            |((mut sum, mut max), mut residual, mut dist2), t| {
+                residual.iter_mut().zip(z.row(t).iter()).for_each(|(r, v)| *r = *v);
+                for c in 0..k {
+                    let f = scores[(t, c)];
+                    dist2.fill(0.0);
+                    for (j, r) in residual.iter_mut().enumerate() {
+                        *r -= f * model.factors[c].loading[j];
+                        dist2[var_marker[j]] += (*r * model.scale[j]).powi(2);
+                    }
+                    for (i, d) in dist2.iter().enumerate() {
+                        sum[c][i] += d;
+                        max[c][i] = max[c][i].max(*d);
                     }
                 }
-                rms.push((dist2.iter().sum::<f64>() / n as f64).sqrt());
-                max.push(dist2.iter().copied().fold(0.0, f64::max).sqrt());
+                ((sum, max), residual, dist2)
+            },
+        )
+        .map(|(acc, _, _)| acc)
+        .reduce(zero, |(mut s1, mut m1), (s2, m2)| {
+            for c in 0..k {
+                for i in 0..m {
+                    s1[c][i] += s2[c][i];
+                    m1[c][i] = m1[c][i].max(m2[c][i]);
+                }
             }
-            (rms, max)
-        })
-        .collect();
-    let transpose = |pick: fn(&(Vec<f64>, Vec<f64>)) -> &Vec<f64>| -> Vec<Vec<f64>> {
-        (0..k).map(|c| per_marker.iter().map(|pm| pick(pm)[c]).collect()).collect()
-    };
-    Reconstruction { markers: model.markers.clone(), rms_mm: transpose(|pm| &pm.0), max_mm: transpose(|pm| &pm.1) }
+            (s1, m1)
+        });
+    Reconstruction {
+        markers: model.markers.clone(),
+        rms_mm: sum.iter().map(|row| row.iter().map(|s| (s / n as f64).sqrt()).collect()).collect(),
+        max_mm: max.iter().map(|row| row.iter().map(|d| d.sqrt()).collect()).collect(),
+    }
 }

@@ -70,7 +70,12 @@ impl SymOperator for Gram<'_> {
     }
     fn diagonal(&self) -> Vec<f64> {
         let d = self.z.nrows() as f64 - 1.0;
-        (0..self.z.ncols()).map(|j| self.z.col(j).squared_norm_l2() / d).collect()
+        let mut diag = vec![0.0; self.z.ncols()];
+        for t in 0..self.z.nrows() {
+            diag.iter_mut().zip(self.z.row(t).iter()).for_each(|(s, v)| *s += v * v);
+        }
+        diag.iter_mut().for_each(|s| *s /= d);
+        diag
     }
     fn dense(&self) -> Mat<f64> {
         let mut r = self.z.transpose() * self.z;

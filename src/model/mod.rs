@@ -163,11 +163,13 @@ impl FactorModel {
     }
 }
 
-/// The analysed data of the complete frames: frames × variables, column-major, in mm.
+/// The analysed data of the complete frames, in mm, stored variables × frames (one column per
+/// frame): frames copy in contiguously from the frame-major recording, and `xt.transpose()` is the
+/// frames × variables matrix D of the method, laid out row by row.
 pub struct DataMatrix {
     pub variables: Vec<Variable>,
     pub frames: Vec<usize>,
-    pub x: Mat<f64>,
+    pub xt: Mat<f64>,
 }
 
 impl DataMatrix {
@@ -180,24 +182,16 @@ impl DataMatrix {
             .iter()
             .flat_map(|&m| axes.iter().map(move |&a| Variable { marker: set.names[m].clone(), axis: a }))
             .collect();
-        let columns: Vec<usize> =
-            prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
+        let columns: Vec<usize> = prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
         let frames: Vec<usize> = (0..set.frames()).filter(|&f| prepared.status[f] == FrameStatus::Complete).collect();
-        let width = set.markers() * 3;
-        // Filled a few columns at a time for all frames, so that the frame-major source is read
-        // in short runs and each destination column is written in order.
-        let mut x = Mat::<f64>::zeros(frames.len(), columns.len());
-        const CHUNK: usize = 16;
-        for (b, chunk) in columns.chunks(CHUNK).enumerate() {
-            let mut dst = x.as_mut().subcols_mut(b * CHUNK, chunk.len());
-            for (i, &f) in frames.iter().enumerate() {
-                let row = &set.positions[f * width..(f + 1) * width];
-                for (j, &c) in chunk.iter().enumerate() {
-                    dst[(i, j)] = row[c];
-                }
+        let mut xt = Mat::<f64>::zeros(columns.len(), frames.len());
+        for (i, &f) in frames.iter().enumerate() {
+            let row = set.frame(f);
+            for (dst, &c) in xt.col_as_slice_mut(i).iter_mut().zip(&columns) {
+                *dst = row[c];
             }
         }
-        DataMatrix { variables, frames, x }
+        DataMatrix { variables, frames, xt }
     }
 }
 
@@ -221,8 +215,8 @@ fn fit_matrix(
     axis_map: Option<AxisMap>,
     config: &FitConfig,
 ) -> Result<FactorModel, FitError> {
-    let DataMatrix { variables, x, .. } = data;
-    let (n, p) = (x.nrows(), x.ncols());
+    let DataMatrix { variables, xt, .. } = data;
+    let (p, n) = (xt.nrows(), xt.ncols());
     if n < 3 {
         return Err(FitError::TooFewFrames(n));
     }
@@ -233,26 +227,32 @@ fn fit_matrix(
         .map(|g| labels.iter().position(|l| *l == g.label()).ok_or_else(|| FitError::UnknownGuide(g.label())))
         .collect::<Result<_, _>>()?;
 
-    // Standardise in place: z = (x − μ) / s.
-    let mut z = x;
+    // Standardise in place, frame by frame: z = (x − μ) / s.
+    let mut zt = xt;
     let mut mean = vec![0.0; p];
+    for f in 0..n {
+        mean.iter_mut().zip(zt.col_as_slice(f)).for_each(|(m, v)| *m += v);
+    }
+    mean.iter_mut().for_each(|m| *m /= n as f64);
     let mut sd = vec![0.0; p];
-    for j in 0..p {
-        let col = z.col_as_slice_mut(j);
-        let mu = col.iter().sum::<f64>() / n as f64;
-        let var = col.iter().map(|v| (v - mu).powi(2)).sum::<f64>() / (n as f64 - 1.0);
-        mean[j] = mu;
-        sd[j] = var.sqrt();
-        if !(sd[j] > 1e-9 * (1.0 + mu.abs())) && config.metric == Metric::Correlation {
+    for f in 0..n {
+        sd.iter_mut().zip(zt.col_as_slice(f)).zip(&mean).for_each(|((s, v), m)| *s += (v - m).powi(2));
+    }
+    sd.iter_mut().for_each(|s| *s = (*s / (n as f64 - 1.0)).sqrt());
+    if config.metric == Metric::Correlation {
+        if let Some(j) = (0..p).find(|&j| !(sd[j] > 1e-9 * (1.0 + mean[j].abs()))) {
             return Err(FitError::Constant(labels[j].clone()));
-        }
-        let s = if config.metric == Metric::Correlation { sd[j] } else { 1.0 };
-        for v in col.iter_mut() {
-            *v = (*v - mu) / s;
         }
     }
     let scale: Vec<f64> = if config.metric == Metric::Correlation { sd.clone() } else { vec![1.0; p] };
-    let r = Gram { z: z.as_ref() };
+    let inv: Vec<f64> = scale.iter().map(|s| 1.0 / s).collect();
+    for f in 0..n {
+        for ((v, m), k) in zt.col_as_slice_mut(f).iter_mut().zip(&mean).zip(&inv) {
+            *v = (*v - m) * k;
+        }
+    }
+    let z = zt.transpose();
+    let r = Gram { z };
     let total_variance: f64 = r.diagonal().iter().sum();
 
     let arbitrary = arbitrary_factors(&r, &guides)?;
@@ -322,9 +322,9 @@ fn fit_matrix(
         prep: prep.clone(),
         report: FitReport::default(),
     };
-    let scores = scores::score_standardized(&model, z.as_ref());
-    let ica = report::ica_report(&model, z.as_ref(), &scores, &pca, config.ica);
-    model.report = report::build(&model, prep_report, &pca, ica, &z, &scores, &sd, config)?;
+    let scores = scores::score_standardized(&model, z);
+    let ica = report::ica_report(&model, z, &scores, &pca, config.ica);
+    model.report = report::build(&model, prep_report, &pca, ica, z, &scores, &sd, config)?;
     Ok(model)
 }
 

@@ -129,7 +129,7 @@ pub(super) fn build(
     prep: &PrepReport,
     pca: &Eigen,
     ica: Option<IcaReport>,
-    z: &Mat<f64>,
+    z: MatRef<'_, f64>,
     scores: &Mat<f64>,
     sd: &[f64],
     config: &FitConfig,
@@ -198,7 +198,7 @@ pub(super) fn build(
         jaw_sigma_mm: jaw_sigma,
         within_marker_residual: diagnostics::within_marker(model, &r_diag),
         proxy_test: proxy,
-        reconstruction: diagnostics::reconstruction(model, z.as_ref(), scores),
+        reconstruction: diagnostics::reconstruction(model, z, scores),
     })
 }
 
