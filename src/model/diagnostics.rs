@@ -76,30 +76,30 @@ pub fn within_marker(model: &FactorModel, r_diag: &[f64]) -> Vec<WithinMarker> {
 /// frame by frame (each frame's row of Z is contiguous).
 pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>) -> Reconstruction {
     let (n, p, k, m) = (z.nrows(), z.ncols(), model.factors.len(), model.markers.len());
-    let var_marker = model.variable_markers();
+    // Variables come marker by marker, `dims` coordinates each.
+    let dims = p / m;
     let zero = || (vec![vec![0.0; m]; k], vec![vec![0.0f64; m]; k]);
     let (sum, max) = (0..n)
         .into_par_iter()
         .fold(
-            || (zero(), vec![0.0; p], vec![0.0; m]),
-            |((mut sum, mut max), mut residual, mut dist2), t| {
+            || (zero(), vec![0.0; p]),
+            |((mut sum, mut max), mut residual), t| {
                 residual.iter_mut().zip(z.row(t).iter()).for_each(|(r, v)| *r = *v);
                 for c in 0..k {
                     let f = scores[(t, c)];
-                    dist2.fill(0.0);
-                    for (j, r) in residual.iter_mut().enumerate() {
-                        *r -= f * model.factors[c].loading[j];
-                        dist2[var_marker[j]] += (*r * model.scale[j]).powi(2);
-                    }
-                    for (i, d) in dist2.iter().enumerate() {
-                        sum[c][i] += d;
-                        max[c][i] = max[c][i].max(*d);
+                    residual.iter_mut().zip(&model.factors[c].loading).for_each(|(r, a)| *r -= f * a);
+                    let (s, x) = (&mut sum[c], &mut max[c]);
+                    for (i, (res, scale)) in residual.chunks_exact(dims).zip(model.scale.chunks_exact(dims)).enumerate()
+                    {
+                        let d: f64 = res.iter().zip(scale).map(|(r, s)| (r * s).powi(2)).sum();
+                        s[i] += d;
+                        x[i] = x[i].max(d);
                     }
                 }
-                ((sum, max), residual, dist2)
+                ((sum, max), residual)
             },
         )
-        .map(|(acc, _, _)| acc)
+        .map(|(acc, _)| acc)
         .reduce(zero, |(mut s1, mut m1), (s2, m2)| {
             for c in 0..k {
                 for i in 0..m {

@@ -38,7 +38,26 @@ impl SymOperator for Mat<f64> {
 
 /// R = Zᵀ Z / (n − 1) for standardised data Z (frames × variables), never formed unless asked.
 pub struct Gram<'a> {
-    pub z: MatRef<'a, f64>,
+    z: MatRef<'a, f64>,
+    diagonal: Vec<f64>,
+}
+
+impl<'a> Gram<'a> {
+    pub fn new(z: MatRef<'a, f64>) -> Gram<'a> {
+        let mut diagonal = vec![0.0; z.ncols()];
+        for t in 0..z.nrows() {
+            diagonal.iter_mut().zip(z.row(t).iter()).for_each(|(s, v)| *s += v * v);
+        }
+        let d = z.nrows() as f64 - 1.0;
+        diagonal.iter_mut().for_each(|s| *s /= d);
+        Gram { z, diagonal }
+    }
+
+    /// When the caller knows R's diagonal already (1 for standardised data), saving a pass.
+    pub fn with_diagonal(z: MatRef<'a, f64>, diagonal: Vec<f64>) -> Gram<'a> {
+        assert_eq!(diagonal.len(), z.ncols());
+        Gram { z, diagonal }
+    }
 }
 
 impl SymOperator for Gram<'_> {
@@ -69,13 +88,7 @@ impl SymOperator for Gram<'_> {
         out
     }
     fn diagonal(&self) -> Vec<f64> {
-        let d = self.z.nrows() as f64 - 1.0;
-        let mut diag = vec![0.0; self.z.ncols()];
-        for t in 0..self.z.nrows() {
-            diag.iter_mut().zip(self.z.row(t).iter()).for_each(|(s, v)| *s += v * v);
-        }
-        diag.iter_mut().for_each(|s| *s /= d);
-        diag
+        self.diagonal.clone()
     }
     fn dense(&self) -> Mat<f64> {
         let mut r = self.z.transpose() * self.z;

@@ -170,6 +170,10 @@ pub struct DataMatrix {
     pub variables: Vec<Variable>,
     pub frames: Vec<usize>,
     pub xt: Mat<f64>,
+    /// Mean of each variable over the frames, mm.
+    pub mean: Vec<f64>,
+    /// Standard deviation of each variable (divisor n − 1), mm.
+    pub sd: Vec<f64>,
 }
 
 impl DataMatrix {
@@ -182,16 +186,31 @@ impl DataMatrix {
             .iter()
             .flat_map(|&m| axes.iter().map(move |&a| Variable { marker: set.names[m].clone(), axis: a }))
             .collect();
-        let columns: Vec<usize> = prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
+        let columns: Vec<usize> =
+            prepared.analysed.iter().flat_map(|&m| axes.iter().map(move |&a| m * 3 + a)).collect();
         let frames: Vec<usize> = (0..set.frames()).filter(|&f| prepared.status[f] == FrameStatus::Complete).collect();
         let mut xt = Mat::<f64>::zeros(columns.len(), frames.len());
+        // Mean and variance in the same pass, on values shifted by the first frame's (so that a
+        // large offset does not cancel the digits of a small spread).
+        let shift: Vec<f64> =
+            frames.first().map_or(vec![0.0; columns.len()], |&f| columns.iter().map(|&c| set.frame(f)[c]).collect());
+        let (mut sum, mut sum_sq) = (vec![0.0; columns.len()], vec![0.0; columns.len()]);
         for (i, &f) in frames.iter().enumerate() {
             let row = set.frame(f);
-            for (dst, &c) in xt.col_as_slice_mut(i).iter_mut().zip(&columns) {
-                *dst = row[c];
+            for ((((dst, &c), k), s), q) in
+                xt.col_as_slice_mut(i).iter_mut().zip(&columns).zip(&shift).zip(&mut sum).zip(&mut sum_sq)
+            {
+                let v = row[c];
+                *dst = v;
+                let d = v - k;
+                *s += d;
+                *q += d * d;
             }
         }
-        DataMatrix { variables, frames, xt }
+        let n = frames.len() as f64;
+        let mean = sum.iter().zip(&shift).map(|(s, k)| k + s / n).collect();
+        let sd = sum.iter().zip(&sum_sq).map(|(s, q)| ((q - s * s / n) / (n - 1.0)).max(0.0).sqrt()).collect();
+        DataMatrix { variables, frames, xt, mean, sd }
     }
 }
 
@@ -215,7 +234,7 @@ fn fit_matrix(
     axis_map: Option<AxisMap>,
     config: &FitConfig,
 ) -> Result<FactorModel, FitError> {
-    let DataMatrix { variables, xt, .. } = data;
+    let DataMatrix { variables, xt, mean, sd, .. } = data;
     let (p, n) = (xt.nrows(), xt.ncols());
     if n < 3 {
         return Err(FitError::TooFewFrames(n));
@@ -227,24 +246,14 @@ fn fit_matrix(
         .map(|g| labels.iter().position(|l| *l == g.label()).ok_or_else(|| FitError::UnknownGuide(g.label())))
         .collect::<Result<_, _>>()?;
 
-    // Standardise in place, frame by frame: z = (x − μ) / s.
-    let mut zt = xt;
-    let mut mean = vec![0.0; p];
-    for f in 0..n {
-        mean.iter_mut().zip(zt.col_as_slice(f)).for_each(|(m, v)| *m += v);
-    }
-    mean.iter_mut().for_each(|m| *m /= n as f64);
-    let mut sd = vec![0.0; p];
-    for f in 0..n {
-        sd.iter_mut().zip(zt.col_as_slice(f)).zip(&mean).for_each(|((s, v), m)| *s += (v - m).powi(2));
-    }
-    sd.iter_mut().for_each(|s| *s = (*s / (n as f64 - 1.0)).sqrt());
     if config.metric == Metric::Correlation {
         if let Some(j) = (0..p).find(|&j| !(sd[j] > 1e-9 * (1.0 + mean[j].abs()))) {
             return Err(FitError::Constant(labels[j].clone()));
         }
     }
     let scale: Vec<f64> = if config.metric == Metric::Correlation { sd.clone() } else { vec![1.0; p] };
+    let mut zt = xt;
+    // Standardise in place, frame by frame: z = (x − μ) / s.
     let inv: Vec<f64> = scale.iter().map(|s| 1.0 / s).collect();
     for f in 0..n {
         for ((v, m), k) in zt.col_as_slice_mut(f).iter_mut().zip(&mean).zip(&inv) {
@@ -252,8 +261,9 @@ fn fit_matrix(
         }
     }
     let z = zt.transpose();
-    let r = Gram { z };
-    let total_variance: f64 = r.diagonal().iter().sum();
+    let r_diagonal: Vec<f64> = sd.iter().zip(&scale).map(|(s, k)| (s / k).powi(2)).collect();
+    let total_variance: f64 = r_diagonal.iter().sum();
+    let r = Gram::with_diagonal(z, r_diagonal);
 
     let arbitrary = arbitrary_factors(&r, &guides)?;
     let a = Mat::from_fn(p, arbitrary.len(), |i, j| arbitrary[j].loading[i]);

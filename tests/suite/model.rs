@@ -132,7 +132,7 @@ fn krylov_eigenpairs_agree_with_the_dense_decomposition() {
             z[(t, j)] = (0..rank).map(|k| s[k] * basis[k * p + j]).sum::<f64>() + 0.3 * rng.normal();
         }
     }
-    let op = model::Gram { z: z.as_ref() };
+    let op = model::Gram::new(z.as_ref());
     let dense = top_eigen(&op, 6, EigenMethod::Dense).unwrap();
     let krylov = top_eigen(&op, 6, EigenMethod::Krylov).unwrap();
     for i in 0..6 {
@@ -164,7 +164,7 @@ fn jade_separates_a_known_mixture_of_independent_sources() {
         let m = centred.col_as_slice(j).iter().sum::<f64>() / n as f64;
         centred.col_as_slice_mut(j).iter_mut().for_each(|v| *v -= m);
     }
-    let op = model::Gram { z: centred.as_ref() };
+    let op = model::Gram::new(centred.as_ref());
     let eig = top_eigen(&op, 3, EigenMethod::Dense).unwrap();
     let mut white = &centred * &eig.vectors;
     for j in 0..3 {
