@@ -170,7 +170,7 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
             }
         }
     }
-    let missing_before = missing_counts(&set, &analysed);
+    let (missing_before, has_gaps) = scan_missing(&set, &analysed);
 
     if let Some(fc) = prep.lowpass_hz {
         if fc >= set.rate_hz / 2.0 {
@@ -178,9 +178,11 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
         }
     }
     let sections = prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz));
-    let filled = smooth_series(&mut set, prep.max_gap_frames, sections.as_ref());
+    let filled = smooth_series(&mut set, &has_gaps, prep.max_gap_frames, sections.as_ref());
 
-    let missing_after = missing_counts(&set, &analysed);
+    // Only markers that had gaps can still have them.
+    let gappy_markers: Vec<usize> = analysed.iter().copied().filter(|&m| (0..3).any(|a| has_gaps[m * 3 + a])).collect();
+    let missing_after = missing_counts(&set, &gappy_markers);
     let mut report = PrepReport { frames_total: frames, samples_gap_filled: filled, ..Default::default() };
     for f in 0..frames {
         if status[f] == FrameStatus::Complete {
@@ -204,17 +206,10 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
 
 /// Gap-fills and filters every coordinate series. Complete series are filtered all at once in the
 /// frame-major layout; series with missing samples are gathered, filled and filtered one by one.
-fn smooth_series(set: &mut MarkerSet, max_gap: usize, sections: Option<&[Biquad; 2]>) -> usize {
+fn smooth_series(set: &mut MarkerSet, has_gaps: &[bool], max_gap: usize, sections: Option<&[Biquad; 2]>) -> usize {
     let frames = set.frames();
     let width = set.markers() * 3;
-    let present = set.axes_present;
-    let mut gappy = vec![false; width];
-    for row in set.positions.chunks_exact(width) {
-        for (g, v) in gappy.iter_mut().zip(row) {
-            *g |= v.is_nan();
-        }
-    }
-    let gappy: Vec<usize> = (0..width).filter(|&c| gappy[c] && present[c % 3]).collect();
+    let gappy: Vec<usize> = (0..width).filter(|&c| has_gaps[c]).collect();
     let positions = &set.positions;
     let repaired: Vec<(Vec<f64>, usize)> = gappy
         .par_iter()
@@ -238,6 +233,28 @@ fn smooth_series(set: &mut MarkerSet, max_gap: usize, sections: Option<&[Biquad;
         }
     }
     total
+}
+
+/// In one pass: how many of the analysed markers are missing in each frame, and which coordinate
+/// columns (of all markers, present axes only) hold a missing sample anywhere.
+fn scan_missing(set: &MarkerSet, analysed: &[usize]) -> (Vec<usize>, Vec<bool>) {
+    let width = set.markers() * 3;
+    let axes = set.present_axes();
+    let mut has_gaps = vec![false; width];
+    let counts = set
+        .positions
+        .chunks_exact(width)
+        .map(|frame| {
+            for (g, v) in has_gaps.iter_mut().zip(frame) {
+                *g |= v.is_nan();
+            }
+            analysed.iter().filter(|&&m| axes.iter().any(|&a| frame[m * 3 + a].is_nan())).count()
+        })
+        .collect();
+    for (c, g) in has_gaps.iter_mut().enumerate() {
+        *g &= set.axes_present[c % 3];
+    }
+    (counts, has_gaps)
 }
 
 /// How many of the given markers are missing in each frame.
