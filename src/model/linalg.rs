@@ -105,7 +105,7 @@ fn selector(p: usize, js: &[usize]) -> Mat<f64> {
 /// How to find leading eigenpairs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EigenMethod {
-    /// Dense up to 1024 variables, block Krylov beyond.
+    /// Dense up to 400 variables (where forming R is cheap), block Krylov beyond.
     Auto,
     Dense,
     Krylov,
@@ -148,7 +148,7 @@ pub fn leading_eigenpairs(
     let dense = match method {
         EigenMethod::Dense => true,
         EigenMethod::Krylov => false,
-        EigenMethod::Auto => p <= 1024 || 4 * (k + 8 + a.ncols()) >= p,
+        EigenMethod::Auto => p <= 400 || 4 * (k + 8 + a.ncols()) >= p,
     };
     if dense {
         let plain = r.dense();

@@ -153,14 +153,6 @@ impl FactorModel {
         }
         x
     }
-
-    /// Index of each variable's marker in `markers`.
-    pub fn variable_markers(&self) -> Vec<usize> {
-        self.variables
-            .iter()
-            .map(|v| self.markers.iter().position(|m| *m == v.marker).expect("variables name analysed markers"))
-            .collect()
-    }
 }
 
 /// The analysed data of the complete frames, in mm, stored variables × frames (one column per
