@@ -23,8 +23,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod anim;
+pub mod figures;
 pub mod fsutil;
 pub mod mocap;
 pub mod model;
+pub mod phones;
 pub mod prep;
 pub mod synth;

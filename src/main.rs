@@ -14,6 +14,8 @@ fn main() -> ExitCode {
         Command::Fit(args) => commands::fit(args),
         Command::Report { model, json } => commands::report(model, *json),
         Command::Scores { model, input, output, rate } => commands::scores(model, input, output, *rate),
+        Command::Figures { model, input, output, rate } => commands::figures(model, input, output, *rate),
+        Command::Phones(args) => commands::phones(args),
         Command::Synth(args) => commands::synth(args),
         Command::Demo { output } => commands::demo(output),
     };

@@ -10,8 +10,9 @@ use facefactor::mocap::{self, MarkerSet, ReadOptions};
 use facefactor::model::{self, FactorModel};
 use facefactor::prep;
 use facefactor::synth;
+use facefactor::{anim, figures, phones as phonetics};
 
-use super::{FitArgs, SynthArgs};
+use super::{FitArgs, PhonesArgs, SynthArgs};
 
 fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
     let loaded = mocap::read(path, options).with_context(|| format!("reading {}", path.display()))?;
@@ -97,6 +98,79 @@ pub fn scores(model_path: &Path, input: &Path, output: &Path, rate: Option<f64>)
     Ok(())
 }
 
+pub fn figures(model_path: &Path, input: &Path, dir: &Path, rate: Option<f64>) -> Result<()> {
+    let model = FactorModel::load(model_path)?;
+    let set = read_recording(input, &ReadOptions { rate_hz: rate })?;
+    let prepared =
+        model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
+    let written = figures::write_all(&model, &prepared, dir)
+        .with_context(|| format!("drawing figures into {}", dir.display()))?;
+    eprintln!("{} files written to {}", written.len(), dir.display());
+    for w in written {
+        eprintln!("  {}", w.display());
+    }
+    Ok(())
+}
+
+pub fn phones(args: &PhonesArgs) -> Result<()> {
+    if args.inputs.len() != args.labels.len() {
+        bail!(
+            "{} recordings but {} label files: give one label file per recording, in the same order",
+            args.inputs.len(),
+            args.labels.len()
+        );
+    }
+    let model = FactorModel::load(&args.model)?;
+    let mut tokens = Vec::new();
+    for (input, labels) in args.inputs.iter().zip(&args.labels) {
+        let set = read_recording(input, &ReadOptions { rate_hz: args.rate })?;
+        let prepared = model::prepare_like(&model, &set)
+            .with_context(|| format!("preparing {} as the model was", input.display()))?;
+        let (frames, values) =
+            model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
+        let times: Vec<f64> = frames.iter().map(|&f| prepared.markers.time_s(f)).collect();
+        let rows: Vec<Vec<f64>> =
+            (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| values[(i, c)]).collect()).collect();
+        let intervals = anim::read_labels(labels, args.tier.as_deref())?;
+        tokens.extend(phonetics::tokens(&intervals, &times, &rows, prepared.markers.rate_hz));
+    }
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let stats = phonetics::summarize(&tokens, names.len());
+    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    let csv = args.output.join("phones.csv");
+    write_atomically(&csv, |w| w.write_all(phonetics::to_csv(&stats, &names).as_bytes()))
+        .with_context(|| format!("writing {}", csv.display()))?;
+    let mut written = vec![csv];
+    let jaw = model.factors.iter().position(|f| f.kind == model::FactorKind::Jaw);
+    let lips: Vec<usize> =
+        (0..model.factors.len()).filter(|&k| model.factors[k].kind == model::FactorKind::Principal).collect();
+    let mut planes = Vec::new();
+    if lips.len() >= 2 {
+        planes.push(("phones_lips", "Phones in the lip plane", lips[0], lips[1]));
+    }
+    if let (Some(j), Some(&l)) = (jaw, lips.first()) {
+        planes.push(("phones_jaw_lips", "Phones in the jaw–lip plane", j, l));
+    }
+    for (file, title, a, b) in planes {
+        let points = stats
+            .iter()
+            .filter(|s| s.count > 0)
+            .map(|s| (s.label.clone(), s.midpoint_mean[a], s.midpoint_mean[b], s.midpoint_sd[a], s.midpoint_sd[b]))
+            .collect();
+        let title = format!("{title}: {} vs {} at phone midpoints", names[a], names[b]);
+        let chart = figures::phone_plane(file, &title, [names[a].clone(), names[b].clone()], points);
+        written.extend(figures::write_figure(&chart, &args.output).with_context(|| format!("drawing {file}"))?);
+    }
+    eprintln!(
+        "{} phones from {} tokens; {} files written to {}",
+        stats.len(),
+        tokens.len(),
+        written.len(),
+        args.output.display()
+    );
+    Ok(())
+}
+
 pub fn synth(args: &SynthArgs) -> Result<()> {
     if args.frames < 10 {
         bail!("--frames must be at least 10");
@@ -148,11 +222,14 @@ pub fn demo(dir: &Path) -> Result<()> {
         noise_mm: 0.15,
         clean: false,
     })?;
-    let argv = demo_fit_args(recording, model_path);
+    let argv = demo_fit_args(recording.clone(), model_path.clone());
     eprintln!("facefactor {}", argv.join(" "));
     let cli = <super::Cli as clap::Parser>::try_parse_from(std::iter::once("facefactor".to_string()).chain(argv))?;
     match cli.command {
-        super::Command::Fit(args) => fit(&args),
+        super::Command::Fit(args) => fit(&args)?,
         _ => unreachable!("the demo builds a fit command"),
     }
+    let figures_dir = dir.join("figures");
+    eprintln!("facefactor figures {} {} -o {}", model_path.display(), recording.display(), figures_dir.display());
+    figures(&model_path, &recording, &figures_dir, None)
 }

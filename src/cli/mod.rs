@@ -48,14 +48,50 @@ pub enum Command {
         #[arg(long)]
         rate: Option<f64>,
     },
+    /// Draw the method's figures (each as SVG and PNG): jaw scatter, factor vectors, variance, reconstruction.
+    Figures {
+        /// The model file written by `fit`.
+        model: PathBuf,
+        /// A recording of the speaker (prepared as the model was), for the jaw scatter.
+        input: PathBuf,
+        /// Folder for the figures.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frame rate in Hz, for a CSV without a time column.
+        #[arg(long, value_name = "HZ")]
+        rate: Option<f64>,
+    },
+    /// Per-phone factor statistics (CSV and charts) from recordings and their phone labels.
+    Phones(PhonesArgs),
     /// Write the built-in synthetic speaker's recording (and its ground truth).
     Synth(SynthArgs),
-    /// Synthesise the built-in speaker, fit it, and print the table: the whole method on default data.
+    /// Synthesise the built-in speaker, fit it, print the table and draw the figures: the whole method on default data.
     Demo {
         /// Folder for the demo's files (recording, truth, model).
         #[arg(short, long, default_value = "facefactor-demo")]
         output: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+pub struct PhonesArgs {
+    /// The model file written by `fit`.
+    pub model: PathBuf,
+    /// Recordings to score (each prepared as the model was).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Phone labels, one file per recording in the same order: .csv (start,end,label), .TextGrid or .lab.
+    #[arg(long, required = true, num_args = 1.., value_name = "FILES")]
+    pub labels: Vec<PathBuf>,
+    /// The TextGrid interval tier to use [default: "phones" or "phone", else the first].
+    #[arg(long, value_name = "NAME")]
+    pub tier: Option<String>,
+    /// Folder for phones.csv and the charts.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Frame rate in Hz, for a CSV without a time column.
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
 }
 
 #[derive(Args, Debug)]

@@ -156,3 +156,62 @@ fn help_explains_every_flag() {
         assert!(text.contains(flag), "fit --help lacks {flag}");
     }
 }
+
+#[test]
+fn figures_and_phones_from_the_command_line_on_real_ema() {
+    let Some(data) = hprc_dir() else { return };
+    let dir = tempdir();
+    let input = data.join("F01_B01_S01_R01_N.ema.csv").display().to_string();
+    let labels = data.join("F01_B01_S01_R01_N.phones.csv");
+    let model = dir.path().join("m.json").display().to_string();
+    ok(&[
+        "fit",
+        &input,
+        "--axes",
+        "x=y,y=x,z=z",
+        "--no-align",
+        "--jaw",
+        "JAW",
+        "--markers",
+        "UL,LL,ML,JAW,JAWL",
+        "-o",
+        &model,
+    ]);
+    let figs = dir.path().join("figs");
+    let out = ok(&["figures", &model, &input, "-o", &figs.display().to_string()]);
+    let listed = String::from_utf8(out.stderr).unwrap();
+    for name in
+        ["jaw_scatter.svg", "jaw_scatter.png", "f5_vectors.svg", "variance.md", "variance.csv", "reconstruction.png"]
+    {
+        assert!(figs.join(name).is_file() && listed.contains(name), "{name}");
+    }
+    let phones_dir = dir.path().join("phones");
+    ok(&["phones", &model, &input, "--labels", &labels.display().to_string(), "-o", &phones_dir.display().to_string()]);
+    let table = std::fs::read_to_string(phones_dir.join("phones.csv")).unwrap();
+    assert!(phones_dir.join("phones_lips.png").is_file() && phones_dir.join("phones_jaw_lips.svg").is_file());
+    // AH0's mean f1 at the midpoints, computed here from `scores` and the label file.
+    let scores = dir.path().join("s.csv");
+    ok(&["scores", &model, &input, "-o", &scores.display().to_string()]);
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(&scores)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let mids: Vec<f64> = std::fs::read_to_string(&labels)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter(|l| l.ends_with(",AH0"))
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').take(2).map(|v| v.parse().unwrap()).collect();
+            0.5 * (f[0] + f[1])
+        })
+        .collect();
+    let f1_at = |t: f64| rows.iter().min_by(|a, b| (a[1] - t).abs().total_cmp(&(b[1] - t).abs())).unwrap()[2];
+    let expected = mids.iter().map(|&t| f1_at(t)).sum::<f64>() / mids.len() as f64;
+    let row: Vec<&str> = table.lines().find(|l| l.starts_with("AH0,")).expect("an AH0 row").split(',').collect();
+    assert_eq!(row[1].parse::<usize>().unwrap(), mids.len());
+    let got: f64 = row[3].parse().unwrap();
+    assert!((got - expected).abs() < 1e-5, "AH0 f1 midpoint mean {got} vs {expected}");
+}

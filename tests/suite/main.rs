@@ -3,9 +3,11 @@
 //! ground truth, brute-force references), never against the code's own earlier output.
 
 mod cli;
+mod figures;
 mod hprc;
 mod io;
 mod model;
+mod phones;
 mod prep;
 mod synth;
 mod util;
