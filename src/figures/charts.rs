@@ -78,13 +78,7 @@ impl Figure for VarianceChart {
             )?
             .label("plain PCA")
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], pca_color.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        super::legend(&mut chart)?;
         Ok(())
     }
 }
@@ -154,13 +148,7 @@ impl Figure for ReconstructionChart {
                 .label(format!("k = {}", k + 1))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        super::legend(&mut chart)?;
         Ok(())
     }
 }
@@ -226,13 +214,7 @@ impl Figure for PhonePlane {
             .label("mean at the phone's midpoint")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
         chart.draw_series(self.phones.iter().map(|(l, x, y, _, _)| Text::new(l.clone(), (*x, *y), (FONT, 15))))?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        super::legend(&mut chart)?;
         Ok(())
     }
 }

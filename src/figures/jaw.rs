@@ -119,13 +119,7 @@ impl Figure for JawScatter {
             .draw_series(LineSeries::new(ends.map(|(y, z)| (xr.start, z, y)), POSITIVE_AXIS.stroke_width(3)))?
             .label("principal axis of the y–z projection (±2σ)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], POSITIVE_AXIS.stroke_width(3)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        super::legend(&mut chart)?;
         // Axis titles with units beside the edges that carry each axis's tick labels (with this
         // projection: x along the front left, y along the front right, z up the left).
         let title = (FONT, 16).into_font().color(&BLACK);

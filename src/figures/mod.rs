@@ -63,6 +63,11 @@ pub trait Figure {
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
 }
 
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> FigureError {
+    let path = path.to_path_buf();
+    move |source| FigureError::Io { path, source }
+}
+
 /// Writes `DIR/NAME.svg` and `DIR/NAME.png`; returns both paths.
 pub fn write_figure(figure: &impl Figure, dir: &Path) -> Result<[PathBuf; 2], FigureError> {
     ensure_font()?;
@@ -84,10 +89,7 @@ pub fn write_figure(figure: &impl Figure, dir: &Path) -> Result<[PathBuf; 2], Fi
     }
     let svg_path = dir.join(format!("{name}.svg"));
     let png_path = dir.join(format!("{name}.png"));
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| FigureError::Io { path, source }
-    };
+    let io = io_error;
     write_atomically(&svg_path, |out| out.write_all(svg.as_bytes())).map_err(io(&svg_path))?;
     write_atomically(&png_path, |out| {
         let image = image::RgbImage::from_raw(w, h, rgb).expect("the buffer is w × h × 3");
@@ -123,10 +125,7 @@ pub fn variance_table(model: &FactorModel) -> (String, String) {
 
 /// All figures of a model and a prepared recording, into `dir`; returns the files written.
 pub fn write_all(model: &FactorModel, prepared: &Prepared, dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| FigureError::Io { path, source }
-    };
+    let io = io_error;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut written = Vec::new();
     let complete: Vec<usize> =
@@ -149,6 +148,19 @@ pub fn write_all(model: &FactorModel, prepared: &Prepared, dir: &Path) -> Result
         written.push(path);
     }
     Ok(written)
+}
+
+/// The legend every figure uses: upper right, on a translucent white box.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
 }
 
 /// Axis words of the model's convention, with units.

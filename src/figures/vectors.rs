@@ -162,13 +162,7 @@ impl Figure for FactorVectors {
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
                 .label(format!("−{}σ", self.k))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 6, y)], NEGATIVE.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 15))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
+            super::legend(&mut chart)?;
         }
         Ok(())
     }
