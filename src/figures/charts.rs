@@ -185,19 +185,28 @@ impl Figure for PhonePlane {
         root: &DrawingArea<DB, Shift>,
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         root.fill(&WHITE)?;
-        let reach = self.phones.iter().map(|p| (p.1.abs() + p.3).max(p.2.abs() + p.4)).fold(1.0, f64::max) * 1.1;
+        let span = |lo: f64, hi: f64| {
+            let pad = 0.1 * (hi - lo).max(0.5);
+            (lo - pad)..(hi + pad)
+        };
+        let fold = |f: fn(&(String, f64, f64, f64, f64)) -> (f64, f64)| {
+            self.phones.iter().map(f).fold((0.0f64, 0.0f64), |(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
+        };
+        let (x0, x1) = fold(|p| (p.1 - p.3, p.1 + p.3));
+        let (y0, y1) = fold(|p| (p.2 - p.4, p.2 + p.4));
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 20))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d(-reach..reach, -reach..reach)?;
+            .build_cartesian_2d(span(x0, x1), span(y0, y1))?;
         chart
             .configure_mesh()
             .x_desc(format!("{} score (σ units)", self.axes[0]))
             .y_desc(format!("{} score (σ units)", self.axes[1]))
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 15))
+            .light_line_style(WHITE)
             .draw()?;
         let spread = RGBColor(120, 140, 200);
         chart
@@ -213,7 +222,12 @@ impl Figure for PhonePlane {
             .draw_series(self.phones.iter().map(|(_, x, y, _, _)| Circle::new((*x, *y), 3, BLACK.filled())))?
             .label("mean at the phone's midpoint")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
-        chart.draw_series(self.phones.iter().map(|(l, x, y, _, _)| Text::new(l.clone(), (*x, *y), (FONT, 15))))?;
+        // Labels sit up and to the right of their point, clear of the σ bars.
+        chart.draw_series(
+            self.phones
+                .iter()
+                .map(|(l, x, y, _, _)| EmptyElement::at((*x, *y)) + Text::new(l.clone(), (5, -19), (FONT, 15))),
+        )?;
         super::legend(&mut chart)?;
         Ok(())
     }
