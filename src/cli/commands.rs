@@ -155,7 +155,11 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
         let points = stats
             .iter()
             .filter(|s| s.count > 0)
-            .map(|s| (s.label.clone(), s.midpoint_mean[a], s.midpoint_mean[b], s.midpoint_sd[a], s.midpoint_sd[b]))
+            .map(|s| figures::PhonePoint {
+                label: s.label.clone(),
+                mean: [s.midpoint_mean[a], s.midpoint_mean[b]],
+                sd: [s.midpoint_sd[a], s.midpoint_sd[b]],
+            })
             .collect();
         let title = format!("{title}: {} vs {} at phone midpoints", names[a], names[b]);
         let chart = figures::phone_plane(file, &title, [names[a].clone(), names[b].clone()], points);

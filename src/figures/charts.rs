@@ -189,11 +189,12 @@ impl Figure for PhonePlane {
             let pad = 0.1 * (hi - lo).max(0.5);
             (lo - pad)..(hi + pad)
         };
-        let fold = |f: fn(&(String, f64, f64, f64, f64)) -> (f64, f64)| {
-            self.phones.iter().map(f).fold((0.0f64, 0.0f64), |(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
+        let extent = |a: usize| {
+            self.phones
+                .iter()
+                .fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.mean[a] - p.sd[a]), hi.max(p.mean[a] + p.sd[a])))
         };
-        let (x0, x1) = fold(|p| (p.1 - p.3, p.1 + p.3));
-        let (y0, y1) = fold(|p| (p.2 - p.4, p.2 + p.4));
+        let ((x0, x1), (y0, y1)) = (extent(0), extent(1));
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 20))
             .margin(15)
@@ -219,7 +220,7 @@ impl Figure for PhonePlane {
             .label("±1σ over the phone's tokens")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], spread.stroke_width(1)));
         chart
-            .draw_series(self.phones.iter().map(|(_, x, y, _, _)| Circle::new((*x, *y), 3, BLACK.filled())))?
+            .draw_series(self.phones.iter().map(|p| Circle::new((p.mean[0], p.mean[1]), 3, BLACK.filled())))?
             .label("mean at the phone's midpoint")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
         // Labels sit up and to the right of their point, clear of the σ bars.

@@ -16,7 +16,7 @@ use crate::fsutil::write_atomically;
 use crate::model::FactorModel;
 use crate::prep::{FrameStatus, Prepared};
 
-pub use charts::{phone_plane, reconstruction_chart, variance_chart};
+pub use charts::{PhonePoint, phone_plane, reconstruction_chart, variance_chart};
 pub use jaw::jaw_scatter;
 pub use vectors::{factor_vectors, wireframe_edges};
 

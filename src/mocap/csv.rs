@@ -18,10 +18,8 @@ enum Column {
 fn split_marker_column(name: &str) -> Option<(&str, usize)> {
     for family in SUFFIXES {
         for (axis, suffix) in family.iter().enumerate() {
-            if let Some(stem) = name.strip_suffix(suffix) {
-                if !stem.is_empty() {
-                    return Some((stem, axis));
-                }
+            if let Some(stem) = name.strip_suffix(suffix).filter(|s| !s.is_empty()) {
+                return Some((stem, axis));
             }
         }
     }

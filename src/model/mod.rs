@@ -238,10 +238,10 @@ fn fit_matrix(
         .map(|g| labels.iter().position(|l| *l == g.label()).ok_or_else(|| FitError::UnknownGuide(g.label())))
         .collect::<Result<_, _>>()?;
 
-    if config.metric == Metric::Correlation {
-        if let Some(j) = (0..p).find(|&j| !(sd[j] > 1e-9 * (1.0 + mean[j].abs()))) {
-            return Err(FitError::Constant(labels[j].clone()));
-        }
+    // A coordinate that does not move cannot be standardised (NaN-safe comparison).
+    let constant = (0..p).find(|&j| !(sd[j] > 1e-9 * (1.0 + mean[j].abs())));
+    if let (Metric::Correlation, Some(j)) = (config.metric, constant) {
+        return Err(FitError::Constant(labels[j].clone()));
     }
     let scale: Vec<f64> = if config.metric == Metric::Correlation { sd.clone() } else { vec![1.0; p] };
     let mut zt = xt;

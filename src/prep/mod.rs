@@ -139,11 +139,7 @@ impl PrepConfig {
         if analysed.is_empty() {
             return Err(PrepError::NoMarkers);
         }
-        if let Some(fc) = self.lowpass_hz {
-            if !(fc > 0.0 && fc < set.rate_hz / 2.0) {
-                return Err(PrepError::Cutoff { cutoff_hz: fc, rate_hz: set.rate_hz });
-            }
-        }
+        check_cutoff(self.lowpass_hz, set.rate_hz)?;
         Ok(ResolvedPrep {
             reference: self.reference.clone(),
             reference_positions,
@@ -152,6 +148,14 @@ impl PrepConfig {
             analysed,
             max_missing: self.max_missing,
         })
+    }
+}
+
+/// The low-pass cut-off must lie below the Nyquist frequency of the recording it filters.
+fn check_cutoff(lowpass_hz: Option<f64>, rate_hz: f64) -> Result<(), PrepError> {
+    match lowpass_hz {
+        Some(fc) if !(fc > 0.0 && fc < rate_hz / 2.0) => Err(PrepError::Cutoff { cutoff_hz: fc, rate_hz }),
+        _ => Ok(()),
     }
 }
 
@@ -172,11 +176,7 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
     }
     let (missing_before, has_gaps) = scan_missing(&set, &analysed);
 
-    if let Some(fc) = prep.lowpass_hz {
-        if fc >= set.rate_hz / 2.0 {
-            return Err(PrepError::Cutoff { cutoff_hz: fc, rate_hz: set.rate_hz });
-        }
-    }
+    check_cutoff(prep.lowpass_hz, set.rate_hz)?;
     let sections = prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz));
     let filled = smooth_series(&mut set, &has_gaps, prep.max_gap_frames, sections.as_ref());
 

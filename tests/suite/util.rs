@@ -47,7 +47,7 @@ pub fn mixed_recording(frames: usize, markers: usize, seed: u64, noise_mm: f64) 
     let mut rng = Lcg(seed.max(1));
     let sources = 4;
     let mix: Vec<f64> = (0..markers * 3 * sources).map(|_| rng.normal()).collect();
-    let phases: Vec<f64> = (0..sources).map(|_| rng.uniform() * 6.28).collect();
+    let phases: Vec<f64> = (0..sources).map(|_| rng.uniform() * std::f64::consts::TAU).collect();
     let names = (0..markers).map(|m| format!("M{m}")).collect();
     let mut set = MarkerSet::new_missing(names, 100.0, [true; 3], frames);
     for f in 0..frames {
