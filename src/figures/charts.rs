@@ -153,21 +153,23 @@ impl Figure for ReconstructionChart {
     }
 }
 
+/// A phone's mean scores in a plane of two factors, and their standard deviations.
+#[derive(Clone, Debug)]
+pub struct PhonePoint {
+    pub label: String,
+    pub mean: [f64; 2],
+    pub sd: [f64; 2],
+}
+
 /// Phones placed at their mean factor scores in a plane of two factors, with ±1σ bars.
 pub struct PhonePlane {
     pub file: String,
     pub title: String,
     pub axes: [String; 2],
-    /// (label, mean x, mean y, σ x, σ y)
-    pub phones: Vec<(String, f64, f64, f64, f64)>,
+    pub phones: Vec<PhonePoint>,
 }
 
-pub fn phone_plane(
-    file: &str,
-    title: &str,
-    axes: [String; 2],
-    phones: Vec<(String, f64, f64, f64, f64)>,
-) -> PhonePlane {
+pub fn phone_plane(file: &str, title: &str, axes: [String; 2], phones: Vec<PhonePoint>) -> PhonePlane {
     PhonePlane { file: file.into(), title: title.into(), axes, phones }
 }
 
@@ -211,10 +213,11 @@ impl Figure for PhonePlane {
             .draw()?;
         let spread = RGBColor(120, 140, 200);
         chart
-            .draw_series(self.phones.iter().flat_map(|(_, x, y, sx, sy)| {
+            .draw_series(self.phones.iter().flat_map(|p| {
+                let ([x, y], [sx, sy]) = (p.mean, p.sd);
                 [
-                    PathElement::new(vec![(x - sx, *y), (x + sx, *y)], spread.stroke_width(1)),
-                    PathElement::new(vec![(*x, y - sy), (*x, y + sy)], spread.stroke_width(1)),
+                    PathElement::new(vec![(x - sx, y), (x + sx, y)], spread.stroke_width(1)),
+                    PathElement::new(vec![(x, y - sy), (x, y + sy)], spread.stroke_width(1)),
                 ]
             }))?
             .label("±1σ over the phone's tokens")
@@ -227,7 +230,7 @@ impl Figure for PhonePlane {
         chart.draw_series(
             self.phones
                 .iter()
-                .map(|(l, x, y, _, _)| EmptyElement::at((*x, *y)) + Text::new(l.clone(), (5, -19), (FONT, 15))),
+                .map(|p| EmptyElement::at((p.mean[0], p.mean[1])) + Text::new(p.label.clone(), (5, -19), (FONT, 15))),
         )?;
         super::legend(&mut chart)?;
         Ok(())
