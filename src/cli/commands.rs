@@ -235,5 +235,14 @@ pub fn demo(dir: &Path) -> Result<()> {
     }
     let figures_dir = dir.join("figures");
     eprintln!("facefactor figures {} {} -o {}", model_path.display(), recording.display(), figures_dir.display());
-    figures(&model_path, &recording, &figures_dir, None)
+    match figures(&model_path, &recording, &figures_dir, None) {
+        // The model and its table stand without the pictures: say what is missing, do not fail.
+        Err(e)
+            if matches!(e.root_cause().downcast_ref::<figures::FigureError>(), Some(figures::FigureError::NoFont)) =>
+        {
+            eprintln!("warning: figures skipped: {e:#}");
+            Ok(())
+        }
+        other => other,
+    }
 }
