@@ -13,8 +13,9 @@ pub struct Interval {
 
 #[derive(Debug, thiserror::Error)]
 pub enum LabelError {
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    /// The error is shown in the message, not chained, so that it is printed once.
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{}:{line}: {message}", path.display())]
     Line { path: PathBuf, line: usize, message: String },
     #[error("{}: {message}", path.display())]
@@ -24,7 +25,7 @@ pub enum LabelError {
 /// Reads labels, choosing the format by extension (`.csv`, `.TextGrid`, `.lab`). For a TextGrid,
 /// `tier` names the interval tier (default: one named "phones" or "phone", else the first).
 pub fn read_labels(path: &Path, tier: Option<&str>) -> Result<Vec<Interval>, LabelError> {
-    let bytes = std::fs::read(path).map_err(|source| LabelError::Io { path: path.into(), source })?;
+    let bytes = std::fs::read(path).map_err(|error| LabelError::Io { path: path.into(), error })?;
     let text = decode(&bytes)
         .ok_or_else(|| LabelError::File { path: path.into(), message: "not UTF-8 or UTF-16 text".into() })?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();

@@ -15,7 +15,7 @@ use facefactor::{anim, figures, phones as phonetics};
 use super::{FitArgs, PhonesArgs, SynthArgs};
 
 fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
-    let loaded = mocap::read(path, options).with_context(|| format!("reading {}", path.display()))?;
+    let loaded = mocap::read(path, options)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
@@ -34,7 +34,7 @@ pub fn fit(args: &FitArgs) -> Result<()> {
         eprintln!("note: no --reference markers given: head motion is not removed (use --no-align to say so)");
     }
     if let Some(out) = &args.output {
-        model.save(out).with_context(|| format!("writing the model to {}", out.display()))?;
+        model.save(out)?;
         eprintln!("model written to {}", out.display());
     }
     print_report(&model.report, args.json)

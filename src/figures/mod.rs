@@ -34,8 +34,9 @@ pub enum FigureError {
     NoFont,
     #[error("drawing {figure}: {message}")]
     Draw { figure: String, message: String },
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    /// The error is shown in the message, not chained, so that it is printed once.
+    Io { path: PathBuf, error: std::io::Error },
     #[error("the recording has no frame the model can use")]
     NoFrames,
 }
@@ -65,7 +66,7 @@ pub trait Figure {
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> FigureError {
     let path = path.to_path_buf();
-    move |source| FigureError::Io { path, source }
+    move |error| FigureError::Io { path, error }
 }
 
 /// Writes `DIR/NAME.svg` and `DIR/NAME.png`; returns both paths.

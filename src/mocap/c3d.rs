@@ -13,7 +13,7 @@ const BLOCK: usize = 512;
 const PROCESSOR_INTEL: u8 = 84;
 
 pub(super) fn read(path: &Path, options: &ReadOptions) -> Result<Loaded, MocapError> {
-    let bytes = std::fs::read(path).map_err(|source| MocapError::Io { path: path.into(), source })?;
+    let bytes = std::fs::read(path).map_err(|error| MocapError::Io { path: path.into(), error })?;
     parse(path, &bytes, options)
 }
 

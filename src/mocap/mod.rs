@@ -143,8 +143,9 @@ impl MarkerSet {
 /// line or byte offset and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum MocapError {
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    /// The error is shown in the message, not chained, so that it is printed once.
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{}:{line}: field '{field}': {message}", path.display())]
     Field { path: PathBuf, line: usize, field: String, message: String },
     #[error("{}:{line}: {message}", path.display())]
@@ -214,7 +215,7 @@ pub fn write(path: &Path, markers: &MarkerSet) -> Result<(), MocapError> {
         Format::Trc => crate::fsutil::write_atomically(path, |w| trc::write(w, markers)),
         Format::Csv => crate::fsutil::write_atomically(path, |w| csv::write(w, markers)),
     }
-    .map_err(|source| MocapError::Io { path: path.to_path_buf(), source })
+    .map_err(|error| MocapError::Io { path: path.to_path_buf(), error })
 }
 
 /// Millimetres per unit for a unit name of a file header.

@@ -10,10 +10,11 @@ pub const FORMAT_VERSION: u32 = 1;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelFileError {
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{}: not a facefactor model: {source}", path.display())]
-    Malformed { path: PathBuf, source: serde_json::Error },
+    #[error("{}: {error}", path.display())]
+    /// The error is shown in the message, not chained, so that it is printed once.
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{}: not a facefactor model: {error}", path.display())]
+    Malformed { path: PathBuf, error: serde_json::Error },
     #[error("{}: not a facefactor model (no format_version field)", path.display())]
     NotAModel { path: PathBuf },
     #[error("{}: model format version {found} is newer than this facefactor reads ({}); update facefactor", path.display(), FORMAT_VERSION)]
@@ -26,16 +27,16 @@ impl FactorModel {
             serde_json::to_writer_pretty(&mut *w, self).map_err(std::io::Error::other)?;
             writeln!(w)
         })
-        .map_err(|source| ModelFileError::Io { path: path.into(), source })
+        .map_err(|error| ModelFileError::Io { path: path.into(), error })
     }
 
     pub fn load(path: &Path) -> Result<FactorModel, ModelFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|error| ModelFileError::Io { path: path.into(), error })?;
         FactorModel::from_json(path, &text)
     }
 
     pub fn from_json(path: &Path, text: &str) -> Result<FactorModel, ModelFileError> {
-        let malformed = |source| ModelFileError::Malformed { path: path.into(), source };
+        let malformed = |error| ModelFileError::Malformed { path: path.into(), error };
         let value: serde_json::Value = serde_json::from_str(text).map_err(malformed)?;
         let version = value
             .get("format_version")
