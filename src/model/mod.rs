@@ -15,7 +15,7 @@ use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 use crate::mocap::{AXIS_NAMES, AxisMap, MarkerSet};
-use crate::prep::{FrameStatus, PrepReport, Prepared, ResolvedPrep};
+use crate::prep::{FrameStatus, Prepared, ResolvedPrep};
 
 pub use arbitrary::{ArbitraryError, ArbitraryFactor, arbitrary_factors};
 pub use diagnostics::{ProxyTest, Reconstruction, WithinMarker};
@@ -160,7 +160,6 @@ impl FactorModel {
 /// frames × variables matrix D of the method, laid out row by row.
 pub struct DataMatrix {
     pub variables: Vec<Variable>,
-    pub frames: Vec<usize>,
     pub xt: Mat<f64>,
     /// Mean of each variable over the frames, mm.
     pub mean: Vec<f64>,
@@ -202,7 +201,7 @@ impl DataMatrix {
         let n = frames.len() as f64;
         let mean = sum.iter().zip(&shift).map(|(s, k)| k + s / n).collect();
         let sd = sum.iter().zip(&sum_sq).map(|(s, q)| ((q - s * s / n) / (n - 1.0)).max(0.0).sqrt()).collect();
-        DataMatrix { variables, frames, xt, mean, sd }
+        DataMatrix { variables, xt, mean, sd }
     }
 }
 
@@ -213,20 +212,7 @@ pub fn fit(
     axis_map: Option<AxisMap>,
     config: &FitConfig,
 ) -> Result<FactorModel, FitError> {
-    let data = DataMatrix::from_prepared(prepared);
-    fit_matrix(data, &prepared.report, prepared.markers.rate_hz, prepared.markers.axes_present, prep, axis_map, config)
-}
-
-fn fit_matrix(
-    data: DataMatrix,
-    prep_report: &PrepReport,
-    rate_hz: f64,
-    axes_present: [bool; 3],
-    prep: &ResolvedPrep,
-    axis_map: Option<AxisMap>,
-    config: &FitConfig,
-) -> Result<FactorModel, FitError> {
-    let DataMatrix { variables, xt, mean, sd, .. } = data;
+    let DataMatrix { variables, xt, mean, sd } = DataMatrix::from_prepared(prepared);
     let (p, n) = (xt.nrows(), xt.ncols());
     if n < 3 {
         return Err(FitError::TooFewFrames(n));
@@ -300,22 +286,14 @@ fn fit_matrix(
         });
     }
 
-    let markers: Vec<String> = {
-        let mut m: Vec<String> = Vec::new();
-        for v in &variables {
-            if !m.contains(&v.marker) {
-                m.push(v.marker.clone());
-            }
-        }
-        m
-    };
+    let markers: Vec<String> = prepared.analysed.iter().map(|&m| prepared.markers.names[m].clone()).collect();
     let mut model = FactorModel {
         format_version: FORMAT_VERSION,
         metric: config.metric,
         markers,
-        axes_present,
+        axes_present: prepared.markers.axes_present,
         axis_map,
-        rate_hz,
+        rate_hz: prepared.markers.rate_hz,
         variables,
         mean,
         scale,
@@ -326,7 +304,7 @@ fn fit_matrix(
     };
     let scores = scores::score_standardized(&model, z);
     let ica = report::ica_report(&model, z, &scores, &pca, config.ica);
-    model.report = report::build(&model, prep_report, &pca, ica, z, &scores, &sd, config)?;
+    model.report = report::build(&model, &prepared.report, &pca, ica, z, &scores, &sd, config)?;
     Ok(model)
 }
 

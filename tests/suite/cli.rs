@@ -22,6 +22,9 @@ fn synth_file(dir: &Path, name: &str, frames: &str) -> String {
     path
 }
 
+/// The HPRC EMA files: axes mapped, already head-corrected, JAW as the jaw marker.
+const HPRC_FLAGS: [&str; 7] = ["--axes", "x=y,y=x,z=z", "--no-align", "--jaw", "JAW", "--markers", "UL,LL,ML,JAW,JAWL"];
+
 const SPEAKER_FLAGS: [&str; 8] =
     ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7", "--proxy-test", "E6,E7,E8"];
 
@@ -84,18 +87,9 @@ fn scores_write_one_row_per_scoreable_frame() {
 fn hprc_fit_from_the_command_line() {
     let Some(dir) = hprc_dir() else { return };
     let input = dir.join("M01_B01_S01_R01_N.ema.csv").display().to_string();
-    let out = ok(&[
-        "fit",
-        &input,
-        "--axes",
-        "x=y,y=x,z=z",
-        "--no-align",
-        "--jaw",
-        "JAW",
-        "--markers",
-        "UL,LL,ML,JAW,JAWL",
-        "--json",
-    ]);
+    let mut args = vec!["fit", &input, "--json"];
+    args.extend(HPRC_FLAGS);
+    let out = ok(&args);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["frames_total"], 270);
     assert_eq!(json["variables"], 15);
@@ -164,19 +158,9 @@ fn figures_and_phones_from_the_command_line_on_real_ema() {
     let input = data.join("F01_B01_S01_R01_N.ema.csv").display().to_string();
     let labels = data.join("F01_B01_S01_R01_N.phones.csv");
     let model = dir.path().join("m.json").display().to_string();
-    ok(&[
-        "fit",
-        &input,
-        "--axes",
-        "x=y,y=x,z=z",
-        "--no-align",
-        "--jaw",
-        "JAW",
-        "--markers",
-        "UL,LL,ML,JAW,JAWL",
-        "-o",
-        &model,
-    ]);
+    let mut args = vec!["fit", &input, "-o", &model];
+    args.extend(HPRC_FLAGS);
+    ok(&args);
     let figs = dir.path().join("figs");
     let out = ok(&["figures", &model, &input, "-o", &figs.display().to_string()]);
     let listed = String::from_utf8(out.stderr).unwrap();
