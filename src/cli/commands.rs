@@ -29,7 +29,12 @@ pub fn fit(args: &FitArgs) -> Result<()> {
         Some(map) => map.apply(&raw).context("applying --axes")?,
         None => raw,
     };
-    let model = fit_recording(set, &args.prep_config(), axis_map, args)?;
+    let config = args.fit_config(set.axes_present)?;
+    let context = || format!("preparing {}", args.input.display());
+    let resolved = args.prep_config().resolve(&set).with_context(context)?;
+    let prepared = prep::prepare(set, &resolved).with_context(context)?;
+    let model = model::fit(&prepared, &resolved, axis_map, &config)
+        .with_context(|| format!("fitting {}", args.input.display()))?;
     if args.reference.is_empty() && !args.no_align {
         eprintln!("note: no --reference markers given: head motion is not removed (use --no-align to say so)");
     }
@@ -38,18 +43,6 @@ pub fn fit(args: &FitArgs) -> Result<()> {
         eprintln!("model written to {}", out.display());
     }
     print_report(&model.report, args.json)
-}
-
-fn fit_recording(
-    set: MarkerSet,
-    prep_config: &prep::PrepConfig,
-    axis_map: Option<mocap::AxisMap>,
-    args: &FitArgs,
-) -> Result<FactorModel> {
-    let config = args.fit_config(set.axes_present)?;
-    let resolved = prep_config.resolve(&set).with_context(|| format!("preparing {}", args.input.display()))?;
-    let prepared = prep::prepare(set, &resolved).with_context(|| format!("preparing {}", args.input.display()))?;
-    model::fit(&prepared, &resolved, axis_map, &config).with_context(|| format!("fitting {}", args.input.display()))
 }
 
 fn print_report(report: &model::FitReport, json: bool) -> Result<()> {
