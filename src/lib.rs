@@ -30,4 +30,5 @@ pub mod mocap;
 pub mod model;
 pub mod phones;
 pub mod prep;
+pub mod rig;
 pub mod synth;

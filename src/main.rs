@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cli::{Cli, Command, commands};
+use cli::{Cli, Command, commands, face};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -17,6 +17,7 @@ fn main() -> ExitCode {
         Command::Figures { model, input, output, rate } => commands::figures(model, input, output, *rate),
         Command::Phones(args) => commands::phones(args),
         Command::Synth(args) => commands::synth(args),
+        Command::RigEval(args) => face::rig_eval(args),
         Command::Demo { output } => commands::demo(output),
     };
     match result {

@@ -2,6 +2,7 @@
 //! configuration structs; `commands` runs them.
 
 pub mod commands;
+pub mod face;
 
 use std::path::PathBuf;
 
@@ -65,12 +66,34 @@ pub enum Command {
     Phones(PhonesArgs),
     /// Write the built-in synthetic speaker's recording (and its ground truth).
     Synth(SynthArgs),
+    /// Measure the rig's skinning on artist-made shapes: interpolate each shape's displacement at the
+    /// bound vertices to the face and compare with the shape.
+    RigEval(RigEvalArgs),
     /// Synthesise the built-in speaker, fit it, print the table and draw the figures: the whole method on default data.
     Demo {
         /// Folder for the demo's files (recording, truth, model).
         #[arg(short, long, default_value = "facefactor-demo")]
         output: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+pub struct RigEvalArgs {
+    /// The rest mesh (OBJ, OBJ.gz, glTF, GLB).
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// The binding (JSON): markers on the mesh, still parts, the face region that is scored.
+    #[arg(long)]
+    pub binding: PathBuf,
+    /// Shapes of the same topology as absolute positions (OBJ or OBJ.gz); repeat or list several.
+    #[arg(long, required = true, num_args = 1..)]
+    pub shape: Vec<PathBuf>,
+    /// Interpolation: the rig's surface weights, or straight-line (Euclidean) for comparison.
+    #[arg(long, value_enum, default_value_t = facefactor::rig::eval::Interpolation::Surface)]
+    pub method: facefactor::rig::eval::Interpolation,
+    /// Print one JSON object {"shapes": [{"name", "relative_rms", "max_error"}]} on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]

@@ -13,7 +13,7 @@ pub struct MarkerSpec {
 }
 
 /// Depth of the face surface at (x, z): a rounded front that recedes toward the sides and chin.
-fn surface_y(x: f64, z: f64) -> f64 {
+pub fn surface_depth(x: f64, z: f64) -> f64 {
     let base = 82.0 - 0.011 * x * x;
     let chin = if z < -30.0 { -0.004 * (z + 30.0).powi(2) } else { 0.0 };
     let brow = if z > 40.0 { -0.006 * (z - 40.0).powi(2) } else { 0.0 };
@@ -21,7 +21,7 @@ fn surface_y(x: f64, z: f64) -> f64 {
 }
 
 fn spec(name: String, x: f64, z: f64, jaw_weight: f64, lip_weight: f64, bump: f64) -> MarkerSpec {
-    MarkerSpec { name, rest: [x, surface_y(x, z) + bump, z], jaw_weight, lip_weight }
+    MarkerSpec { name, rest: [x, surface_depth(x, z) + bump, z], jaw_weight, lip_weight }
 }
 
 /// Mouth centre height and half-width.

@@ -4,6 +4,7 @@
 //! open/close) move the lips independently; the head moves rigidly; the capture adds noise, spikes
 //! and dropouts. It shares no code with the analysis, which must recover what is put in here.
 
+mod face;
 mod layout;
 mod motion;
 
@@ -12,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::mocap::MarkerSet;
 
+pub use face::{default_face, default_face_with_binding};
 pub use layout::{CHIN, JAW_MARKER, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
 pub use motion::{Gestures, HeadPose};
 

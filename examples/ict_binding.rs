@@ -1,0 +1,144 @@
+//! Writes `assets/bindings/ict-facekit.json`: the synthetic speaker's 65-marker layout placed on
+//! the ICT FaceKit head. The layout is registered (Umeyama) onto the mesh by seven landmarks
+//! (nose tip, mouth corners, lip midpoints, chin), then each marker goes to the nearest face vertex
+//! on its own side of the mouth slit; the lip-contour markers sit on the lips' free edge, where the
+//! lips move most and the surface ends.
+//!
+//! `cargo run --example ict_binding -- ../shared/data/ict-facekit > assets/bindings/ict-facekit.json`
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use facefactor::rig::{self, Binding, BoundMarker, Still, Units};
+use facefactor::synth;
+
+/// ICT index ranges (upstream README, 0-based, inclusive).
+const FACE: [u32; 2] = [0, 9408];
+const HEAD_NECK: [u32; 2] = [9409, 11247];
+const UPPER_TEETH: [u32; 2] = [17039, 19246];
+const EYES: [u32; 2] = [21451, 26718];
+/// Multi-PIE landmarks: nose tip, mouth corners, upper and lower lip midpoints, chin.
+const NOSE_TIP: usize = 30;
+const CORNERS: [usize; 2] = [48, 54];
+const UPPER_LIP: usize = 51;
+const LOWER_LIP: usize = 57;
+const CHIN: usize = 8;
+/// Above this height (cm) the face is skull-fixed: forehead and brows.
+const FOREHEAD_Y: f32 = 5.0;
+
+fn main() -> Result<()> {
+    let dir = PathBuf::from(std::env::args().nth(1).context("usage: ict_binding ICT_FACEKIT_DIR")?);
+    let mesh = rig::read_obj(&dir.join("generic_neutral_mesh.obj"))?;
+    let indices: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("vertex_indices.json"))?)?;
+    let landmark = |i: usize| -> Result<usize> {
+        indices["idx_to_landmark_verts"][i].as_u64().map(|v| v as usize).context("landmark index")
+    };
+    let p = |v: usize| mesh.positions[v].map(|c| c as f64);
+    let layout = synth::layout();
+    let mesh_frame = |name: &str| {
+        let s = layout.iter().find(|m| m.name == name).expect("layout marker");
+        [s.rest[0], s.rest[2], s.rest[1]]
+    };
+    let (left, right) = {
+        let (a, b) = (landmark(CORNERS[0])?, landmark(CORNERS[1])?);
+        if p(a)[0] < p(b)[0] { (a, b) } else { (b, a) }
+    };
+    let pairs = [
+        ("B5", landmark(NOSE_TIP)?),
+        ("L1", left),
+        ("L7", right),
+        ("L4", landmark(UPPER_LIP)?),
+        ("L10", landmark(LOWER_LIP)?),
+        ("E7", landmark(CHIN)?),
+    ];
+    let src: Vec<[f64; 3]> = pairs.iter().map(|(n, _)| mesh_frame(n)).collect();
+    let dst: Vec<[f64; 3]> = pairs.iter().map(|(_, v)| p(*v)).collect();
+    let sim = rig::umeyama(&src, &dst).context("registering the layout")?;
+    eprintln!("layout → ICT: scale {:.4} cm/mm, landmark RMS residual {:.2} cm", sim.scale, sim.rms_residual);
+
+    // The slit's height at x: the lip line through the corners and the midline.
+    let slit_y = |x: f64| {
+        let mid = 0.5 * (p(landmark(62)?)[1] + p(landmark(66)?)[1]);
+        let corner = 0.5 * (p(left)[1] + p(right)[1]);
+        let half = 0.5 * (p(right)[0] - p(left)[0]);
+        Ok::<f64, anyhow::Error>(mid + (corner - mid) * (x / half).powi(2).min(1.0))
+    };
+    // The lips' free edge: boundary edges of the face polygons around the mouth.
+    let mut edges = std::collections::HashMap::new();
+    for t in mesh.triangles.iter().filter(|t| t.iter().all(|&v| v <= FACE[1])) {
+        for c in 0..3 {
+            let (a, b) = (t[c].min(t[(c + 1) % 3]), t[c].max(t[(c + 1) % 3]));
+            *edges.entry((a, b)).or_insert(0) += 1;
+        }
+    }
+    let (lo, hi) = (p(left), p(right));
+    let mut slit: Vec<u32> = edges.iter().filter(|e| *e.1 == 1).flat_map(|e| [e.0.0, e.0.1]).collect();
+    slit.sort_unstable();
+    slit.dedup();
+    slit.retain(|&v| {
+        let q = p(v as usize);
+        q[0] >= lo[0] - 0.2
+            && q[0] <= hi[0] + 0.2
+            && (q[1] - slit_y(q[0]).unwrap_or(0.0)).abs() < 0.6
+            && q[2] > lo[2] - 0.5
+    });
+    eprintln!("mouth slit: {} vertices", slit.len());
+    let mut markers = Vec::new();
+    for spec in &layout {
+        let target = sim.apply(mesh_frame(&spec.name));
+        if spec.name.starts_with('L') {
+            let upper = matches!(spec.name.as_str(), "L2" | "L3" | "L4" | "L5" | "L6");
+            let lower = matches!(spec.name.as_str(), "L8" | "L9" | "L10" | "L11" | "L12");
+            let best = slit
+                .iter()
+                .filter(|&&v| {
+                    let side = p(v as usize)[1] - slit_y(p(v as usize)[0]).unwrap_or(0.0);
+                    !((upper && side < 0.0) || (lower && side > 0.0))
+                })
+                .min_by(|a, b| {
+                    (p(**a as usize)[0] - target[0]).abs().total_cmp(&(p(**b as usize)[0] - target[0]).abs())
+                })
+                .copied()
+                .unwrap_or(0);
+            markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best), point: None });
+            continue;
+        }
+        let upper = spec.name.starts_with('C') || matches!(spec.name.as_str(), "L2" | "L3" | "L4" | "L5" | "L6");
+        let lower = spec.name.starts_with('D') || matches!(spec.name.as_str(), "L8" | "L9" | "L10" | "L11" | "L12");
+        let mut best = (f64::INFINITY, 0u32);
+        for v in FACE[0]..=FACE[1] {
+            let q = p(v as usize);
+            let side = q[1] - slit_y(q[0])?;
+            if (upper && side < 0.0) || (lower && side > 0.0) {
+                continue;
+            }
+            let d = (0..3).map(|a| (q[a] - target[a]).powi(2)).sum::<f64>();
+            if d < best.0 {
+                best = (d, v);
+            }
+        }
+        markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best.1), point: None });
+    }
+    let rigid: Vec<u32> = indices["idx_to_rigid_verts"]
+        .as_array()
+        .context("idx_to_rigid_verts")?
+        .iter()
+        .filter_map(|v| v.as_u64().map(|v| v as u32))
+        .filter(|v| (HEAD_NECK[0]..=HEAD_NECK[1]).contains(v))
+        .collect();
+    let forehead = (FACE[0]..=FACE[1]).filter(|&v| mesh.positions[v as usize][1] > FOREHEAD_Y);
+    let mut still = vec![Still::Range(UPPER_TEETH), Still::Range(EYES)];
+    still.extend(Still::runs(rigid.into_iter().chain(forehead)));
+    let binding = Binding {
+        description: "ICT FaceKit generic_neutral_mesh.obj (MIT, USC ICT; not included): the synthetic speaker's \
+                      65-marker layout at ICT vertices. Still: forehead, back of the head, upper teeth, eyes. \
+                      Written by `cargo run --example ict_binding`."
+            .into(),
+        mesh_units: Units::Cm,
+        markers,
+        still,
+        face: Some(FACE),
+    };
+    print!("{}", binding.to_json());
+    Ok(())
+}

@@ -1,0 +1,155 @@
+//! Where each marker sits on a mesh, and which parts of the mesh never move.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Mesh, RigError, Units};
+
+/// One marker's place on the mesh: a vertex, or a point that is snapped to its nearest vertex.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoundMarker {
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertex: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f64; 3]>,
+}
+
+/// A still vertex or an inclusive range of them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Still {
+    Vertex(u32),
+    Range([u32; 2]),
+}
+
+impl Still {
+    /// Runs of consecutive vertices, as ranges.
+    pub fn runs(vertices: impl IntoIterator<Item = u32>) -> Vec<Still> {
+        let mut sorted: Vec<u32> = vertices.into_iter().collect();
+        sorted.sort_unstable();
+        sorted.dedup();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < sorted.len() {
+            let mut j = i;
+            while j + 1 < sorted.len() && sorted[j + 1] == sorted[j] + 1 {
+                j += 1;
+            }
+            out.push(if i == j { Still::Vertex(sorted[i]) } else { Still::Range([sorted[i], sorted[j]]) });
+            i = j + 1;
+        }
+        out
+    }
+}
+
+/// A binding file (JSON).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Binding {
+    /// Free text: what mesh this is for and where it comes from.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// The mesh's units.
+    pub mesh_units: Units,
+    pub markers: Vec<BoundMarker>,
+    /// Vertices held still (skull, back of head, eyes, upper teeth): single vertices or inclusive
+    /// ranges `[first, last]`.
+    #[serde(default)]
+    pub still: Vec<Still>,
+    /// The inclusive vertex range of the face proper: what cameras frame and `rig-eval` scores.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub face: Option<[u32; 2]>,
+}
+
+impl Binding {
+    pub fn read(path: &Path) -> Result<Binding, RigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+        serde_json::from_str(&text).map_err(|e| RigError::Binding {
+            path: path.into(),
+            message: format!("line {}, column {}: {e}", e.line(), e.column()),
+        })
+    }
+
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("a binding serialises");
+        s.push('\n');
+        s
+    }
+
+    /// Resolves every marker to a vertex of `mesh` and checks the still ranges; errors name the
+    /// marker or range at fault.
+    pub fn resolve(&self, mesh: &Mesh, source: &Path) -> Result<ResolvedBinding, RigError> {
+        let bad = |message: String| RigError::Binding { path: source.into(), message };
+        if let Some(u) = mesh.units
+            && u != self.mesh_units
+        {
+            return Err(bad(format!(
+                "the binding says the mesh is in {}, the mesh file says {}",
+                self.mesh_units.symbol(),
+                u.symbol()
+            )));
+        }
+        let n = mesh.vertex_count();
+        let mut names: Vec<String> = Vec::with_capacity(self.markers.len());
+        let mut vertices = Vec::with_capacity(self.markers.len());
+        for m in &self.markers {
+            if names.contains(&m.name) {
+                return Err(bad(format!("marker {} is bound twice", m.name)));
+            }
+            let v = match (m.vertex, m.point) {
+                (Some(v), None) if (v as usize) < n => v,
+                (Some(v), None) => {
+                    return Err(bad(format!("marker {}: vertex {v} is beyond the mesh's {n} vertices", m.name)));
+                }
+                (None, Some(p)) => nearest_vertex(mesh, p),
+                _ => return Err(bad(format!("marker {}: give exactly one of `vertex` and `point`", m.name))),
+            };
+            names.push(m.name.clone());
+            vertices.push(v);
+        }
+        let mut still = vec![false; n];
+        for entry in &self.still {
+            let [a, b] = match *entry {
+                Still::Vertex(v) => [v, v],
+                Still::Range(r) => r,
+            };
+            if a > b || b as usize >= n {
+                return Err(bad(format!("still range [{a}, {b}] is not within the mesh's {n} vertices")));
+            }
+            still[a as usize..=b as usize].fill(true);
+        }
+        let face = match self.face {
+            Some([a, b]) if a <= b && (b as usize) < n => a as usize..b as usize + 1,
+            Some([a, b]) => return Err(bad(format!("face range [{a}, {b}] is not within the mesh's {n} vertices"))),
+            None => 0..n,
+        };
+        Ok(ResolvedBinding { names, vertices, still, face, units: self.mesh_units })
+    }
+}
+
+fn nearest_vertex(mesh: &Mesh, p: [f64; 3]) -> u32 {
+    let d2 = |q: &[f32; 3]| (0..3).map(|a| (q[a] as f64 - p[a]).powi(2)).sum::<f64>();
+    let best = mesh.positions.iter().enumerate().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1)));
+    best.map(|(i, _)| i as u32).unwrap_or(0)
+}
+
+/// A binding checked against its mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResolvedBinding {
+    pub names: Vec<String>,
+    /// The vertex of each marker.
+    pub vertices: Vec<u32>,
+    /// Per vertex: held still.
+    pub still: Vec<bool>,
+    /// The face region's vertices (the whole mesh unless the binding says).
+    pub face: std::ops::Range<usize>,
+    pub units: Units,
+}
+
+impl ResolvedBinding {
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}

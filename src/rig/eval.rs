@@ -1,0 +1,89 @@
+//! Rig accuracy on artist-made shapes: interpolate a shape's true displacements at the bound
+//! vertices to the whole face and compare with the shape itself.
+
+use faer::Mat;
+use faer::prelude::Solve;
+
+use super::Rig;
+
+/// How the marker displacements reach the other vertices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Interpolation {
+    /// The rig's biharmonic surface weights (still parts held).
+    Surface,
+    /// For comparison: a 3D polyharmonic spline (φ = r, plus an affine part) in straight-line distance.
+    Euclidean,
+}
+
+/// One shape's errors over the face region.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ShapeError {
+    pub name: String,
+    /// ‖interpolated − true‖ / ‖true‖ over the region.
+    pub relative_rms: f64,
+    /// The largest vertex error, mesh units.
+    pub max_error: f64,
+}
+
+/// Scores `rig` on a shape given as absolute vertex positions of the same topology.
+pub fn evaluate(rig: &Rig, name: &str, shape: &[[f32; 3]], method: Interpolation) -> ShapeError {
+    let rest = &rig.mesh.positions;
+    let delta: Vec<[f64; 3]> =
+        shape.iter().zip(rest).map(|(s, p)| [0, 1, 2].map(|a| s[a] as f64 - p[a] as f64)).collect();
+    let at_markers: Vec<[f64; 3]> = rig.binding.vertices.iter().map(|&v| delta[v as usize]).collect();
+    let region = rig.binding.face.clone();
+    let interpolated = match method {
+        Interpolation::Surface => rig.weights.interpolate(&at_markers),
+        Interpolation::Euclidean => {
+            let centers = rig.marker_positions();
+            let points: Vec<[f64; 3]> = rest[region.clone()].iter().map(|p| p.map(|c| c as f64)).collect();
+            let mut out = vec![[0.0; 3]; rest.len()];
+            out[region.clone()].copy_from_slice(&polyharmonic(&centers, &at_markers, &points));
+            out
+        }
+    };
+    let (mut err2, mut true2, mut max_error) = (0.0f64, 0.0f64, 0.0f64);
+    for v in region {
+        let e: f64 = (0..3).map(|a| (interpolated[v][a] - delta[v][a]).powi(2)).sum();
+        err2 += e;
+        true2 += (0..3).map(|a| delta[v][a].powi(2)).sum::<f64>();
+        max_error = max_error.max(e.sqrt());
+    }
+    ShapeError { name: name.to_string(), relative_rms: (err2 / true2).sqrt(), max_error }
+}
+
+/// s(x) = Σ w_i |x − c_i| + a·x + b, interpolating `values` at `centers` (per coordinate).
+fn polyharmonic(centers: &[[f64; 3]], values: &[[f64; 3]], points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let m = centers.len();
+    let dist = |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let a = Mat::<f64>::from_fn(m + 4, m + 4, |i, j| match (i < m, j < m) {
+        (true, true) => dist(&centers[i], &centers[j]),
+        (true, false) => {
+            if j == m {
+                1.0
+            } else {
+                centers[i][j - m - 1]
+            }
+        }
+        (false, true) => {
+            if i == m {
+                1.0
+            } else {
+                centers[j][i - m - 1]
+            }
+        }
+        (false, false) => 0.0,
+    });
+    let mut rhs = Mat::<f64>::from_fn(m + 4, 3, |i, c| if i < m { values[i][c] } else { 0.0 });
+    a.partial_piv_lu().solve_in_place(rhs.as_mut());
+    points
+        .iter()
+        .map(|p| {
+            [0, 1, 2].map(|c| {
+                let radial: f64 = (0..m).map(|i| rhs[(i, c)] * dist(p, &centers[i])).sum();
+                radial + rhs[(m, c)] + (0..3).map(|d| rhs[(m + 1 + d, c)] * p[d]).sum::<f64>()
+            })
+        })
+        .collect()
+}

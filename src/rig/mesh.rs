@@ -1,0 +1,259 @@
+//! Triangle meshes from OBJ (optionally gzip-compressed) and glTF 2.0 / GLB files.
+//!
+//! Vertex indices are the file's own (an OBJ's `v` list, a glTF's primitives in order), so a
+//! binding's vertex numbers and a blendshape's vertices line up with the mesh as its author made it.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+use super::RigError;
+
+/// Length units of a mesh's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    Mm,
+    Cm,
+    M,
+}
+
+impl Units {
+    /// Millimetres per unit.
+    pub fn mm(self) -> f64 {
+        match self {
+            Units::Mm => 1.0,
+            Units::Cm => 10.0,
+            Units::M => 1000.0,
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<Units> {
+        match text {
+            "mm" => Some(Units::Mm),
+            "cm" => Some(Units::Cm),
+            "m" => Some(Units::M),
+            _ => None,
+        }
+    }
+
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Units::Mm => "mm",
+            Units::Cm => "cm",
+            Units::M => "m",
+        }
+    }
+}
+
+/// A named run of triangles with one material (an OBJ `usemtl`/`g` group, a glTF primitive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    pub name: String,
+    pub material: String,
+    /// Triangles `first..first + count` of [`Mesh::triangles`].
+    pub first: usize,
+    pub count: usize,
+}
+
+/// An indexed triangle mesh. By convention +y is up and +z points out of the face (glTF's axes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    pub positions: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    pub parts: Vec<Part>,
+    /// Declared by the file (glTF: metres) or `None` (OBJ: the binding or the user says).
+    pub units: Option<Units>,
+}
+
+impl Mesh {
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Axis-aligned bounds (min, max).
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in &self.positions {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The part each triangle belongs to.
+    pub fn triangle_parts(&self) -> Vec<usize> {
+        let mut out = vec![0; self.triangles.len()];
+        for (i, part) in self.parts.iter().enumerate() {
+            out[part.first..part.first + part.count].fill(i);
+        }
+        out
+    }
+
+    fn check(self, path: &Path) -> Result<Mesh, RigError> {
+        if self.triangles.is_empty() {
+            return Err(RigError::Mesh { path: path.into(), line: None, message: "the mesh has no triangles".into() });
+        }
+        if let Some(i) = self.positions.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+            return Err(RigError::Mesh { path: path.into(), line: None, message: format!("vertex {i} is not finite") });
+        }
+        Ok(self)
+    }
+}
+
+/// Reads a mesh by extension: `.obj`, `.obj.gz`, `.gltf`, `.glb`.
+pub fn read_mesh(path: &Path) -> Result<Mesh, RigError> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if name.ends_with(".obj") || name.ends_with(".obj.gz") {
+        read_obj(path)
+    } else if name.ends_with(".gltf") || name.ends_with(".glb") {
+        read_gltf(path)
+    } else {
+        Err(RigError::Mesh {
+            path: path.into(),
+            line: None,
+            message: "unknown mesh format (expected .obj, .obj.gz, .gltf or .glb)".into(),
+        })
+    }
+}
+
+fn open_text(path: &Path) -> Result<Box<dyn BufRead>, RigError> {
+    let file = std::fs::File::open(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+    let gz = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gz"));
+    Ok(if gz { Box::new(BufReader::new(flate2::read::GzDecoder::new(file))) } else { Box::new(BufReader::new(file)) })
+}
+
+/// OBJ: `v` positions, `f` faces (any of the `v`, `v/vt`, `v//vn`, `v/vt/vn` forms, negative
+/// indices, quads and n-gons fanned into triangles), `g`/`o`/`usemtl` starting parts.
+pub fn read_obj(path: &Path) -> Result<Mesh, RigError> {
+    read_obj_from(open_text(path)?, path)
+}
+
+fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<Mesh, RigError> {
+    let err = |line: usize, message: String| RigError::Mesh { path: path.into(), line: Some(line), message };
+    let mut positions = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut parts: Vec<Part> = Vec::new();
+    let (mut group, mut material) = (String::from("default"), String::new());
+    let mut corners: Vec<u32> = Vec::new();
+    for (n, line) in reader.lines().enumerate() {
+        let line_no = n + 1;
+        let line = line.map_err(|e| RigError::Io { path: path.into(), source: e })?;
+        let line = line.split('#').next().unwrap_or("");
+        let mut words = line.split_whitespace();
+        let Some(tag) = words.next() else { continue };
+        match tag {
+            "v" => {
+                let mut p = [0f32; 3];
+                for (a, c) in p.iter_mut().enumerate() {
+                    let w = words.next().ok_or_else(|| err(line_no, format!("`v` needs 3 coordinates, has {a}")))?;
+                    *c = w.parse().map_err(|_| err(line_no, format!("coordinate {} `{w}` is not a number", a + 1)))?;
+                }
+                positions.push(p);
+            }
+            "f" => {
+                corners.clear();
+                for (c, w) in words.enumerate() {
+                    let v = w.split('/').next().unwrap_or("");
+                    let i: i64 =
+                        v.parse().map_err(|_| err(line_no, format!("corner {} `{w}` has no vertex index", c + 1)))?;
+                    let index = if i > 0 { i - 1 } else { positions.len() as i64 + i };
+                    if i == 0 || index < 0 || index >= positions.len() as i64 {
+                        return Err(err(
+                            line_no,
+                            format!("corner {} refers to vertex {i}, which is not defined", c + 1),
+                        ));
+                    }
+                    corners.push(index as u32);
+                }
+                if corners.len() < 3 {
+                    return Err(err(line_no, format!("a face needs 3 corners, has {}", corners.len())));
+                }
+                let starts_part = parts.last().is_none_or(|p| p.name != group || p.material != material);
+                if starts_part {
+                    parts.push(Part {
+                        name: group.clone(),
+                        material: material.clone(),
+                        first: triangles.len(),
+                        count: 0,
+                    });
+                }
+                for k in 1..corners.len() - 1 {
+                    triangles.push([corners[0], corners[k], corners[k + 1]]);
+                }
+                let part = parts.last_mut().expect("pushed above");
+                part.count = triangles.len() - part.first;
+            }
+            "g" | "o" => group = words.collect::<Vec<_>>().join(" "),
+            "usemtl" => material = words.collect::<Vec<_>>().join(" "),
+            _ => {}
+        }
+    }
+    Mesh { positions, triangles, parts, units: None }.check(path)
+}
+
+/// Only the vertex positions of an OBJ (a blendshape of a known topology).
+pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
+    let mut out = Vec::new();
+    for (n, line) in open_text(path)?.lines().enumerate() {
+        let line = line.map_err(|e| RigError::Io { path: path.into(), source: e })?;
+        let mut words = line.split_whitespace();
+        if words.next() != Some("v") {
+            continue;
+        }
+        let mut p = [0f32; 3];
+        for c in &mut p {
+            *c = words.next().and_then(|w| w.parse().ok()).ok_or_else(|| RigError::Mesh {
+                path: path.into(),
+                line: Some(n + 1),
+                message: "`v` needs 3 numeric coordinates".into(),
+            })?;
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// glTF 2.0 / GLB: every triangle primitive of every mesh node in the default scene, with the
+/// node's world transform applied; metres, as the format declares.
+pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
+    let gerr = |message: String| RigError::Mesh { path: path.into(), line: None, message };
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| gerr(e.to_string()))?;
+    let mut mesh = Mesh { positions: Vec::new(), triangles: Vec::new(), parts: Vec::new(), units: Some(Units::M) };
+    let scene =
+        doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the file has no scene".into()))?;
+    let mut stack: Vec<(gltf::Node, glam::Mat4)> = scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        let world = parent * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
+        stack.extend(node.children().map(|c| (c, world)));
+        let Some(gmesh) = node.mesh() else { continue };
+        for (pi, prim) in gmesh.primitives().enumerate() {
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let Some(positions) = reader.read_positions() else { continue };
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend(positions.map(|p| world.transform_point3(glam::Vec3::from(p)).to_array()));
+            let count = mesh.positions.len() as u32 - base;
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(ix) => ix.into_u32().collect(),
+                None => (0..count).collect(),
+            };
+            if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
+                return Err(gerr(format!(
+                    "primitive {pi} of mesh {:?} has index {bad} beyond its {count} vertices",
+                    gmesh.name()
+                )));
+            }
+            let first = mesh.triangles.len();
+            mesh.triangles.extend(indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
+            let name = format!("{}/{}", gmesh.name().unwrap_or("mesh"), pi);
+            let material = prim.material().name().unwrap_or("").to_string();
+            mesh.parts.push(Part { name, material, first, count: mesh.triangles.len() - first });
+        }
+    }
+    mesh.check(path)
+}

@@ -1,0 +1,161 @@
+//! The rig: a face mesh, where the markers sit on it, and the per-vertex factor basis `B[v][k]` that
+//! turns factor values into vertex displacements. Knows models and meshes, nothing of the GPU.
+
+mod binding;
+pub mod eval;
+mod mesh;
+mod register;
+mod skin;
+
+use std::path::{Path, PathBuf};
+
+pub use binding::{Binding, BoundMarker, ResolvedBinding, Still};
+pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions};
+pub use register::{Similarity, umeyama};
+pub use skin::{SkinWeights, skin_weights};
+
+use crate::model::FactorModel;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Mesh { path: PathBuf, line: Option<usize>, message: String },
+    #[error("{path}: {message}")]
+    Binding { path: PathBuf, message: String },
+    #[error("skinning: {0}")]
+    Skin(String),
+    #[error("the binding lacks the model's markers {}", .0.join(", "))]
+    MissingMarkers(Vec<String>),
+    #[error("cannot register the model to the mesh: {0}")]
+    Registration(String),
+}
+
+/// A mesh with its binding and skinning weights: everything that does not depend on the model.
+#[derive(Clone, Debug)]
+pub struct Rig {
+    pub mesh: Mesh,
+    pub binding: ResolvedBinding,
+    pub weights: SkinWeights,
+}
+
+impl Rig {
+    /// Resolves `binding` on `mesh` (errors name `binding_path`) and computes the weights.
+    pub fn new(mesh: Mesh, binding: &Binding, binding_path: &Path) -> Result<Rig, RigError> {
+        let binding = binding.resolve(&mesh, binding_path)?;
+        let weights = skin_weights(&mesh.positions, &mesh.triangles, &binding)?;
+        Ok(Rig { mesh, binding, weights })
+    }
+
+    /// Bound marker positions on the mesh.
+    pub fn marker_positions(&self) -> Vec<[f64; 3]> {
+        self.binding.vertices.iter().map(|&v| self.mesh.positions[v as usize].map(|c| c as f64)).collect()
+    }
+
+    /// Registers `model` to the mesh and interpolates each factor's marker displacements to every
+    /// vertex. Bound markers the model does not analyse (skull references, neck) stay still.
+    pub fn drive(&self, model: &FactorModel) -> Result<FaceBasis, RigError> {
+        let missing: Vec<String> =
+            model.markers.iter().filter(|m| self.binding.index_of(m).is_none()).cloned().collect();
+        if !missing.is_empty() {
+            return Err(RigError::MissingMarkers(missing));
+        }
+        if model.axes_present != [true; 3] {
+            return Err(RigError::Registration("the model is 2D; a mesh needs a 3D model".into()));
+        }
+        let k = model.factors.len();
+        let on_mesh = self.marker_positions();
+        // Per bound marker: its mean (mm) where known, and its loadings (mm per σ).
+        let mut mean: Vec<[f64; 3]> = vec![[f64::NAN; 3]; on_mesh.len()];
+        let mut load = vec![[0.0f64; 3]; on_mesh.len() * k];
+        let loadings: Vec<Vec<f64>> = (0..k).map(|f| model.loading_mm(f)).collect();
+        for (i, var) in model.variables.iter().enumerate() {
+            let m = self.binding.index_of(&var.marker).expect("checked above");
+            mean[m][var.axis] = model.mean[i];
+            for f in 0..k {
+                load[m * k + f][var.axis] = loadings[f][i];
+            }
+        }
+        for (name, p) in model.prep.reference.iter().zip(&model.prep.reference_positions) {
+            if let (Some(m), [Some(x), Some(y), Some(z)]) = (self.binding.index_of(name), p)
+                && mean[m][0].is_nan()
+            {
+                mean[m] = [*x, *y, *z];
+            }
+        }
+        let pairs: Vec<usize> = (0..on_mesh.len()).filter(|&m| mean[m].iter().all(|c| c.is_finite())).collect();
+        let src: Vec<[f64; 3]> = pairs.iter().map(|&m| mean[m]).collect();
+        let dst: Vec<[f64; 3]> = pairs.iter().map(|&m| on_mesh[m]).collect();
+        let registration = umeyama(&src, &dst).ok_or_else(|| {
+            RigError::Registration(format!(
+                "{} bound markers with a known mean, not 3 in general position",
+                pairs.len()
+            ))
+        })?;
+        let motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
+        let vertices = self.mesh.vertex_count();
+        let mut basis = vec![[0f32; 3]; vertices * k];
+        for v in 0..vertices {
+            let w = self.weights.vertex(v);
+            for f in 0..k {
+                let mut b = [0f64; 3];
+                for (m, &wm) in w.iter().enumerate() {
+                    let d = motion[m * k + f];
+                    for a in 0..3 {
+                        b[a] += wm as f64 * d[a];
+                    }
+                }
+                basis[v * k + f] = b.map(|c| c as f32);
+            }
+        }
+        Ok(FaceBasis {
+            factors: k,
+            basis,
+            marker_rest: on_mesh.iter().map(|p| p.map(|c| c as f32)).collect(),
+            marker_motion: motion.iter().map(|d| d.map(|c| c as f32)).collect(),
+            registration,
+        })
+    }
+}
+
+/// What a model does to a rigged mesh: per-vertex and per-marker displacement per σ of each factor.
+#[derive(Clone, Debug)]
+pub struct FaceBasis {
+    pub factors: usize,
+    /// `basis[v * factors + k]`: displacement of vertex v per σ of factor k (mesh units).
+    pub basis: Vec<[f32; 3]>,
+    /// Bound marker positions on the rest mesh.
+    pub marker_rest: Vec<[f32; 3]>,
+    /// `marker_motion[m * factors + k]`: the model's displacement of marker m per σ of factor k.
+    pub marker_motion: Vec<[f32; 3]>,
+    pub registration: Similarity,
+}
+
+impl FaceBasis {
+    /// p' = p + Σ f_k B[v][k], on the CPU (the reference for the compute shader).
+    pub fn deform(&self, rest: &[[f32; 3]], values: &[f32]) -> Vec<[f32; 3]> {
+        displaced(rest, &self.basis, self.factors, values)
+    }
+
+    /// The markers moved by the model itself.
+    pub fn markers_at(&self, values: &[f32]) -> Vec<[f32; 3]> {
+        displaced(&self.marker_rest, &self.marker_motion, self.factors, values)
+    }
+}
+
+fn displaced(rest: &[[f32; 3]], basis: &[[f32; 3]], k: usize, values: &[f32]) -> Vec<[f32; 3]> {
+    rest.iter()
+        .enumerate()
+        .map(|(v, p)| {
+            let mut q = *p;
+            for (f, &x) in values.iter().enumerate().take(k) {
+                let b = basis[v * k + f];
+                for a in 0..3 {
+                    q[a] += x * b[a];
+                }
+            }
+            q
+        })
+        .collect()
+}
