@@ -37,11 +37,11 @@ fn main() -> Result<()> {
     let layout = synth::layout();
     let mesh_frame = |name: &str| {
         let s = layout.iter().find(|m| m.name == name).expect("layout marker");
-        [s.rest[0], s.rest[2], s.rest[1]]
+        [-s.rest[0], s.rest[2], s.rest[1]]
     };
     let (left, right) = {
         let (a, b) = (landmark(CORNERS[0])?, landmark(CORNERS[1])?);
-        if p(a)[0] < p(b)[0] { (a, b) } else { (b, a) }
+        if p(a)[0] > p(b)[0] { (a, b) } else { (b, a) }
     };
     let pairs = [
         ("B5", landmark(NOSE_TIP)?),
@@ -60,7 +60,7 @@ fn main() -> Result<()> {
     let slit_y = |x: f64| {
         let mid = 0.5 * (p(landmark(62)?)[1] + p(landmark(66)?)[1]);
         let corner = 0.5 * (p(left)[1] + p(right)[1]);
-        let half = 0.5 * (p(right)[0] - p(left)[0]);
+        let half = 0.5 * (p(left)[0] - p(right)[0]);
         Ok::<f64, anyhow::Error>(mid + (corner - mid) * (x / half).powi(2).min(1.0))
     };
     // The lips' free edge: boundary edges of the face polygons around the mouth.
@@ -71,7 +71,7 @@ fn main() -> Result<()> {
             *edges.entry((a, b)).or_insert(0) += 1;
         }
     }
-    let (lo, hi) = (p(left), p(right));
+    let (lo, hi) = (p(right), p(left));
     let mut slit: Vec<u32> = edges.iter().filter(|e| *e.1 == 1).flat_map(|e| [e.0.0, e.0.1]).collect();
     slit.sort_unstable();
     slit.dedup();

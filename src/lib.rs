@@ -26,9 +26,11 @@
 pub mod anim;
 pub mod figures;
 pub mod fsutil;
+pub mod gpu;
 pub mod mocap;
 pub mod model;
 pub mod phones;
 pub mod prep;
 pub mod rig;
+pub mod scene;
 pub mod synth;

@@ -18,6 +18,7 @@ fn main() -> ExitCode {
         Command::Phones(args) => commands::phones(args),
         Command::Synth(args) => commands::synth(args),
         Command::RigEval(args) => face::rig_eval(args),
+        Command::Render(args) => face::render(args),
         Command::Demo { output } => commands::demo(output),
     };
     match result {

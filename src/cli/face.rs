@@ -3,11 +3,16 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
+use facefactor::fsutil::write_atomically;
+use facefactor::gpu::Gpu;
+use facefactor::model::FactorModel;
 use facefactor::rig::{self, Binding, Rig, eval};
+use facefactor::scene::{OverlayKind, Scene};
+use facefactor::synth;
 
-use super::RigEvalArgs;
+use super::{RenderArgs, RigEvalArgs};
 
 /// Reads a mesh and a binding and computes the rig's weights.
 fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
@@ -54,5 +59,87 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
             println!("{:<20} {:>12.3} {:>14.3}", s.name, s.relative_rms, s.max_error);
         }
     }
+    Ok(())
+}
+
+/// The model from its file, or the built-in speaker's.
+pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
+    match path {
+        Some(p) => Ok(FactorModel::load(p)?),
+        None => super::commands::builtin_model().context("fitting the built-in speaker"),
+    }
+}
+
+/// The rig from a mesh and binding, or the default face with its binding.
+pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>) -> Result<Rig> {
+    match (mesh, binding) {
+        (Some(m), Some(b)) => load_rig(m, b),
+        _ => {
+            let (mesh, binding) = synth::default_face_with_binding();
+            Ok(Rig::new(mesh, &binding, Path::new("<default face binding>"))?)
+        }
+    }
+}
+
+/// `f1=2,f4=-1` → values in the model's factor order.
+pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<Vec<f32>> {
+    let mut values = vec![0.0f32; model.factors.len()];
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, value) = item.split_once('=').with_context(|| format!("`{item}` is not NAME=VALUE"))?;
+        let k = model.factors.iter().position(|f| f.name == name.trim()).with_context(|| {
+            let names: Vec<&str> = model.factors.iter().map(|f| f.name.as_str()).collect();
+            format!("the model has no factor `{}` (it has {})", name.trim(), names.join(", "))
+        })?;
+        values[k] = value.trim().parse().with_context(|| format!("`{value}` in `{item}` is not a number"))?;
+    }
+    Ok(values)
+}
+
+/// `markers` or `vectors:f4`.
+pub fn parse_overlay(text: &str, model: &FactorModel) -> Result<OverlayKind> {
+    if text == "markers" {
+        return Ok(OverlayKind::Markers);
+    }
+    let name = text
+        .strip_prefix("vectors:")
+        .with_context(|| format!("--overlay `{text}`: expected markers or vectors:NAME"))?;
+    let k = model
+        .factors
+        .iter()
+        .position(|f| f.name == name)
+        .with_context(|| format!("the model has no factor `{name}`"))?;
+    Ok(OverlayKind::Vectors(k))
+}
+
+/// Builds the GPU scene for a model on a rig.
+pub fn scene(gpu: &Gpu, model: &FactorModel, rig: Rig) -> Result<Scene> {
+    let basis = rig.drive(model)?;
+    let units = rig.binding.units.symbol();
+    eprintln!(
+        "model → mesh: scale {:.4} {units}/mm, marker RMS residual {:.2} {units}",
+        basis.registration.scale, basis.registration.rms_residual
+    );
+    Ok(Scene::new(gpu, rig, basis))
+}
+
+pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {
+    write_atomically(path, |w| {
+        let encoder = image::codecs::png::PngEncoder::new(w);
+        image.write_with_encoder(encoder).map_err(std::io::Error::other)
+    })
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn render(args: &RenderArgs) -> Result<()> {
+    let model = load_model(args.model.as_deref())?;
+    let values = parse_factor_values(&args.set, &model)?;
+    let overlay = args.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
+    let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let gpu = Gpu::new()?;
+    eprintln!("GPU: {}", gpu.describe());
+    let mut scene = scene(&gpu, &model, rig)?;
+    let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
+    write_png(&args.output, &image)?;
+    eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
     Ok(())
 }

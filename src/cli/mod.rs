@@ -69,12 +69,69 @@ pub enum Command {
     /// Measure the rig's skinning on artist-made shapes: interpolate each shape's displacement at the
     /// bound vertices to the face and compare with the shape.
     RigEval(RigEvalArgs),
+    /// Render a still of the face driven by a model (headless, on the GPU; lavapipe without one).
+    Render(RenderArgs),
     /// Synthesise the built-in speaker, fit it, print the table and draw the figures: the whole method on default data.
     Demo {
         /// Folder for the demo's files (recording, truth, model).
         #[arg(short, long, default_value = "facefactor-demo")]
         output: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
+    pub model: Option<PathBuf>,
+    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
+    #[arg(long, requires = "binding")]
+    pub mesh: Option<PathBuf>,
+    /// The mesh's binding (JSON): where the model's markers sit on it.
+    #[arg(long, requires = "mesh")]
+    pub binding: Option<PathBuf>,
+    /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
+    #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
+    pub set: String,
+    /// Camera preset.
+    #[arg(long, value_enum, default_value_t = facefactor::gpu::View::Front)]
+    pub view: facefactor::gpu::View,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Draw over the face: `markers`, or `vectors:f4` (one factor's ±kσ displacement vectors).
+    #[arg(long)]
+    pub overlay: Option<String>,
+    /// Background: `#rrggbb`, or `transparent`.
+    #[arg(long, default_value = "#2b3038", value_parser = parse_background)]
+    pub background: facefactor::gpu::Background,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// `1280x720`.
+pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("`{text}` is not WIDTHxHEIGHT (e.g. 1280x720)");
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(format!("{w}x{h}: each side must be 1 to 16384 pixels"));
+    }
+    Ok((w, h))
+}
+
+/// `#rrggbb` (sRGB) or `transparent`.
+pub fn parse_background(text: &str) -> Result<facefactor::gpu::Background, String> {
+    if text.eq_ignore_ascii_case("transparent") {
+        return Ok(facefactor::gpu::Background::Transparent);
+    }
+    let hex = text.strip_prefix('#').filter(|h| h.len() == 6 && h.chars().all(|c| c.is_ascii_hexdigit()));
+    let hex = hex.ok_or_else(|| format!("`{text}` is neither #rrggbb nor transparent"))?;
+    let channel = |i: usize| {
+        let srgb = u8::from_str_radix(&hex[i..i + 2], 16).expect("checked hex") as f32 / 255.0;
+        if srgb <= 0.04045 { srgb / 12.92 } else { ((srgb + 0.055) / 1.055).powf(2.4) }
+    };
+    Ok(facefactor::gpu::Background::Color([channel(0), channel(2), channel(4)]))
 }
 
 #[derive(Args, Debug)]

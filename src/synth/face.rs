@@ -16,7 +16,7 @@ const STEP_Y: f64 = 0.9;
 const FOREHEAD_Y: f64 = 56.0;
 /// Half the lips' resting gap at the slit (mm).
 const LIP_GAP: f64 = 0.25;
-const EYE: [f64; 3] = [32.0, 40.0, 62.0];
+const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 const EYE_RADIUS: f64 = 11.5;
 
 fn bump(x: f64, y: f64, cx: f64, cy: f64, sx: f64, sy: f64) -> f64 {
@@ -120,7 +120,7 @@ fn build() -> Built {
     let slit_row = ((y_top - MOUTH_Z) / STEP_Y).round() as usize;
     let shift = MOUTH_Z - grid_y(slit_row);
     let y_at = |j: usize| grid_y(j) + shift * (1.0 - ((j as f64 - slit_row as f64) / 12.0).abs()).max(0.0);
-    let inside = |i: usize, j: usize| grid_x(i).abs() <= outline(y_at(j)) + 0.5 * STEP_X;
+    let inside = |i: usize, j: usize| i <= cols && grid_x(i).abs() <= outline(y_at(j)) + 0.5 * STEP_X;
     let in_slit = |i: usize, j: usize| j == slit_row && grid_x(i).abs() < MOUTH_HALF_WIDTH - 0.1;
     // index[j][i] (upper copy), lower[i] for the slit row.
     let mut upper = vec![vec![u32::MAX; cols + 1]; rows + 1];
@@ -131,7 +131,10 @@ fn build() -> Built {
             if !inside(i, j) {
                 continue;
             }
-            let (x, y) = (grid_x(i), y_at(j));
+            // The outermost vertices of a row sit on the outline, so the silhouette is smooth.
+            let edge = !inside(i.wrapping_sub(1), j) || i + 1 > cols || !inside(i + 1, j);
+            let x = if edge { grid_x(i).signum() * outline(y_at(j)) } else { grid_x(i) };
+            let y = y_at(j);
             let lift = if in_slit(i, j) { LIP_GAP * lip_taper(x).sqrt() } else { 0.0 };
             upper[j][i] = mesh.positions.len() as u32;
             mesh.positions.push([x as f32, (y + lift) as f32, skin_depth(x, y + lift) as f32]);
@@ -200,7 +203,7 @@ pub fn default_face() -> Mesh {
 }
 
 /// The default face with its binding to the synthetic speaker's layout: each marker on the skin
-/// vertex nearest its rest position (layout x, y, z → mesh x, z, y).
+/// vertex nearest its rest position (layout x, y, z → mesh −x, z, y: a rotation, not a mirror).
 pub fn default_face_with_binding() -> (Mesh, Binding) {
     let built = build();
     let mesh = built.mesh;
@@ -208,7 +211,7 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
     let markers = layout::layout()
         .into_iter()
         .map(|spec| {
-            let p = [spec.rest[0], spec.rest[2], spec.rest[1]];
+            let p = [-spec.rest[0], spec.rest[2], spec.rest[1]];
             let d2 = |q: &[f32; 3]| (0..3).map(|a| (q[a] as f64 - p[a]).powi(2)).sum::<f64>();
             let v = skin.iter().enumerate().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).map(|(i, _)| i).unwrap_or(0);
             BoundMarker { name: spec.name, vertex: Some(v as u32), point: None }

@@ -2,30 +2,12 @@
 //! SVG, a PNG that is not blank, the variance table against the report.
 
 use facefactor::figures;
-use facefactor::model::{self, EigenMethod, FitConfig, Metric, Variable};
-use facefactor::prep::{self, PrepConfig, Selection};
-use facefactor::synth::{self, SpeakerConfig};
+use facefactor::{model, prep};
 
 use crate::util::tempdir;
 
 fn speaker() -> (model::FactorModel, prep::Prepared) {
-    let rec = synth::generate(&SpeakerConfig { frames: 2400, seed: 9, ..Default::default() });
-    let config = PrepConfig {
-        reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
-        selection: Selection::Exclude(synth::NECK.iter().map(|s| s.to_string()).collect()),
-        ..Default::default()
-    };
-    let resolved = config.resolve(&rec.observed).unwrap();
-    let prepared = prep::prepare(rec.observed, &resolved).unwrap();
-    let fit = FitConfig {
-        metric: Metric::Correlation,
-        guides: ["E7.z", "E7.y", "E7.x"].iter().map(|g| Variable::parse(g).unwrap()).collect(),
-        principal: 2,
-        ica: 5,
-        proxy_test: vec![],
-        eigen: EigenMethod::Auto,
-    };
-    (model::fit(&prepared, &resolved, None, &fit).unwrap(), prepared)
+    crate::util::speaker_model(2400, 9)
 }
 
 fn count(haystack: &str, needle: &str) -> usize {

@@ -3,7 +3,9 @@
 //! ground truth, brute-force references), never against the code's own earlier output.
 
 mod cli;
+mod face;
 mod figures;
+mod gpu;
 mod hprc;
 mod io;
 mod model;

@@ -1,0 +1,30 @@
+// Pass 1: p'[v] = p[v] + Σ_k f_k B[v][k].
+
+struct Params {
+    vertex_count: u32,
+    factor_count: u32,
+    _pad0: u32,
+    _pad1: u32,
+    // Factor values in σ units, four per vec4 (uniform arrays need a 16-byte stride).
+    values: array<vec4<f32>, 4>,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> rest: array<vec4<f32>>;
+// basis[v * factor_count + k]: displacement of vertex v per σ of factor k.
+@group(0) @binding(2) var<storage, read> basis: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> deformed: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let v = id.x;
+    if v >= params.vertex_count {
+        return;
+    }
+    var p = rest[v].xyz;
+    let first = v * params.factor_count;
+    for (var k = 0u; k < params.factor_count; k++) {
+        p += params.values[k / 4u][k % 4u] * basis[first + k].xyz;
+    }
+    deformed[v] = vec4<f32>(p, 1.0);
+}

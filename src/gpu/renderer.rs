@@ -1,0 +1,593 @@
+//! The face on the GPU: buffers, the deform and normals compute passes, the lit render pass with
+//! 4× MSAA and depth, the overlays, and the readback of the resolved image.
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::{Camera, Gpu, GpuError, shader};
+
+/// Up to this many factors fit the deform pass's parameter block.
+pub const MAX_FACTORS: usize = 16;
+const SAMPLES: u32 = 4;
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+const WORKGROUP: u32 = 64;
+
+/// What the renderer draws: the rest mesh, its colours and its factor basis.
+pub struct FaceBuffers<'a> {
+    pub positions: &'a [[f32; 3]],
+    pub triangles: &'a [[u32; 3]],
+    /// Linear RGB albedo per vertex.
+    pub albedo: &'a [[f32; 3]],
+    /// `basis[v * factors + k]`.
+    pub basis: &'a [[f32; 3]],
+    pub factors: usize,
+}
+
+/// Things drawn over the face: dots (markers) and line segments, in mesh coordinates.
+#[derive(Clone, Debug, Default)]
+pub struct Overlay {
+    /// Position and linear RGBA colour.
+    pub dots: Vec<([f32; 3], [f32; 4])>,
+    /// Segments as pairs of consecutive (position, colour) entries.
+    pub lines: Vec<([f32; 3], [f32; 4])>,
+    /// Dot diameter in pixels.
+    pub dot_px: f32,
+    /// How far overlays are lifted toward the eye (mesh units), so the skin does not cover them.
+    pub lift: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Background {
+    /// Linear RGB.
+    Color([f32; 3]),
+    Transparent,
+}
+
+/// For each vertex, the triangles that use it: `incident[offsets[v]..offsets[v + 1]]`.
+pub fn incident_triangles(vertices: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = vec![0u32; vertices + 1];
+    for t in triangles {
+        for &v in t {
+            offsets[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..vertices {
+        offsets[v + 1] += offsets[v];
+    }
+    let mut fill = offsets.clone();
+    let mut incident = vec![0u32; offsets[vertices] as usize];
+    for (i, t) in triangles.iter().enumerate() {
+        for &v in t {
+            incident[fill[v as usize] as usize] = i as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    (offsets, incident)
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct DeformParams {
+    vertex_count: u32,
+    factor_count: u32,
+    _pad: [u32; 2],
+    values: [f32; MAX_FACTORS],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct CameraUniform {
+    view_proj: [[f32; 4]; 4],
+    eye: [f32; 4],
+    viewport: [f32; 4],
+}
+
+/// Targets of one image size: multisampled colour and depth, the resolve texture and the readback
+/// buffer (rows padded to 256 bytes).
+struct Target {
+    size: (u32, u32),
+    msaa: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    resolve: wgpu::Texture,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+pub struct FaceRenderer {
+    vertex_count: u32,
+    factor_count: u32,
+    index_count: u32,
+    deform_params: wgpu::Buffer,
+    deformed: wgpu::Buffer,
+    normals: wgpu::Buffer,
+    albedo: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    camera: wgpu::Buffer,
+    deform_pipeline: wgpu::ComputePipeline,
+    deform_group: wgpu::BindGroup,
+    normals_pipeline: wgpu::ComputePipeline,
+    normals_group: wgpu::BindGroup,
+    face_pipeline: wgpu::RenderPipeline,
+    dot_pipeline: wgpu::RenderPipeline,
+    line_pipeline: wgpu::RenderPipeline,
+    camera_group: wgpu::BindGroup,
+    /// Centre and radius of the rest mesh's bounds, for the depth range.
+    extent: f32,
+    target: Option<Target>,
+}
+
+fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | extra,
+    })
+}
+
+fn vec4s(v: &[[f32; 3]], w: f32) -> Vec<[f32; 4]> {
+    v.iter().map(|p| [p[0], p[1], p[2], w]).collect()
+}
+
+fn layout_entries(kinds: &[(wgpu::ShaderStages, wgpu::BufferBindingType)]) -> Vec<wgpu::BindGroupLayoutEntry> {
+    kinds
+        .iter()
+        .enumerate()
+        .map(|(i, &(visibility, ty))| wgpu::BindGroupLayoutEntry {
+            binding: i as u32,
+            visibility,
+            ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        })
+        .collect()
+}
+
+fn bind_group(gpu: &Gpu, layout: &wgpu::BindGroupLayout, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+        .collect();
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout, entries: &entries })
+}
+
+fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+    let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(shader(name).into()),
+    });
+    let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(name),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: Some(&pipeline_layout),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// Vertex attributes: one vec4 per buffer, at consecutive locations.
+const VEC4_LAYOUTS: [[wgpu::VertexAttribute; 1]; 3] = [
+    wgpu::vertex_attr_array![0 => Float32x4],
+    wgpu::vertex_attr_array![1 => Float32x4],
+    wgpu::vertex_attr_array![2 => Float32x4],
+];
+
+struct RasterSpec<'a> {
+    module: &'a wgpu::ShaderModule,
+    vs: &'a str,
+    fs: &'a str,
+    buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
+    topology: wgpu::PrimitiveTopology,
+    depth_write: bool,
+}
+
+fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -> wgpu::RenderPipeline {
+    gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(spec.vs),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module: spec.module,
+            entry_point: Some(spec.vs),
+            compilation_options: Default::default(),
+            buffers: spec.buffers,
+        },
+        primitive: wgpu::PrimitiveState { topology: spec.topology, cull_mode: None, ..Default::default() },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(spec.depth_write),
+            depth_compare: Some(wgpu::CompareFunction::LessEqual),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: wgpu::MultisampleState { count: SAMPLES, ..Default::default() },
+        fragment: Some(wgpu::FragmentState {
+            module: spec.module,
+            entry_point: Some(spec.fs),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: COLOR_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+impl FaceRenderer {
+    pub fn new(gpu: &Gpu, face: &FaceBuffers) -> FaceRenderer {
+        let n = face.positions.len();
+        assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
+        assert_eq!(face.basis.len(), n * face.factors);
+        assert_eq!(face.albedo.len(), n);
+        let rest = storage(gpu, "rest", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), wgpu::BufferUsages::empty());
+        let basis_data = if face.basis.is_empty() { vec![[0.0; 4]] } else { vec4s(face.basis, 0.0) };
+        let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
+        let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
+        let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), both);
+        let normals = storage(gpu, "normals", &vec![0u8; n * 16], both);
+        let albedo = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("albedo"),
+            contents: bytemuck::cast_slice(&vec4s(face.albedo, 1.0)),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let flat: Vec<u32> = face.triangles.iter().flatten().copied().collect();
+        let indices = storage(gpu, "corners", bytemuck::cast_slice(&flat), wgpu::BufferUsages::INDEX);
+        let (offsets, incident) = incident_triangles(n, face.triangles);
+        let offsets = storage(gpu, "offsets", bytemuck::cast_slice(&offsets), wgpu::BufferUsages::empty());
+        let incident_data = if incident.is_empty() { vec![0] } else { incident };
+        let incident = storage(gpu, "incident", bytemuck::cast_slice(&incident_data), wgpu::BufferUsages::empty());
+
+        let uniform = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
+        let deform_params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("deform params"),
+            size: std::mem::size_of::<DeformParams>() as u64,
+            usage: uniform,
+            mapped_at_creation: false,
+        });
+        let normals_params = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("normals params"),
+            contents: bytemuck::cast_slice(&[n as u32, 0, 0, 0]),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let camera = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera"),
+            size: std::mem::size_of::<CameraUniform>() as u64,
+            usage: uniform,
+            mapped_at_creation: false,
+        });
+
+        use wgpu::BufferBindingType::{Storage, Uniform};
+        let cs = wgpu::ShaderStages::COMPUTE;
+        let ro = Storage { read_only: true };
+        let rw = Storage { read_only: false };
+        let deform_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("deform"),
+            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, rw)]),
+        });
+        let normals_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("normals"),
+            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, ro), (cs, ro), (cs, rw)]),
+        });
+        let camera_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &layout_entries(&[(wgpu::ShaderStages::VERTEX_FRAGMENT, Uniform)]),
+        });
+        let deform_group = bind_group(gpu, &deform_layout, &[&deform_params, &rest, &basis, &deformed]);
+        let normals_group =
+            bind_group(gpu, &normals_layout, &[&normals_params, &deformed, &indices, &offsets, &incident, &normals]);
+        let camera_group = bind_group(gpu, &camera_layout, &[&camera]);
+
+        let raster_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("raster"),
+            bind_group_layouts: &[Some(&camera_layout)],
+            immediate_size: 0,
+        });
+        let module = |name: &str| {
+            gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(name),
+                source: wgpu::ShaderSource::Wgsl(shader(name).into()),
+            })
+        };
+        let (face_module, overlay_module) = (module("face.wgsl"), module("overlay.wgsl"));
+        let vertex = |i: usize, step_mode| wgpu::VertexBufferLayout {
+            array_stride: 16,
+            step_mode,
+            attributes: &VEC4_LAYOUTS[i],
+        };
+        let per_vertex = wgpu::VertexStepMode::Vertex;
+        let face_pipeline = raster_pipeline(
+            gpu,
+            &raster_layout,
+            RasterSpec {
+                module: &face_module,
+                vs: "vs_main",
+                fs: "fs_main",
+                buffers: &[Some(vertex(0, per_vertex)), Some(vertex(1, per_vertex)), Some(vertex(2, per_vertex))],
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                depth_write: true,
+            },
+        );
+        // Overlays: (position, colour) interleaved, 32 bytes per entry.
+        let paired = [wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4]];
+        let overlay_buffer =
+            |step_mode| wgpu::VertexBufferLayout { array_stride: 32, step_mode, attributes: &paired[0] };
+        let dot_pipeline = raster_pipeline(
+            gpu,
+            &raster_layout,
+            RasterSpec {
+                module: &overlay_module,
+                vs: "vs_dot",
+                fs: "fs_dot",
+                buffers: &[Some(overlay_buffer(wgpu::VertexStepMode::Instance))],
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                depth_write: false,
+            },
+        );
+        let line_pipeline = raster_pipeline(
+            gpu,
+            &raster_layout,
+            RasterSpec {
+                module: &overlay_module,
+                vs: "vs_line",
+                fs: "fs_line",
+                buffers: &[Some(overlay_buffer(per_vertex))],
+                topology: wgpu::PrimitiveTopology::LineList,
+                depth_write: false,
+            },
+        );
+        let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
+            ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a])))
+        });
+        let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
+        let renderer = FaceRenderer {
+            vertex_count: n as u32,
+            factor_count: face.factors as u32,
+            index_count: flat.len() as u32,
+            deform_params,
+            deformed,
+            normals,
+            albedo,
+            indices,
+            camera,
+            deform_pipeline: compute_pipeline(gpu, "deform.wgsl", &deform_layout),
+            deform_group,
+            normals_pipeline: compute_pipeline(gpu, "normals.wgsl", &normals_layout),
+            normals_group,
+            face_pipeline,
+            dot_pipeline,
+            line_pipeline,
+            camera_group,
+            extent,
+            target: None,
+        };
+        renderer.set_factors(gpu, &[]);
+        renderer
+    }
+
+    pub fn factor_count(&self) -> usize {
+        self.factor_count as usize
+    }
+
+    /// Sets the factor values (σ units) for the next deformation; missing values are 0.
+    pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
+        let mut params = DeformParams {
+            vertex_count: self.vertex_count,
+            factor_count: self.factor_count,
+            _pad: [0; 2],
+            values: [0.0; MAX_FACTORS],
+        };
+        for (dst, src) in params.values.iter_mut().zip(values.iter().take(self.factor_count as usize)) {
+            *dst = *src;
+        }
+        gpu.queue.write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));
+    }
+
+    fn encode_deform(&self, encoder: &mut wgpu::CommandEncoder) {
+        let groups = self.vertex_count.div_ceil(WORKGROUP);
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("deform"), timestamp_writes: None });
+        pass.set_pipeline(&self.deform_pipeline);
+        pass.set_bind_group(0, &self.deform_group, &[]);
+        pass.dispatch_workgroups(groups, 1, 1);
+        pass.set_pipeline(&self.normals_pipeline);
+        pass.set_bind_group(0, &self.normals_group, &[]);
+        pass.dispatch_workgroups(groups, 1, 1);
+    }
+
+    /// Runs the two compute passes and waits for them (the compute-only benchmark).
+    pub fn deform(&self, gpu: &Gpu) -> Result<(), GpuError> {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_deform(&mut encoder);
+        gpu.queue.submit([encoder.finish()]);
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
+        Ok(())
+    }
+
+    /// The deformed positions and normals as the GPU computed them (for checking against the CPU).
+    pub fn read_deformed(&self, gpu: &Gpu) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>), GpuError> {
+        let size = self.vertex_count as u64 * 16;
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("deformed readback"),
+            size: size * 2,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_deform(&mut encoder);
+        encoder.copy_buffer_to_buffer(&self.deformed, 0, &staging, 0, size);
+        encoder.copy_buffer_to_buffer(&self.normals, 0, &staging, size, size);
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = map_read(gpu, &staging)?;
+        let all: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        let (p, n) = all.split_at(self.vertex_count as usize);
+        Ok((p.iter().map(|v| [v[0], v[1], v[2]]).collect(), n.iter().map(|v| [v[0], v[1], v[2]]).collect()))
+    }
+
+    fn ensure_target(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<(), GpuError> {
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(GpuError::TooLarge(width, height, max));
+        }
+        if self.target.as_ref().is_none_or(|t| t.size != (width, height)) {
+            let texture = |label, format, samples, usage| {
+                gpu.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+            let msaa = texture("msaa", COLOR_FORMAT, SAMPLES, attach).create_view(&Default::default());
+            let depth = texture("depth", DEPTH_FORMAT, SAMPLES, attach).create_view(&Default::default());
+            let resolve = texture("resolve", COLOR_FORMAT, 1, attach | wgpu::TextureUsages::COPY_SRC);
+            let padded_row =
+                (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+            let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: padded_row as u64 * height as u64,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.target = Some(Target { size: (width, height), msaa, depth, resolve, readback, padded_row });
+        }
+        Ok(())
+    }
+
+    /// Deforms, renders and reads back one image (RGBA8, sRGB, straight alpha).
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        background: Background,
+        overlay: &Overlay,
+    ) -> Result<image::RgbaImage, GpuError> {
+        let aspect = width as f32 / height as f32;
+        let uniform = CameraUniform {
+            view_proj: camera.view_proj(aspect, self.extent).to_cols_array_2d(),
+            eye: camera.eye().extend(1.0).to_array(),
+            viewport: [width as f32, height as f32, overlay.dot_px * 0.5, overlay.lift],
+        };
+        gpu.queue.write_buffer(&self.camera, 0, bytemuck::bytes_of(&uniform));
+        let overlay_data = |entries: &[([f32; 3], [f32; 4])]| -> Option<wgpu::Buffer> {
+            let data: Vec<[f32; 8]> =
+                entries.iter().map(|(p, c)| [p[0], p[1], p[2], 1.0, c[0], c[1], c[2], c[3]]).collect();
+            (!data.is_empty()).then(|| {
+                gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("overlay"),
+                    contents: bytemuck::cast_slice(&data),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+            })
+        };
+        let dots = overlay_data(&overlay.dots);
+        let lines = overlay_data(&overlay.lines);
+        let clear = match background {
+            Background::Color(c) => wgpu::Color { r: c[0] as f64, g: c[1] as f64, b: c[2] as f64, a: 1.0 },
+            Background::Transparent => wgpu::Color::TRANSPARENT,
+        };
+        self.ensure_target(gpu, width, height)?;
+        let target = self.target.as_ref().expect("ensured above");
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.encode_deform(&mut encoder);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("face"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target.msaa,
+                    depth_slice: None,
+                    resolve_target: Some(&target.resolve.create_view(&Default::default())),
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(clear), store: wgpu::StoreOp::Discard },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &target.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.camera_group, &[]);
+            pass.set_pipeline(&self.face_pipeline);
+            pass.set_vertex_buffer(0, self.deformed.slice(..));
+            pass.set_vertex_buffer(1, self.normals.slice(..));
+            pass.set_vertex_buffer(2, self.albedo.slice(..));
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..self.index_count, 0, 0..1);
+            if let Some(lines) = &lines {
+                pass.set_pipeline(&self.line_pipeline);
+                pass.set_vertex_buffer(0, lines.slice(..));
+                pass.draw(0..overlay.lines.len() as u32, 0..1);
+            }
+            if let Some(dots) = &dots {
+                pass.set_pipeline(&self.dot_pipeline);
+                pass.set_vertex_buffer(0, dots.slice(..));
+                pass.draw(0..6, 0..overlay.dots.len() as u32);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            target.resolve.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &target.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(target.padded_row),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = map_read(gpu, &target.readback)?;
+        let row = width as usize * 4;
+        let mut pixels = Vec::with_capacity(row * height as usize);
+        for r in bytes.chunks_exact(target.padded_row as usize) {
+            pixels.extend_from_slice(&r[..row]);
+        }
+        if background == Background::Transparent {
+            unpremultiply(&mut pixels);
+        }
+        Ok(image::RgbaImage::from_raw(width, height, pixels).expect("width × height × 4 bytes"))
+    }
+}
+
+/// Edge pixels resolved against a transparent clear hold colour × coverage; PNG wants straight alpha.
+fn unpremultiply(pixels: &mut [u8]) {
+    for p in pixels.chunks_exact_mut(4) {
+        let a = p[3] as f32 / 255.0;
+        if a > 0.0 && a < 1.0 {
+            for c in &mut p[..3] {
+                // sRGB-encoded: undo the weighting in linear light.
+                let linear = (*c as f32 / 255.0).powf(2.2) / a;
+                *c = (linear.min(1.0).powf(1.0 / 2.2) * 255.0).round() as u8;
+            }
+        }
+    }
+}
+
+/// Maps `buffer` for reading, waits, and copies its bytes out.
+fn map_read(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
+    rx.recv().map_err(|e| GpuError::Readback(e.to_string()))?.map_err(|e| GpuError::Readback(e.to_string()))?;
+    let bytes = buffer.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?.to_vec();
+    buffer.unmap();
+    Ok(bytes)
+}

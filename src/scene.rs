@@ -1,0 +1,131 @@
+//! A driven face ready for the GPU: the rig's mesh and basis as plain buffers, colours by material,
+//! the camera framing of the face, and the overlays of the method's figures (markers, ±kσ vectors).
+
+use glam::Vec3;
+
+use crate::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, View};
+use crate::rig::{FaceBasis, Rig};
+
+/// Linear RGB albedo for a material, guessed from its name (skin unless it says otherwise).
+pub fn material_albedo(material: &str) -> [f32; 3] {
+    let m = material.to_lowercase();
+    let has = |words: &[&str]| words.iter().any(|w| m.contains(w));
+    if has(&["iris"]) {
+        [0.05, 0.09, 0.12]
+    } else if has(&["lash", "brow", "occlusion"]) {
+        [0.02, 0.015, 0.01]
+    } else if has(&["eye", "sclera", "lacrimal"]) {
+        [0.80, 0.78, 0.76]
+    } else if has(&["teeth", "tooth"]) {
+        [0.78, 0.74, 0.62]
+    } else if has(&["mouth", "gum", "tongue", "socket"]) {
+        [0.16, 0.03, 0.03]
+    } else if has(&["lip"]) {
+        [0.56, 0.22, 0.20]
+    } else {
+        [0.62, 0.40, 0.31]
+    }
+}
+
+/// What to draw over the face.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OverlayKind {
+    Markers,
+    /// The ±kσ displacement vectors of factor index k (0-based).
+    Vectors(usize),
+}
+
+/// A rigged, model-driven face on the GPU.
+pub struct Scene {
+    pub rig: Rig,
+    pub basis: FaceBasis,
+    pub renderer: FaceRenderer,
+    /// Sphere around the face region: what the preset cameras frame.
+    pub center: Vec3,
+    pub radius: f32,
+}
+
+impl Scene {
+    pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis) -> Scene {
+        let mesh = &rig.mesh;
+        let mut albedo = vec![material_albedo(""); mesh.vertex_count()];
+        for part in &mesh.parts {
+            let color = material_albedo(&part.material);
+            for t in &mesh.triangles[part.first..part.first + part.count] {
+                for &v in t {
+                    albedo[v as usize] = color;
+                }
+            }
+        }
+        let renderer = FaceRenderer::new(
+            gpu,
+            &FaceBuffers {
+                positions: &mesh.positions,
+                triangles: &mesh.triangles,
+                albedo: &albedo,
+                basis: &basis.basis,
+                factors: basis.factors,
+            },
+        );
+        let face = &mesh.positions[rig.binding.face.clone()];
+        let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
+            let p = Vec3::from(*p);
+            (lo.min(p), hi.max(p))
+        });
+        let center = (lo + hi) / 2.0;
+        let radius = (hi - lo).length() / 2.0 * 0.92;
+        Scene { rig, basis, renderer, center, radius }
+    }
+
+    pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
+        Camera::framing(view, self.center, self.radius, width as f32 / height as f32)
+    }
+
+    /// The overlay for factor values `values`: the markers where the model puts them, or one
+    /// factor's vectors from there to ±kσ (k sized so the longest is a tenth of the face).
+    pub fn overlay(&self, kind: &OverlayKind, values: &[f32], height: u32) -> Overlay {
+        let at = self.basis.markers_at(values);
+        let mut overlay =
+            Overlay { dot_px: (height as f32 / 110.0).max(3.0), lift: 0.012 * self.radius, ..Default::default() };
+        match kind {
+            OverlayKind::Markers => {
+                overlay.dots = at.iter().map(|p| (*p, [1.0, 0.85, 0.1, 1.0])).collect();
+            }
+            &OverlayKind::Vectors(k) => {
+                let f = self.basis.factors;
+                let motion = |m: usize| Vec3::from(self.basis.marker_motion[m * f + k]);
+                let longest = (0..at.len()).map(|m| motion(m).length()).fold(0.0, f32::max);
+                let scale = if longest > 0.0 { 0.2 * self.radius / longest } else { 0.0 };
+                let (plus, minus) = ([0.85, 0.08, 0.05, 1.0], [0.05, 0.25, 0.9, 1.0]);
+                for (m, p) in at.iter().enumerate() {
+                    let p = Vec3::from(*p);
+                    let d = motion(m) * scale;
+                    if d.length() < 1e-6 * self.radius {
+                        continue;
+                    }
+                    overlay.lines.extend([(p.to_array(), plus), ((p + d).to_array(), plus)]);
+                    overlay.lines.extend([(p.to_array(), minus), ((p - d).to_array(), minus)]);
+                }
+                overlay.dots = at.iter().map(|p| (*p, [0.95, 0.95, 0.95, 1.0])).collect();
+                overlay.dot_px *= 0.6;
+            }
+        }
+        overlay
+    }
+
+    /// Sets the factors, deforms, renders and reads back one still.
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        values: &[f32],
+        view: View,
+        size: (u32, u32),
+        background: Background,
+        overlay: Option<&OverlayKind>,
+    ) -> Result<image::RgbaImage, GpuError> {
+        self.renderer.set_factors(gpu, values);
+        let camera = self.camera(view, size);
+        let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
+        self.renderer.render(gpu, &camera, size, background, &overlay)
+    }
+}

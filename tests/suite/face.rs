@@ -1,0 +1,233 @@
+//! The rig without the GPU: mesh readers, bindings, Umeyama, the skinning's closed-form
+//! properties, and rig accuracy on the ICT FaceKit's artist-made shapes.
+
+use std::path::Path;
+
+use facefactor::rig::{self, Binding, BoundMarker, Rig, Still, Units, eval};
+use facefactor::synth;
+
+use crate::util::{ict_dir, tempdir};
+
+#[test]
+fn obj_faces_of_every_form_are_triangulated_into_groups() {
+    let dir = tempdir();
+    let path = dir.path().join("m.obj");
+    let text = "# a square, a pentagon and a triangle by negative index\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+                vt 0 0\nvn 0 0 1\ng front\nusemtl skin\nf 1/1/1 2/1/1 3/1/1 4/1/1\nv 2 0 0\nv 2 1 0\n\
+                usemtl lips\nf 2//1 5//1 6//1 3//1 3\nf -1 -2 -3\n";
+    std::fs::write(&path, text).unwrap();
+    let mesh = rig::read_mesh(&path).unwrap();
+    assert_eq!(mesh.positions.len(), 6);
+    // 4-gon → 2, 5-gon → 3, triangle → 1.
+    assert_eq!(mesh.triangles.len(), 6);
+    assert_eq!(mesh.triangles[0], [0, 1, 2]);
+    assert_eq!(mesh.triangles[5], [5, 4, 3]);
+    let parts: Vec<(&str, &str, usize)> =
+        mesh.parts.iter().map(|p| (p.name.as_str(), p.material.as_str(), p.count)).collect();
+    assert_eq!(parts, [("front", "skin", 2), ("front", "lips", 4)]);
+    assert_eq!(mesh.units, None);
+
+    std::fs::write(&path, "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let err = rig::read_mesh(&path).unwrap_err().to_string();
+    assert!(err.contains("m.obj:3") && err.contains("vertex 7"), "{err}");
+}
+
+#[test]
+fn gltf_primitives_are_joined_with_their_node_transforms() {
+    use base64_free::encode;
+    // Two triangles: one node translated by (10, 0, 0) and scaled by 2.
+    let positions: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let mut bytes: Vec<u8> = positions.iter().flatten().flat_map(|c| c.to_le_bytes()).collect();
+    bytes.extend([0u16, 1, 2].iter().flat_map(|i| i.to_le_bytes()));
+    bytes.extend([0u8; 2]);
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0,1]}}],
+        "nodes":[{{"mesh":0}},{{"mesh":0,"translation":[10,0,0],"scale":[2,2,2]}}],
+        "meshes":[{{"name":"face","primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}}]}}],
+        "materials":[{{"name":"skin"}}],
+        "buffers":[{{"byteLength":{len},"uri":"data:application/octet-stream;base64,{data}"}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+                     {{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}}]}}"#,
+        len = bytes.len(),
+        data = encode(&bytes)
+    );
+    let dir = tempdir();
+    let path = dir.path().join("two.gltf");
+    std::fs::write(&path, json).unwrap();
+    let mesh = rig::read_mesh(&path).unwrap();
+    assert_eq!(mesh.units, Some(Units::M));
+    assert_eq!(mesh.positions.len(), 6);
+    assert_eq!(mesh.triangles.len(), 2);
+    assert_eq!(mesh.parts.len(), 2);
+    assert!(mesh.parts.iter().all(|p| p.material == "skin"));
+    let moved: Vec<[f32; 3]> = mesh.positions.iter().filter(|p| p[0] >= 10.0).copied().collect();
+    assert_eq!(moved, [[10.0, 0.0, 0.0], [12.0, 0.0, 0.0], [10.0, 2.0, 0.0]]);
+}
+
+/// A tiny base64 encoder for the test's data URI (RFC 4648, with padding).
+mod base64_free {
+    pub fn encode(bytes: &[u8]) -> String {
+        const ABC: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::new();
+        for chunk in bytes.chunks(3) {
+            let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+            let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+            for i in 0..4 {
+                if i <= chunk.len() {
+                    out.push(ABC[(n >> (18 - 6 * i) & 63) as usize] as char);
+                } else {
+                    out.push('=');
+                }
+            }
+        }
+        out
+    }
+}
+
+#[test]
+fn umeyama_recovers_a_known_similarity() {
+    let src: Vec<[f64; 3]> =
+        (0..12).map(|i| [(i as f64).sin() * 30.0, (i as f64 * 0.7).cos() * 20.0, i as f64]).collect();
+    let (s, angle, t) = (0.1, 0.4f64, [1.0, -2.0, 3.0]);
+    let (c, sn) = (angle.cos(), angle.sin());
+    let dst: Vec<[f64; 3]> = src
+        .iter()
+        .map(|p| [s * (c * p[0] - sn * p[1]) + t[0], s * (sn * p[0] + c * p[1]) + t[1], s * p[2] + t[2]])
+        .collect();
+    let sim = rig::umeyama(&src, &dst).unwrap();
+    assert!((sim.scale - s).abs() < 1e-12, "{}", sim.scale);
+    assert!(sim.rms_residual < 1e-12);
+    for (p, q) in src.iter().zip(&dst) {
+        let m = sim.apply(*p);
+        assert!((0..3).all(|a| (m[a] - q[a]).abs() < 1e-10));
+    }
+}
+
+/// A `n × n` grid in the plane z = 0 with spacing 1.
+fn grid(n: usize) -> rig::Mesh {
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            positions.push([i as f32, j as f32, 0.0]);
+        }
+    }
+    for j in 0..n as u32 - 1 {
+        for i in 0..n as u32 - 1 {
+            let a = j * n as u32 + i;
+            triangles.push([a, a + 1, a + n as u32 + 1]);
+            triangles.push([a, a + n as u32 + 1, a + n as u32]);
+        }
+    }
+    let count = triangles.len();
+    rig::Mesh {
+        positions,
+        triangles,
+        parts: vec![rig::Part { name: "grid".into(), material: "skin".into(), first: 0, count }],
+        units: Some(Units::Mm),
+    }
+}
+
+fn bound(vertices: &[u32], still: Vec<Still>) -> Binding {
+    Binding {
+        description: String::new(),
+        mesh_units: Units::Mm,
+        markers: vertices
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| BoundMarker { name: format!("M{i}"), vertex: Some(v), point: None })
+            .collect(),
+        still,
+        face: None,
+    }
+}
+
+#[test]
+fn weights_interpolate_exactly_sum_to_one_and_hold_the_still_parts() {
+    let mesh = grid(21);
+    let markers = [0u32, 20, 210, 430, 440, 115, 325];
+    let rig = Rig::new(mesh.clone(), &bound(&markers, vec![]), Path::new("b.json")).unwrap();
+    for v in 0..mesh.positions.len() {
+        let w = rig.weights.vertex(v);
+        // Constants solve the biharmonic equation: a common motion moves everything the same.
+        let sum: f32 = w.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-4, "vertex {v}: Σw = {sum}");
+        if let Some(m) = markers.iter().position(|&mv| mv as usize == v) {
+            assert!(w.iter().enumerate().all(|(i, &x)| x == if i == m { 1.0 } else { 0.0 }));
+        }
+    }
+    // Still rows at the top (row 20): exactly zero there, small next to them.
+    let still = bound(&[0, 20, 115], vec![Still::Range([420, 440])]);
+    let rig = Rig::new(mesh, &still, Path::new("b.json")).unwrap();
+    let field = rig.weights.interpolate(&[[1.0, 0.0, 0.0]; 3]);
+    assert!(field[420..=440].iter().all(|d| d[0] == 0.0));
+    assert!(field[0][0] == 1.0 && field[220][0] > 0.0 && field[220][0] < 1.0);
+    let column: Vec<f64> = (0..21).map(|j| field[j * 21 + 10][0]).collect();
+    assert!(column.windows(2).skip(6).all(|w| w[1] <= w[0] + 1e-9), "falls off toward the still row: {column:?}");
+}
+
+#[test]
+fn bindings_name_what_is_wrong() {
+    let mesh = grid(5);
+    let err = bound(&[3, 99], vec![]).resolve(&mesh, Path::new("b.json")).unwrap_err().to_string();
+    assert!(err.contains("b.json") && err.contains("M1") && err.contains("vertex 99"), "{err}");
+    let mut twice = bound(&[1, 2], vec![]);
+    twice.markers[1].name = "M0".into();
+    let err = twice.resolve(&mesh, Path::new("b.json")).unwrap_err().to_string();
+    assert!(err.contains("M0 is bound twice"), "{err}");
+    let err = bound(&[1], vec![Still::Range([3, 40])]).resolve(&mesh, Path::new("b.json")).unwrap_err().to_string();
+    assert!(err.contains("[3, 40]"), "{err}");
+
+    // A model marker the binding lacks is named.
+    let (model, _) = crate::util::speaker_model(600, 2);
+    let (face, mut binding) = synth::default_face_with_binding();
+    binding.markers.retain(|m| m.name != "L4" && m.name != "E7");
+    let rig = Rig::new(face, &binding, Path::new("b.json")).unwrap();
+    let err = rig.drive(&model).unwrap_err().to_string();
+    assert!(err.contains("L4") && err.contains("E7"), "{err}");
+}
+
+#[test]
+fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
+    let (mesh, binding) = synth::default_face_with_binding();
+    assert!((20_000..=60_000).contains(&mesh.vertex_count()), "{} vertices", mesh.vertex_count());
+    assert_eq!(binding.markers.len(), synth::layout().len());
+    let (model, _) = crate::util::speaker_model(1200, 4);
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive(&model).unwrap();
+    // The face is built on the layout's own surface: registration is near the identity.
+    assert!((basis.registration.scale - 1.0).abs() < 0.05, "scale {}", basis.registration.scale);
+    assert!(basis.registration.rms_residual < 4.0, "residual {} mm", basis.registration.rms_residual);
+    // The lips are apart: at the slit's midpoint the lower lip's marker moves the lower copy of
+    // the vertex, not the upper one (distances go over the surface, around the mouth corners).
+    let slit: Vec<usize> = (0..rig.binding.face.end)
+        .filter(|&v| {
+            let p = rig.mesh.positions[v];
+            p[0].abs() < 0.01 && (p[1] - synth::MOUTH_Z as f32).abs() < 0.5
+        })
+        .collect();
+    assert_eq!(slit.len(), 2, "{slit:?}");
+    let y = |v: usize| rig.mesh.positions[v][1];
+    let (up, down) = if y(slit[0]) > y(slit[1]) { (slit[0], slit[1]) } else { (slit[1], slit[0]) };
+    let l10 = rig.binding.index_of("L10").unwrap();
+    let (w_up, w_down) = (rig.weights.vertex(up)[l10], rig.weights.vertex(down)[l10]);
+    assert!(w_down > 0.5 && w_up < 0.25 * w_down, "L10's weight: upper lip {w_up}, lower lip {w_down}");
+}
+
+#[test]
+fn rig_eval_on_the_ict_shapes_beats_euclidean_interpolation() {
+    let Some(ict) = ict_dir() else { return };
+    let binding_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
+    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let shape = rig::read_obj_positions(&ict.join("jawOpen.obj")).unwrap();
+    let surface = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Surface);
+    let euclid = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Euclidean);
+    eprintln!("jawOpen: surface {:.3}, euclidean {:.3}", surface.relative_rms, euclid.relative_rms);
+    assert!(surface.relative_rms < 0.2, "{surface:?}");
+    assert!(euclid.relative_rms > 2.0 * surface.relative_rms, "{euclid:?}");
+    // Independent check of the metric: the rest shape itself is reproduced with no error.
+    let rest = eval::evaluate(&rig, "rest", &rig.mesh.positions.clone(), eval::Interpolation::Surface);
+    assert!(rest.max_error == 0.0 && rest.relative_rms.is_nan());
+}
