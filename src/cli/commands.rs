@@ -246,6 +246,19 @@ pub fn demo(dir: &Path) -> Result<()> {
             if matches!(e.root_cause().downcast_ref::<figures::FigureError>(), Some(figures::FigureError::NoFont)) =>
         {
             eprintln!("warning: figures skipped: {e:#}");
+        }
+        other => other?,
+    }
+    let stills = dir.join("stills");
+    match super::face::factor_stills(&model_path, &stills) {
+        // Without any Vulkan the analysis still stands; say how to get the renders.
+        Err(e)
+            if matches!(
+                e.root_cause().downcast_ref::<facefactor::gpu::GpuError>(),
+                Some(facefactor::gpu::GpuError::NoAdapter)
+            ) =>
+        {
+            eprintln!("warning: stills skipped: {e:#}");
             Ok(())
         }
         other => other,

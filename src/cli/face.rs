@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 
 use facefactor::fsutil::write_atomically;
-use facefactor::gpu::Gpu;
+use facefactor::gpu::{Gpu, View};
 use facefactor::model::FactorModel;
 use facefactor::rig::{self, Binding, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
@@ -141,5 +141,31 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
+    Ok(())
+}
+
+/// The demo's stills: the default face at ±2σ of each factor, front and three-quarter.
+pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
+    let model = FactorModel::load(model_path)?;
+    let rig = load_or_default_rig(None, None)?;
+    let gpu = Gpu::new()?;
+    let mut scene = scene(&gpu, &model, rig)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let background = super::parse_background("#2b3038").expect("a valid colour");
+    let mut written = 0;
+    for (k, factor) in model.factors.iter().enumerate() {
+        for sign in [-2.0f32, 2.0] {
+            let mut values = vec![0.0; model.factors.len()];
+            values[k] = sign;
+            for view in [View::Front, View::ThreeQuarter] {
+                let image = scene.render(&gpu, &values, view, (640, 480), background, None)?;
+                let view_name = if view == View::Front { "front" } else { "three-quarter" };
+                let name = format!("{}_{}2sd_{view_name}.png", factor.name, if sign < 0.0 { "minus" } else { "plus" });
+                write_png(&dir.join(name), &image)?;
+                written += 1;
+            }
+        }
+    }
+    eprintln!("{written} stills (each factor at ±2σ) on {} written to {}", gpu.describe(), dir.display());
     Ok(())
 }

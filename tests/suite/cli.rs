@@ -199,3 +199,54 @@ fn figures_and_phones_from_the_command_line_on_real_ema() {
     let got: f64 = row[3].parse().unwrap();
     assert!((got - expected).abs() < 1e-5, "AH0 f1 midpoint mean {got} vs {expected}");
 }
+
+#[test]
+fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() {
+    let dir = tempdir();
+    let png = dir.path().join("f.png");
+    let png_s = png.display().to_string();
+    ok(&[
+        "render",
+        "--set",
+        "f1=-2,f4=1",
+        "--size",
+        "96x64",
+        "--view",
+        "profile",
+        "--overlay",
+        "vectors:f4",
+        "-o",
+        &png_s,
+    ]);
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (96, 64));
+
+    let bad = facefactor(&["render", "--set", "f9=1", "-o", &png_s]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("no factor `f9`") && err.contains("f1, f2, f3, f4, f5"), "{err}");
+    let bad = facefactor(&["render", "--size", "96by64", "-o", &png_s]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("WIDTHxHEIGHT"));
+
+    let Some(ict) = crate::util::ict_dir() else { return };
+    let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let out = ok(&[
+        "rig-eval",
+        "--mesh",
+        &ict.join("generic_neutral_mesh.obj").display().to_string(),
+        "--binding",
+        &binding.display().to_string(),
+        "--shape",
+        &ict.join("jawOpen.obj").display().to_string(),
+        &ict.join("blendshapes/mouthPucker.obj.gz").display().to_string(),
+        "--json",
+    ]);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
+    let shapes = json["shapes"].as_array().unwrap();
+    let names: Vec<&str> = shapes.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["jawOpen", "mouthPucker"]);
+    for s in shapes {
+        let (rms, max) = (s["relative_rms"].as_f64().unwrap(), s["max_error"].as_f64().unwrap());
+        assert!(rms > 0.0 && rms < 1.0 && max > 0.0, "{s}");
+    }
+}
