@@ -30,22 +30,20 @@ pub fn speaker_model(frames: usize, seed: u64) -> (model::FactorModel, prep::Pre
 
 /// `../shared/data/ict-facekit` beside the checkout, or `None` (the caller says it skips).
 pub fn ict_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ict-facekit");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("SKIPPED: ../shared/data/ict-facekit is absent on this machine");
-        None
-    }
+    shared_data("ict-facekit")
 }
 
 /// `../shared/data/hprc-ema` beside the checkout, or `None` (the caller says it skips).
 pub fn hprc_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/hprc-ema");
+    shared_data("hprc-ema")
+}
+
+fn shared_data(name: &str) -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(name);
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("SKIPPED: ../shared/data/hprc-ema is absent on this machine");
+        eprintln!("SKIPPED: ../shared/data/{name} is absent on this machine");
         None
     }
 }
