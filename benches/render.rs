@@ -6,31 +6,9 @@ use std::path::Path;
 use std::time::Instant;
 
 use facefactor::gpu::{Background, Gpu, View};
-use facefactor::model::{self, EigenMethod, FitConfig, Metric, Variable};
-use facefactor::prep::{self, PrepConfig, Selection};
 use facefactor::rig::{self, Binding, Rig};
 use facefactor::scene::Scene;
-use facefactor::synth;
-
-fn speaker_model() -> model::FactorModel {
-    let rec = synth::generate(&synth::SpeakerConfig::default());
-    let config = PrepConfig {
-        reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
-        selection: Selection::Exclude(synth::NECK.iter().map(|s| s.to_string()).collect()),
-        ..Default::default()
-    };
-    let resolved = config.resolve(&rec.observed).unwrap();
-    let prepared = prep::prepare(rec.observed, &resolved).unwrap();
-    let fit = FitConfig {
-        metric: Metric::Correlation,
-        guides: ["E7.z", "E7.y", "E7.x"].iter().map(|g| Variable::parse(g).unwrap()).collect(),
-        principal: 2,
-        ica: 5,
-        proxy_test: vec![],
-        eigen: EigenMethod::Auto,
-    };
-    model::fit(&prepared, &resolved, None, &fit).unwrap()
-}
+use facefactor::{builtin, model, synth};
 
 /// Milliseconds per call of `f`, the median of 5 rounds of `n` calls after 3 warm-up calls.
 fn per_frame(n: usize, mut f: impl FnMut(usize)) -> f64 {
@@ -76,7 +54,7 @@ fn bench(gpu: &Gpu, name: &str, rig: Rig, model: &model::FactorModel) {
 fn main() {
     let gpu = Gpu::new().expect("a Vulkan adapter");
     println!("adapter: {}", gpu.describe());
-    let model = speaker_model();
+    let model = builtin::speaker_model(&synth::SpeakerConfig::default()).unwrap().0;
     println!("| mesh | deform (ms) | deform + render + readback 1280×720 (ms) | 1920×1080 (ms) |");
     println!("|---|---|---|---|");
     let (mesh, binding) = synth::default_face_with_binding();

@@ -57,12 +57,10 @@ fn main() -> Result<()> {
     eprintln!("layout → ICT: scale {:.4} cm/mm, landmark RMS residual {:.2} cm", sim.scale, sim.rms_residual);
 
     // The slit's height at x: the lip line through the corners and the midline.
-    let slit_y = |x: f64| {
-        let mid = 0.5 * (p(landmark(62)?)[1] + p(landmark(66)?)[1]);
-        let corner = 0.5 * (p(left)[1] + p(right)[1]);
-        let half = 0.5 * (p(left)[0] - p(right)[0]);
-        Ok::<f64, anyhow::Error>(mid + (corner - mid) * (x / half).powi(2).min(1.0))
-    };
+    let mid = 0.5 * (p(landmark(62)?)[1] + p(landmark(66)?)[1]);
+    let corner = 0.5 * (p(left)[1] + p(right)[1]);
+    let half = 0.5 * (p(left)[0] - p(right)[0]);
+    let above_slit = |q: [f64; 3]| q[1] - (mid + (corner - mid) * (q[0] / half).powi(2).min(1.0));
     // The lips' free edge: boundary edges of the face polygons around the mouth.
     let mut edges = std::collections::HashMap::new();
     for t in mesh.triangles.iter().filter(|t| t.iter().all(|&v| v <= FACE[1])) {
@@ -77,47 +75,33 @@ fn main() -> Result<()> {
     slit.dedup();
     slit.retain(|&v| {
         let q = p(v as usize);
-        q[0] >= lo[0] - 0.2
-            && q[0] <= hi[0] + 0.2
-            && (q[1] - slit_y(q[0]).unwrap_or(0.0)).abs() < 0.6
-            && q[2] > lo[2] - 0.5
+        q[0] >= lo[0] - 0.2 && q[0] <= hi[0] + 0.2 && above_slit(q).abs() < 0.6 && q[2] > lo[2] - 0.5
     });
     eprintln!("mouth slit: {} vertices", slit.len());
+    let face: Vec<u32> = (FACE[0]..=FACE[1]).collect();
     let mut markers = Vec::new();
     for spec in &layout {
         let target = sim.apply(mesh_frame(&spec.name));
-        if spec.name.starts_with('L') {
-            let upper = matches!(spec.name.as_str(), "L2" | "L3" | "L4" | "L5" | "L6");
-            let lower = matches!(spec.name.as_str(), "L8" | "L9" | "L10" | "L11" | "L12");
-            let best = slit
-                .iter()
-                .filter(|&&v| {
-                    let side = p(v as usize)[1] - slit_y(p(v as usize)[0]).unwrap_or(0.0);
-                    !((upper && side < 0.0) || (lower && side > 0.0))
-                })
-                .min_by(|a, b| {
-                    (p(**a as usize)[0] - target[0]).abs().total_cmp(&(p(**b as usize)[0] - target[0]).abs())
-                })
-                .copied()
-                .unwrap_or(0);
-            markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best), point: None });
-            continue;
-        }
-        let upper = spec.name.starts_with('C') || matches!(spec.name.as_str(), "L2" | "L3" | "L4" | "L5" | "L6");
-        let lower = spec.name.starts_with('D') || matches!(spec.name.as_str(), "L8" | "L9" | "L10" | "L11" | "L12");
-        let mut best = (f64::INFINITY, 0u32);
-        for v in FACE[0]..=FACE[1] {
-            let q = p(v as usize);
-            let side = q[1] - slit_y(q[0])?;
-            if (upper && side < 0.0) || (lower && side > 0.0) {
-                continue;
-            }
-            let d = (0..3).map(|a| (q[a] - target[a]).powi(2)).sum::<f64>();
-            if d < best.0 {
-                best = (d, v);
-            }
-        }
-        markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best.1), point: None });
+        let name = spec.name.as_str();
+        let upper = name.starts_with('C') || matches!(name, "L2" | "L3" | "L4" | "L5" | "L6");
+        let lower = name.starts_with('D') || matches!(name, "L8" | "L9" | "L10" | "L11" | "L12");
+        // Lip-contour markers go to the free edge at their lateral position, the rest to the
+        // nearest face vertex; both on their own side of the slit.
+        let (candidates, distance): (&[u32], fn([f64; 3], [f64; 3]) -> f64) = if name.starts_with('L') {
+            (&slit, |q, t| (q[0] - t[0]).abs())
+        } else {
+            (&face, |q, t| (0..3).map(|a| (q[a] - t[a]).powi(2)).sum())
+        };
+        let best = candidates
+            .iter()
+            .filter(|&&v| {
+                let side = above_slit(p(v as usize));
+                !((upper && side < 0.0) || (lower && side > 0.0))
+            })
+            .min_by(|a, b| distance(p(**a as usize), target).total_cmp(&distance(p(**b as usize), target)))
+            .copied()
+            .context("no vertex on the marker's side of the slit")?;
+        markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best), point: None });
     }
     let rigid: Vec<u32> = indices["idx_to_rigid_verts"]
         .as_array()

@@ -24,6 +24,7 @@
 //! ```
 
 pub mod anim;
+pub mod builtin;
 pub mod figures;
 pub mod fsutil;
 pub mod gpu;

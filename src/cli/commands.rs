@@ -206,18 +206,6 @@ fn demo_fit_args(input: PathBuf, output: PathBuf) -> Vec<String> {
     a
 }
 
-/// The built-in speaker's model, fitted in memory as `demo` fits it.
-pub fn builtin_model() -> Result<FactorModel> {
-    let argv = demo_fit_args(PathBuf::from("speaker.c3d"), PathBuf::from("model.json"));
-    let cli = <super::Cli as clap::Parser>::try_parse_from(std::iter::once("facefactor".to_string()).chain(argv))?;
-    let super::Command::Fit(args) = cli.command else { unreachable!("the demo builds a fit command") };
-    let set = synth::generate(&synth::SpeakerConfig::default()).observed;
-    let config = args.fit_config(set.axes_present)?;
-    let resolved = args.prep_config().resolve(&set)?;
-    let prepared = prep::prepare(set, &resolved)?;
-    Ok(model::fit(&prepared, &resolved, None, &config)?)
-}
-
 pub fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let recording = dir.join("speaker.c3d");

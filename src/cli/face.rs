@@ -10,7 +10,7 @@ use facefactor::gpu::{Gpu, View};
 use facefactor::model::FactorModel;
 use facefactor::rig::{self, Binding, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
-use facefactor::synth;
+use facefactor::{builtin, synth};
 
 use super::{RenderArgs, RigEvalArgs};
 
@@ -66,7 +66,7 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
 pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
     match path {
         Some(p) => Ok(FactorModel::load(p)?),
-        None => super::commands::builtin_model().context("fitting the built-in speaker"),
+        None => Ok(builtin::speaker_model(&synth::SpeakerConfig::default())?.0),
     }
 }
 
@@ -151,7 +151,7 @@ pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let gpu = Gpu::new()?;
     let mut scene = scene(&gpu, &model, rig)?;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let background = super::parse_background("#2b3038").expect("a valid colour");
+    let background = super::parse_background(super::DEFAULT_BACKGROUND).expect("a valid colour");
     let mut written = 0;
     for (k, factor) in model.factors.iter().enumerate() {
         for sign in [-2.0f32, 2.0] {

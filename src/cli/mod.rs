@@ -102,12 +102,15 @@ pub struct RenderArgs {
     #[arg(long)]
     pub overlay: Option<String>,
     /// Background: `#rrggbb`, or `transparent`.
-    #[arg(long, default_value = "#2b3038", value_parser = parse_background)]
+    #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
     pub background: facefactor::gpu::Background,
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,
 }
+
+/// A dark slate that skin reads well against.
+pub const DEFAULT_BACKGROUND: &str = "#2b3038";
 
 /// `1280x720`.
 pub fn parse_size(text: &str) -> Result<(u32, u32), String> {

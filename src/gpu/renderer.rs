@@ -90,6 +90,7 @@ struct Target {
     msaa: wgpu::TextureView,
     depth: wgpu::TextureView,
     resolve: wgpu::Texture,
+    resolve_view: wgpu::TextureView,
     readback: wgpu::Buffer,
     padded_row: u32,
 }
@@ -112,7 +113,7 @@ pub struct FaceRenderer {
     dot_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     camera_group: wgpu::BindGroup,
-    /// Centre and radius of the rest mesh's bounds, for the depth range.
+    /// Diagonal of the rest mesh's bounds: the depth range around the camera's target.
     extent: f32,
     target: Option<Target>,
 }
@@ -372,10 +373,6 @@ impl FaceRenderer {
         renderer
     }
 
-    pub fn factor_count(&self) -> usize {
-        self.factor_count as usize
-    }
-
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
         let mut params = DeformParams {
@@ -461,7 +458,9 @@ impl FaceRenderer {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            self.target = Some(Target { size: (width, height), msaa, depth, resolve, readback, padded_row });
+            let resolve_view = resolve.create_view(&Default::default());
+            self.target =
+                Some(Target { size: (width, height), msaa, depth, resolve, resolve_view, readback, padded_row });
         }
         Ok(())
     }
@@ -509,7 +508,7 @@ impl FaceRenderer {
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: &target.msaa,
                     depth_slice: None,
-                    resolve_target: Some(&target.resolve.create_view(&Default::default())),
+                    resolve_target: Some(&target.resolve_view),
                     ops: wgpu::Operations { load: wgpu::LoadOp::Clear(clear), store: wgpu::StoreOp::Discard },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {

@@ -18,24 +18,6 @@ pub enum Units {
 }
 
 impl Units {
-    /// Millimetres per unit.
-    pub fn mm(self) -> f64 {
-        match self {
-            Units::Mm => 1.0,
-            Units::Cm => 10.0,
-            Units::M => 1000.0,
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<Units> {
-        match text {
-            "mm" => Some(Units::Mm),
-            "cm" => Some(Units::Cm),
-            "m" => Some(Units::M),
-            _ => None,
-        }
-    }
-
     pub fn symbol(self) -> &'static str {
         match self {
             Units::Mm => "mm",
@@ -68,28 +50,6 @@ pub struct Mesh {
 impl Mesh {
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
-    }
-
-    /// Axis-aligned bounds (min, max).
-    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in &self.positions {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        (lo, hi)
-    }
-
-    /// The part each triangle belongs to.
-    pub fn triangle_parts(&self) -> Vec<usize> {
-        let mut out = vec![0; self.triangles.len()];
-        for (i, part) in self.parts.iter().enumerate() {
-            out[part.first..part.first + part.count].fill(i);
-        }
-        out
     }
 
     fn check(self, path: &Path) -> Result<Mesh, RigError> {

@@ -94,21 +94,12 @@ impl Rig {
             ))
         })?;
         let motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
-        let vertices = self.mesh.vertex_count();
-        let mut basis = vec![[0f32; 3]; vertices * k];
-        for v in 0..vertices {
-            let w = self.weights.vertex(v);
-            for f in 0..k {
-                let mut b = [0f64; 3];
-                for (m, &wm) in w.iter().enumerate() {
-                    let d = motion[m * k + f];
-                    for a in 0..3 {
-                        b[a] += wm as f64 * d[a];
-                    }
-                }
-                basis[v * k + f] = b.map(|c| c as f32);
-            }
-        }
+        let fields: Vec<Vec<[f64; 3]>> = (0..k)
+            .map(|f| self.weights.interpolate(&(0..on_mesh.len()).map(|m| motion[m * k + f]).collect::<Vec<_>>()))
+            .collect();
+        let basis = (0..self.mesh.vertex_count())
+            .flat_map(|v| fields.iter().map(move |field| field[v].map(|c| c as f32)))
+            .collect();
         Ok(FaceBasis {
             factors: k,
             basis,

@@ -161,12 +161,12 @@ pub fn skin_weights(
     for (v, &s) in binding.still.iter().enumerate() {
         still[node_of[v]] |= s;
     }
-    let mut constrained_comp: HashMap<usize, bool> = HashMap::new();
+    // Indexed by a component's root node.
+    let mut constrained = vec![false; n];
     for i in 0..n {
-        let c = constrained_comp.entry(comp[i]).or_insert(false);
-        *c |= marker_of[i] != usize::MAX || still[i];
+        constrained[comp[i]] |= marker_of[i] != usize::MAX || still[i];
     }
-    let is_free = |i: usize| marker_of[i] == usize::MAX && !still[i] && constrained_comp[&comp[i]];
+    let is_free = |i: usize| marker_of[i] == usize::MAX && !still[i] && constrained[comp[i]];
     let free_index: Vec<usize> = {
         let mut next = 0;
         (0..n)
@@ -236,11 +236,11 @@ pub fn skin_weights(
                 *w = rhs[(free_index[i], m)] as f32;
             }
         }
-        if constrained_comp[&comp[i]] {
+        if constrained[comp[i]] {
             solved.push(i);
         }
     }
-    for i in (0..n).filter(|&i| !constrained_comp[&comp[i]]) {
+    for i in (0..n).filter(|&i| !constrained[comp[i]]) {
         let d2 = |j: &usize| dot(sub(nodes[i], nodes[*j]), sub(nodes[i], nodes[*j]));
         if let Some(&j) = solved.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))) {
             node_w.copy_within(j * markers..(j + 1) * markers, i * markers);

@@ -3,29 +3,12 @@
 use std::path::PathBuf;
 
 use facefactor::mocap::MarkerSet;
-use facefactor::model::{self, EigenMethod, FitConfig, Metric, Variable};
-use facefactor::prep::{self, PrepConfig, Selection};
-use facefactor::synth::{self, SpeakerConfig};
+use facefactor::synth::SpeakerConfig;
+use facefactor::{builtin, model, prep};
 
 /// The synthetic speaker fitted as the demo fits it (jaw factors on E7, two lip factors).
 pub fn speaker_model(frames: usize, seed: u64) -> (model::FactorModel, prep::Prepared) {
-    let rec = synth::generate(&SpeakerConfig { frames, seed, ..Default::default() });
-    let config = PrepConfig {
-        reference: synth::REFERENCE.iter().map(|s| s.to_string()).collect(),
-        selection: Selection::Exclude(synth::NECK.iter().map(|s| s.to_string()).collect()),
-        ..Default::default()
-    };
-    let resolved = config.resolve(&rec.observed).unwrap();
-    let prepared = prep::prepare(rec.observed, &resolved).unwrap();
-    let fit = FitConfig {
-        metric: Metric::Correlation,
-        guides: ["E7.z", "E7.y", "E7.x"].iter().map(|g| Variable::parse(g).unwrap()).collect(),
-        principal: 2,
-        ica: 5,
-        proxy_test: vec![],
-        eigen: EigenMethod::Auto,
-    };
-    (model::fit(&prepared, &resolved, None, &fit).unwrap(), prepared)
+    builtin::speaker_model(&SpeakerConfig { frames, seed, ..Default::default() }).unwrap()
 }
 
 /// `../shared/data/ict-facekit` beside the checkout, or `None` (the caller says it skips).
