@@ -1,8 +1,8 @@
 //! Writes `assets/bindings/ict-facekit.json`: the synthetic speaker's 65-marker layout placed on
 //! the ICT FaceKit head. The layout is registered (Umeyama) onto the mesh by seven landmarks
 //! (nose tip, mouth corners, lip midpoints, chin), then each marker goes to the nearest face vertex
-//! on its own side of the mouth slit; the lip-contour markers sit on the lips' free edge, where the
-//! lips move most and the surface ends.
+//! on its own side of the mouth slit, and the vertices of the lips' free edge follow the nearest
+//! lip-contour marker on their side.
 //!
 //! `cargo run --example ict_binding -- ../shared/data/ict-facekit > assets/bindings/ict-facekit.json`
 
@@ -78,30 +78,40 @@ fn main() -> Result<()> {
         q[0] >= lo[0] - 0.2 && q[0] <= hi[0] + 0.2 && above_slit(q).abs() < 0.6 && q[2] > lo[2] - 0.5
     });
     eprintln!("mouth slit: {} vertices", slit.len());
-    let face: Vec<u32> = (FACE[0]..=FACE[1]).collect();
-    let mut markers = Vec::new();
+    const UPPER: [&str; 5] = ["L2", "L3", "L4", "L5", "L6"];
+    const LOWER: [&str; 5] = ["L8", "L9", "L10", "L11", "L12"];
+    let mut markers: Vec<BoundMarker> = Vec::new();
     for spec in &layout {
+        // The nearest face vertex on the marker's own side of the slit.
         let target = sim.apply(mesh_frame(&spec.name));
         let name = spec.name.as_str();
-        let upper = name.starts_with('C') || matches!(name, "L2" | "L3" | "L4" | "L5" | "L6");
-        let lower = name.starts_with('D') || matches!(name, "L8" | "L9" | "L10" | "L11" | "L12");
-        // Lip-contour markers go to the free edge at their lateral position, the rest to the
-        // nearest face vertex; both on their own side of the slit.
-        let (candidates, distance): (&[u32], fn([f64; 3], [f64; 3]) -> f64) = if name.starts_with('L') {
-            (&slit, |q, t| (q[0] - t[0]).abs())
-        } else {
-            (&face, |q, t| (0..3).map(|a| (q[a] - t[a]).powi(2)).sum())
-        };
-        let best = candidates
-            .iter()
-            .filter(|&&v| {
+        let upper = name.starts_with('C') || UPPER.contains(&name);
+        let lower = name.starts_with('D') || LOWER.contains(&name);
+        let d2 = |v: u32| (0..3).map(|a| (p(v as usize)[a] - target[a]).powi(2)).sum::<f64>();
+        let best = (FACE[0]..=FACE[1])
+            .filter(|&v| {
                 let side = above_slit(p(v as usize));
                 !((upper && side < 0.0) || (lower && side > 0.0))
             })
-            .min_by(|a, b| distance(p(**a as usize), target).total_cmp(&distance(p(**b as usize), target)))
-            .copied()
+            .min_by(|&a, &b| d2(a).total_cmp(&d2(b)))
             .context("no vertex on the marker's side of the slit")?;
-        markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best), point: None });
+        markers.push(BoundMarker { name: spec.name.clone(), vertex: Some(best), point: None, follow: Vec::new() });
+    }
+    // Beyond the lip-contour markers the surface ends at the free edge, where interpolation would
+    // extrapolate: each edge vertex follows the contour marker (or corner) on its side nearest in x.
+    for &v in &slit {
+        let q = p(v as usize);
+        let side_names: &[&str] = if above_slit(q) >= 0.0 { &UPPER } else { &LOWER };
+        let dx = |m: &BoundMarker| (p(m.vertex.expect("bound by vertex") as usize)[0] - q[0]).abs();
+        let best = (0..markers.len())
+            .filter(|&i| {
+                matches!(markers[i].name.as_str(), "L1" | "L7") || side_names.contains(&markers[i].name.as_str())
+            })
+            .min_by(|&a, &b| dx(&markers[a]).total_cmp(&dx(&markers[b])))
+            .expect("the layout has lip-contour markers");
+        if markers[best].vertex != Some(v) {
+            markers[best].follow.push(v);
+        }
     }
     let rigid: Vec<u32> = indices["idx_to_rigid_verts"]
         .as_array()

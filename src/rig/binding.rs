@@ -14,6 +14,9 @@ pub struct BoundMarker {
     pub vertex: Option<u32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub point: Option<[f64; 3]>,
+    /// Vertices that move exactly as this marker does (a lip's free edge beside its marker).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub follow: Vec<u32>,
 }
 
 /// A still vertex or an inclusive range of them.
@@ -94,6 +97,7 @@ impl Binding {
         let n = mesh.vertex_count();
         let mut names: Vec<String> = Vec::with_capacity(self.markers.len());
         let mut vertices = Vec::with_capacity(self.markers.len());
+        let mut followers = Vec::new();
         for m in &self.markers {
             if names.contains(&m.name) {
                 return Err(bad(format!("marker {} is bound twice", m.name)));
@@ -106,6 +110,10 @@ impl Binding {
                 (None, Some(p)) => nearest_vertex(mesh, p),
                 _ => return Err(bad(format!("marker {}: give exactly one of `vertex` and `point`", m.name))),
             };
+            if let Some(&f) = m.follow.iter().find(|&&f| f as usize >= n) {
+                return Err(bad(format!("marker {}: follower vertex {f} is beyond the mesh's {n} vertices", m.name)));
+            }
+            followers.extend(m.follow.iter().map(|&f| (f, names.len())));
             names.push(m.name.clone());
             vertices.push(v);
         }
@@ -125,7 +133,7 @@ impl Binding {
             Some([a, b]) => return Err(bad(format!("face range [{a}, {b}] is not within the mesh's {n} vertices"))),
             None => 0..n,
         };
-        Ok(ResolvedBinding { names, vertices, still, face, units: self.mesh_units })
+        Ok(ResolvedBinding { names, vertices, followers, still, face, units: self.mesh_units })
     }
 }
 
@@ -141,6 +149,8 @@ pub struct ResolvedBinding {
     pub names: Vec<String>,
     /// The vertex of each marker.
     pub vertices: Vec<u32>,
+    /// (vertex, marker index): vertices that move exactly with a marker.
+    pub followers: Vec<(u32, usize)>,
     /// Per vertex: held still.
     pub still: Vec<bool>,
     /// The face region's vertices (the whole mesh unless the binding says).

@@ -157,6 +157,12 @@ pub fn skin_weights(
         }
         marker_of[node] = m;
     }
+    for &(v, m) in &binding.followers {
+        let node = node_of[v as usize];
+        if marker_of[node] == usize::MAX {
+            marker_of[node] = m;
+        }
+    }
     let mut still = vec![false; n];
     for (v, &s) in binding.still.iter().enumerate() {
         still[node_of[v]] |= s;

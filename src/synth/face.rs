@@ -214,7 +214,7 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
             let p = [-spec.rest[0], spec.rest[2], spec.rest[1]];
             let d2 = |q: &[f32; 3]| (0..3).map(|a| (q[a] as f64 - p[a]).powi(2)).sum::<f64>();
             let v = skin.iter().enumerate().min_by(|a, b| d2(a.1).total_cmp(&d2(b.1))).map(|(i, _)| i).unwrap_or(0);
-            BoundMarker { name: spec.name, vertex: Some(v as u32), point: None }
+            BoundMarker { name: spec.name, vertex: Some(v as u32), point: None, follow: Vec::new() }
         })
         .collect();
     let binding = Binding {

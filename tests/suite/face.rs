@@ -136,7 +136,7 @@ fn bound(vertices: &[u32], still: Vec<Still>) -> Binding {
         markers: vertices
             .iter()
             .enumerate()
-            .map(|(i, &v)| BoundMarker { name: format!("M{i}"), vertex: Some(v), point: None })
+            .map(|(i, &v)| BoundMarker { name: format!("M{i}"), vertex: Some(v), point: None, follow: Vec::new() })
             .collect(),
         still,
         face: None,
@@ -156,6 +156,13 @@ fn weights_interpolate_exactly_sum_to_one_and_hold_the_still_parts() {
         if let Some(m) = markers.iter().position(|&mv| mv as usize == v) {
             assert!(w.iter().enumerate().all(|(i, &x)| x == if i == m { 1.0 } else { 0.0 }));
         }
+    }
+    // Followers move exactly with their marker.
+    let mut follow = bound(&markers, vec![]);
+    follow.markers[3].follow = vec![100, 101];
+    let rig = Rig::new(grid(21), &follow, Path::new("b.json")).unwrap();
+    for v in [100, 101] {
+        assert!(rig.weights.vertex(v).iter().enumerate().all(|(i, &x)| x == if i == 3 { 1.0 } else { 0.0 }));
     }
     // Still rows at the top (row 20): exactly zero there, small next to them.
     let still = bound(&[0, 20, 115], vec![Still::Range([420, 440])]);
@@ -178,6 +185,10 @@ fn bindings_name_what_is_wrong() {
     assert!(err.contains("M0 is bound twice"), "{err}");
     let err = bound(&[1], vec![Still::Range([3, 40])]).resolve(&mesh, Path::new("b.json")).unwrap_err().to_string();
     assert!(err.contains("[3, 40]"), "{err}");
+    let mut follows = bound(&[1, 2], vec![]);
+    follows.markers[1].follow = vec![3, 77];
+    let err = follows.resolve(&mesh, Path::new("b.json")).unwrap_err().to_string();
+    assert!(err.contains("M1") && err.contains("follower vertex 77"), "{err}");
 
     // A model marker the binding lacks is named.
     let (model, _) = crate::util::speaker_model(600, 2);
