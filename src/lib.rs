@@ -30,6 +30,7 @@ pub mod fsutil;
 pub mod gpu;
 pub mod mocap;
 pub mod model;
+pub mod output;
 pub mod phones;
 pub mod prep;
 pub mod rig;

@@ -4,9 +4,9 @@ mod cli;
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 
-use cli::{Cli, Command, commands, face};
+use cli::{Cli, Command, commands, face, sequence};
 
 /// The Vulkan loader complains on every start without a runtime directory (containers, CI, ssh
 /// sessions); give it a private one.
@@ -32,7 +32,8 @@ fn ensure_runtime_dir() {
 
 fn main() -> ExitCode {
     ensure_runtime_dir();
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match &cli.command {
         Command::Fit(args) => commands::fit(args),
         Command::Report { model, json } => commands::report(model, *json),
@@ -42,6 +43,10 @@ fn main() -> ExitCode {
         Command::Synth(args) => commands::synth(args),
         Command::RigEval(args) => face::rig_eval(args),
         Command::Render(args) => face::render(args),
+        Command::Sequence(args) => {
+            let sub = matches.subcommand_matches("sequence").expect("clap matched the sequence subcommand");
+            sequence::manipulations(sub).and_then(|m| sequence::run(args, &m))
+        }
         Command::Demo { output } => commands::demo(output),
     };
     match result {

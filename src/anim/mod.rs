@@ -1,6 +1,10 @@
-//! Time-aligned material for animation and analysis: phone labels (and, with the stimuli issue,
-//! tracks and their manipulations).
+//! Time-aligned material for animation and analysis: phone labels, tracks (factor values over
+//! time) and the manipulations applied on top of them.
 
 mod labels;
+mod manipulate;
+mod track;
 
 pub use labels::{Interval, LabelError, read_labels};
+pub use manipulate::{FactorGroup, Manipulation, ManipulationError, Manipulations};
+pub use track::{Curve, FactorTrack, Interpolation, Keyframe, Track, TrackError, TrackFile};

@@ -70,10 +70,15 @@ pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
     }
 }
 
-/// The rig from a mesh and binding, or the default face with its binding.
+/// The rig from a mesh and binding; a binding alone binds the default face; neither, the default
+/// face with its own binding.
 pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>) -> Result<Rig> {
     match (mesh, binding) {
         (Some(m), Some(b)) => load_rig(m, b),
+        (None, Some(b)) => {
+            let bound = Binding::read(b)?;
+            Ok(Rig::new(synth::default_face(), &bound, b)?)
+        }
         _ => {
             let (mesh, binding) = synth::default_face_with_binding();
             Ok(Rig::new(mesh, &binding, Path::new("<default face binding>"))?)

@@ -3,6 +3,7 @@
 
 pub mod commands;
 pub mod face;
+pub mod sequence;
 
 use std::path::PathBuf;
 
@@ -71,6 +72,9 @@ pub enum Command {
     RigEval(RigEvalArgs),
     /// Render a still of the face driven by a model (headless, on the GPU; lavapipe without one).
     Render(RenderArgs),
+    /// Render a track (keyframes or scores) as numbered PNG frames with a manifest, optionally a
+    /// video with the recording's audio: audiovisual stimuli.
+    Sequence(sequence::SequenceArgs),
     /// Synthesise the built-in speaker, fit it, print the table and draw the figures: the whole method on default data.
     Demo {
         /// Folder for the demo's files (recording, truth, model).
@@ -86,8 +90,9 @@ pub struct RenderArgs {
     /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
     #[arg(long, requires = "binding")]
     pub mesh: Option<PathBuf>,
-    /// The mesh's binding (JSON): where the model's markers sit on it.
-    #[arg(long, requires = "mesh")]
+    /// The mesh's binding (JSON): where the model's markers sit on it. Without --mesh, a binding
+    /// for the default face (e.g. assets/bindings/default-face-hprc.json).
+    #[arg(long)]
     pub binding: Option<PathBuf>,
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]

@@ -229,3 +229,28 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
     };
     (mesh, binding)
 }
+
+/// The sensors of the HPRC EMA recordings (`../shared/data/hprc-ema`) on the default face, each on
+/// the layout marker at its place: upper and lower lip midline, left mouth corner, and the two jaw
+/// sensors (lower incisors, left canine) on the skin in front of them. The model must put lateral x
+/// toward the speaker's right, as the layout does (`--axes x=-y,y=x,z=z` for HPRC files); a
+/// mirrored model cannot be registered onto the face.
+pub const HPRC_ON_LAYOUT: [(&str, &str); 5] =
+    [("UL", "L4"), ("LL", "L10"), ("ML", "L1"), ("JAW", "D5"), ("JAWL", "D3")];
+
+/// The default face bound to the HPRC sensors (what `assets/bindings/default-face-hprc.json` holds).
+pub fn default_face_hprc_binding() -> Binding {
+    let (_, layout_binding) = default_face_with_binding();
+    let markers = HPRC_ON_LAYOUT
+        .iter()
+        .map(|&(sensor, on)| {
+            let at = layout_binding.markers.iter().find(|m| m.name == on).expect("a layout marker");
+            BoundMarker { name: sensor.into(), ..at.clone() }
+        })
+        .collect();
+    Binding {
+        description: "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL".into(),
+        markers,
+        ..layout_binding
+    }
+}

@@ -1,0 +1,263 @@
+//! Tracks: factor values (σ units) over time, from keyframes (JSON) or from a scores CSV.
+//!
+//! Every factor is a curve of keys; a key's interpolation governs the segment that starts at it.
+//! `smooth` is a monotone cubic (Fritsch–Butland slopes, as in PCHIP): it passes through the keys
+//! and never overshoots between them. A CSV becomes keys with linear interpolation, so sampling it
+//! at the output frame rate is linear resampling. Before the first key and after the last the
+//! value is held.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// How a segment goes from its key to the next.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Interpolation {
+    /// Hold the key's value until the next key.
+    Step,
+    Linear,
+    /// Monotone cubic: smooth, no overshoot.
+    #[default]
+    Smooth,
+}
+
+/// One keyframe as the track file holds it: a time and the values of some factors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Keyframe {
+    /// Seconds from the start.
+    pub time: f64,
+    /// Factor name → value in σ units. A factor a key leaves out has no key there.
+    pub values: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub interpolation: Interpolation,
+}
+
+/// The track file (JSON): what `facefactor sequence` reads and the viewer saves.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackFile {
+    pub keys: Vec<Keyframe>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrackError {
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{}:{line}: {message}", path.display())]
+    Line { path: PathBuf, line: usize, message: String },
+    #[error("{}: {message}", path.display())]
+    File { path: PathBuf, message: String },
+    #[error("{}: the model has no factor `{name}` (it has {available})", path.display())]
+    UnknownFactor { path: PathBuf, name: String, available: String },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Key {
+    time_s: f64,
+    value: f64,
+    interpolation: Interpolation,
+}
+
+/// One factor's keys, sorted by time, with the monotone cubic's slope at each key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    pub factor: String,
+    keys: Vec<Key>,
+    slopes: Vec<f64>,
+}
+
+impl Curve {
+    fn new(factor: String, keys: Vec<Key>) -> Curve {
+        let slopes = monotone_slopes(&keys);
+        Curve { factor, keys, slopes }
+    }
+
+    pub fn key_times(&self) -> impl Iterator<Item = f64> + '_ {
+        self.keys.iter().map(|k| k.time_s)
+    }
+
+    /// The value at `t` (held before the first key and after the last).
+    pub fn value_at(&self, t: f64) -> f64 {
+        let keys = &self.keys;
+        let last = keys.len() - 1;
+        if t <= keys[0].time_s {
+            return keys[0].value;
+        }
+        if t >= keys[last].time_s {
+            return keys[last].value;
+        }
+        // The segment [i, i+1] holding t.
+        let i = keys.partition_point(|k| k.time_s <= t) - 1;
+        let (a, b) = (keys[i], keys[i + 1]);
+        let h = b.time_s - a.time_s;
+        let s = (t - a.time_s) / h;
+        match a.interpolation {
+            Interpolation::Step => a.value,
+            Interpolation::Linear => a.value + s * (b.value - a.value),
+            Interpolation::Smooth => {
+                let (s2, s3) = (s * s, s * s * s);
+                let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+                let h10 = s3 - 2.0 * s2 + s;
+                let h01 = -2.0 * s3 + 3.0 * s2;
+                let h11 = s3 - s2;
+                h00 * a.value + h10 * h * self.slopes[i] + h01 * b.value + h11 * h * self.slopes[i + 1]
+            }
+        }
+    }
+}
+
+/// Fritsch–Butland slopes: zero at local extrema, a weighted harmonic mean of the neighbouring
+/// secants elsewhere (|m| ≤ 3·min secant, which keeps each cubic segment monotone); one-sided
+/// secants at the ends.
+fn monotone_slopes(keys: &[Key]) -> Vec<f64> {
+    let n = keys.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let h: Vec<f64> = keys.windows(2).map(|w| w[1].time_s - w[0].time_s).collect();
+    let delta: Vec<f64> = keys.windows(2).zip(&h).map(|(w, h)| (w[1].value - w[0].value) / h).collect();
+    let mut m = vec![0.0; n];
+    m[0] = delta[0];
+    m[n - 1] = delta[n - 2];
+    for i in 1..n - 1 {
+        let (d0, d1) = (delta[i - 1], delta[i]);
+        if d0 * d1 > 0.0 {
+            let (w1, w2) = (2.0 * h[i] + h[i - 1], h[i] + 2.0 * h[i - 1]);
+            m[i] = (w1 + w2) / (w1 / d0 + w2 / d1);
+        }
+    }
+    m
+}
+
+/// Factor values over time, by factor name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// Where it was read from (for messages).
+    pub path: PathBuf,
+    pub curves: Vec<Curve>,
+}
+
+impl Track {
+    /// Reads a track: `.json` keyframes, anything else a CSV of `time,f1,...` (a `frame` column,
+    /// as `facefactor scores` writes, is ignored).
+    pub fn read(path: &Path) -> Result<Track, TrackError> {
+        let text = std::fs::read_to_string(path).map_err(|error| TrackError::Io { path: path.into(), error })?;
+        let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        if is_json { Track::from_json(path, &text) } else { Track::from_csv(path, &text) }
+    }
+
+    pub fn from_json(path: &Path, text: &str) -> Result<Track, TrackError> {
+        let file: TrackFile = serde_json::from_str(text).map_err(|e| TrackError::Line {
+            path: path.into(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
+        Track::from_keyframes(path, &file)
+    }
+
+    pub fn from_keyframes(path: &Path, file: &TrackFile) -> Result<Track, TrackError> {
+        let fail = |message: String| TrackError::File { path: path.into(), message };
+        let mut by_factor: BTreeMap<&str, Vec<Key>> = BTreeMap::new();
+        for (i, k) in file.keys.iter().enumerate() {
+            if !k.time.is_finite() || k.time < 0.0 {
+                return Err(fail(format!("key {i}: time {} is not a time ≥ 0 in seconds", k.time)));
+            }
+            for (name, &value) in &k.values {
+                if !value.is_finite() {
+                    return Err(fail(format!("key {i} (t = {} s): {name} = {value} is not a number", k.time)));
+                }
+                by_factor.entry(name).or_default().push(Key { time_s: k.time, value, interpolation: k.interpolation });
+            }
+        }
+        let mut curves = Vec::new();
+        for (name, mut keys) in by_factor {
+            keys.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+            if let Some(w) = keys.windows(2).find(|w| w[0].time_s == w[1].time_s) {
+                return Err(fail(format!("{name} has two keys at t = {} s", w[0].time_s)));
+            }
+            curves.push(Curve::new(name.to_string(), keys));
+        }
+        if curves.is_empty() {
+            return Err(fail("the track has no keys".into()));
+        }
+        Ok(Track { path: path.into(), curves })
+    }
+
+    pub fn from_csv(path: &Path, text: &str) -> Result<Track, TrackError> {
+        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let (_, header) =
+            lines.next().ok_or_else(|| TrackError::File { path: path.into(), message: "empty".into() })?;
+        let names: Vec<&str> = header.split(',').map(|s| s.trim().trim_matches('"')).collect();
+        let line_error = |line: usize, message: String| TrackError::Line { path: path.into(), line, message };
+        let time_col = names.iter().position(|n| *n == "time" || *n == "time_s").ok_or_else(|| {
+            line_error(1, format!("no `time` column (the header is `{}`; expected time,f1,...)", header.trim()))
+        })?;
+        let factor_cols: Vec<usize> = (0..names.len()).filter(|&c| c != time_col && names[c] != "frame").collect();
+        if factor_cols.is_empty() {
+            return Err(line_error(1, "no factor columns after time".into()));
+        }
+        let mut keys: Vec<Vec<Key>> = vec![Vec::new(); factor_cols.len()];
+        let mut previous = f64::NEG_INFINITY;
+        for (i, line) in lines {
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != names.len() {
+                return Err(line_error(i + 1, format!("{} fields, the header has {}", fields.len(), names.len())));
+            }
+            let number = |c: usize| -> Result<f64, TrackError> {
+                fields[c]
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| line_error(i + 1, format!("{} = `{}` is not a number", names[c], fields[c])))
+            };
+            let t = number(time_col)?;
+            if t <= previous {
+                return Err(line_error(i + 1, format!("time {t} s does not come after {previous} s")));
+            }
+            previous = t;
+            for (curve, &c) in keys.iter_mut().zip(&factor_cols) {
+                curve.push(Key { time_s: t, value: number(c)?, interpolation: Interpolation::Linear });
+            }
+        }
+        if previous == f64::NEG_INFINITY {
+            return Err(TrackError::File { path: path.into(), message: "no rows after the header".into() });
+        }
+        let curves = factor_cols.iter().zip(keys).map(|(&c, k)| Curve::new(names[c].to_string(), k)).collect();
+        Ok(Track { path: path.into(), curves })
+    }
+
+    /// The time of the last key of any factor.
+    pub fn end_s(&self) -> f64 {
+        self.curves.iter().filter_map(|c| c.keys.last()).map(|k| k.time_s).fold(0.0, f64::max)
+    }
+
+    /// The track laid out in a model's factor order (factors it has no curve for stay at 0).
+    pub fn for_factors(&self, factors: &[String]) -> Result<FactorTrack, TrackError> {
+        let mut curves = vec![None; factors.len()];
+        for c in &self.curves {
+            let k = factors.iter().position(|f| *f == c.factor).ok_or_else(|| TrackError::UnknownFactor {
+                path: self.path.clone(),
+                name: c.factor.clone(),
+                available: factors.join(", "),
+            })?;
+            curves[k] = Some(c.clone());
+        }
+        Ok(FactorTrack { curves })
+    }
+}
+
+/// A track in a model's factor order.
+#[derive(Clone, Debug)]
+pub struct FactorTrack {
+    curves: Vec<Option<Curve>>,
+}
+
+impl FactorTrack {
+    /// Every factor's value at `t`.
+    pub fn values_at(&self, t: f64) -> Vec<f64> {
+        self.curves.iter().map(|c| c.as_ref().map_or(0.0, |c| c.value_at(t))).collect()
+    }
+}

@@ -1,0 +1,267 @@
+//! `facefactor sequence`: a track, manipulated, rendered frame by frame into a folder (and a video).
+
+use std::io::IsTerminal;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{ArgMatches, Args, CommandFactory, FromArgMatches};
+
+use facefactor::anim::{FactorGroup, Manipulation, Manipulations, Track};
+use facefactor::gpu::{Gpu, View};
+use facefactor::output::{self, Manifest, Source, sha256_hex};
+use facefactor::synth;
+
+use super::face;
+use super::{DEFAULT_BACKGROUND, parse_background, parse_size};
+
+#[derive(Args, Debug)]
+pub struct SequenceArgs {
+    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
+    pub model: Option<PathBuf>,
+    /// The track: keyframes (`.json`: times in s, values in σ, step/linear/smooth per key), or a CSV
+    /// of `time,f1,...` such as `facefactor scores` writes (a recording resynthesised).
+    #[arg(long)]
+    pub track: PathBuf,
+    /// Frames per second; frame i shows the track at i / fps.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Camera preset.
+    #[arg(long, value_enum, default_value_t = View::Front)]
+    pub view: View,
+    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
+    #[arg(long, requires = "binding")]
+    pub mesh: Option<PathBuf>,
+    /// The mesh's binding (JSON). Without --mesh, a binding for the default face (e.g.
+    /// assets/bindings/default-face-hprc.json for the HPRC sensors).
+    #[arg(long)]
+    pub binding: Option<PathBuf>,
+    /// Hold factors still: `f4,f5` at 0 σ (the speaker's mean), or `f4,f5=1.5`. Manipulations apply
+    /// in the order given on the command line and are recorded in the manifest.
+    #[arg(long, value_name = "F,...[=VALUE]")]
+    pub freeze: Vec<String>,
+    /// Multiply factors: `f1=0.5` halves the jaw's opening, `f4=2` doubles the rounding.
+    #[arg(long, value_name = "F=FACTOR,...")]
+    pub scale: Vec<String>,
+    /// Add to factors (σ): `f4=-1`.
+    #[arg(long, value_name = "F=VALUE,...")]
+    pub offset: Vec<String>,
+    /// Keep only the jaw factors (lips frozen at 0) or only the lip factors (jaw frozen at 0) moving.
+    #[arg(long, value_enum)]
+    pub only: Vec<FactorGroup>,
+    /// Draw over the face: `markers`, or `vectors:f4`.
+    #[arg(long)]
+    pub overlay: Option<String>,
+    /// Background: `#rrggbb`, or `transparent`.
+    #[arg(long, default_value = DEFAULT_BACKGROUND)]
+    pub background: String,
+    /// Output folder: frame_000000.png, … and manifest.json.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Render only frames A..B (B excluded; `A..` to the end), e.g. one share of a job array; every
+    /// share writes into the same folder and manifest.
+    #[arg(long, value_name = "A..B", value_parser = parse_frame_range)]
+    pub frames: Option<(usize, Option<usize>)>,
+    /// Render frames that exist too; replace a folder that holds another sequence.
+    #[arg(long)]
+    pub force: bool,
+    /// A WAV recording: the sequence lasts as long as it (the track is held or cut to fit). Give it
+    /// to every share of a job array, so that all agree on the length.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// Also write a video (H.264, yuv420p, with the audio as AAC) through ffmpeg.
+    #[arg(long, value_name = "OUT.mp4")]
+    pub video: Option<PathBuf>,
+    /// Threads encoding PNGs while the GPU renders (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// `A..B`, `A..`.
+fn parse_frame_range(text: &str) -> Result<(usize, Option<usize>), String> {
+    let bad = || format!("`{text}` is not a frame range A..B (B excluded) or A..");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let a: usize = if a.trim().is_empty() { 0 } else { a.trim().parse().map_err(|_| bad())? };
+    let b: Option<usize> = if b.trim().is_empty() { None } else { Some(b.trim().parse().map_err(|_| bad())?) };
+    if b.is_some_and(|b| b <= a) {
+        return Err(format!("`{text}`: the range is empty"));
+    }
+    Ok((a, b))
+}
+
+/// The manipulations in command-line order (clap keeps each flag's values in order, and their
+/// positions on the line).
+pub fn manipulations(matches: &ArgMatches) -> Result<Vec<Manipulation>> {
+    let mut placed: Vec<(usize, Manipulation)> = Vec::new();
+    let strings = |id: &str| -> Vec<(usize, String)> {
+        match (matches.indices_of(id), matches.get_many::<String>(id)) {
+            (Some(i), Some(v)) => i.zip(v.cloned()).collect(),
+            _ => Vec::new(),
+        }
+    };
+    for (i, text) in strings("freeze") {
+        placed.push((i, Manipulation::parse_freeze(&text)?));
+    }
+    for flag in ["scale", "offset"] {
+        for (i, text) in strings(flag) {
+            placed.extend(Manipulation::parse_each(flag, &text)?.into_iter().map(|m| (i, m)));
+        }
+    }
+    if let (Some(i), Some(v)) = (matches.indices_of("only"), matches.get_many::<FactorGroup>("only")) {
+        placed.extend(i.zip(v).map(|(i, &group)| (i, Manipulation::Only { group })));
+    }
+    placed.sort_by_key(|(i, _)| *i);
+    Ok(placed.into_iter().map(|(_, m)| m).collect())
+}
+
+fn file_source(path: &Path) -> Result<Source> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(Source { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
+}
+
+fn built_in(bytes: &[u8]) -> Source {
+    Source { path: None, sha256: sha256_hex(bytes) }
+}
+
+/// Parses `argv` (after `facefactor sequence`) and runs it: the demo's way in.
+pub fn run_argv(argv: &[String]) -> Result<()> {
+    let full = ["facefactor".to_string(), "sequence".to_string()].into_iter().chain(argv.iter().cloned());
+    let matches = super::Cli::command().try_get_matches_from(full)?;
+    let sub = matches.subcommand_matches("sequence").expect("the sequence subcommand");
+    run(&SequenceArgs::from_arg_matches(sub)?, &manipulations(sub)?)
+}
+
+pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()> {
+    if !(args.fps.is_finite() && args.fps > 0.0) {
+        bail!("--fps {}: must be a positive number", args.fps);
+    }
+    let background = parse_background(&args.background).map_err(anyhow::Error::msg)?;
+    let model = face::load_model(args.model.as_deref())?;
+    let model_source = match &args.model {
+        Some(p) => file_source(p)?,
+        None => built_in(&serde_json::to_vec(&model)?),
+    };
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let track = Track::read(&args.track)?;
+    let values_at = track.for_factors(&names)?;
+    let manipulate = Manipulations::resolve(manipulation_list, &model)?;
+    let overlay = args.overlay.as_deref().map(|o| face::parse_overlay(o, &model)).transpose()?;
+
+    let fps = args.fps;
+    let track_end = track.end_s();
+    let (count, audio) = match &args.audio {
+        Some(path) => {
+            let duration = output::wav_duration(path)?;
+            let count = ((duration * fps - 1e-9).ceil() as usize).max(1);
+            let gap = duration - track_end;
+            if gap > 1.0 / fps {
+                eprintln!(
+                    "warning: the track ends at {track_end:.3} s, the audio at {duration:.3} s: the last pose is held for {gap:.3} s"
+                );
+            } else if gap < -1.0 / fps {
+                eprintln!(
+                    "warning: the track runs to {track_end:.3} s, the audio to {duration:.3} s: the track's last {:.3} s are cut",
+                    -gap
+                );
+            }
+            (count, Some((path.clone(), duration, file_source(path)?)))
+        }
+        None => ((track_end * fps + 1e-9).floor() as usize + 1, None),
+    };
+    let range = frame_range(args.frames, count)?;
+
+    let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let mesh_source = match &args.mesh {
+        Some(p) => file_source(p)?,
+        None => {
+            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
+            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
+            built_in(&bytes)
+        }
+    };
+    let binding_source = match &args.binding {
+        Some(p) => file_source(p)?,
+        None => built_in(&serde_json::to_vec(&synth::default_face_with_binding().1)?),
+    };
+    let manifest = Manifest {
+        facefactor_version: env!("CARGO_PKG_VERSION").into(),
+        fps,
+        frame_count: count,
+        frame_pattern: "frame_%06d.png".into(),
+        size: [args.size.0, args.size.1],
+        view: args.view,
+        background: args.background.clone(),
+        manipulations: manipulation_list.to_vec(),
+        model: model_source,
+        mesh: mesh_source,
+        binding: binding_source,
+        track: file_source(&args.track)?,
+        audio: audio.as_ref().map(|a| a.2.clone()),
+        times_s: (0..count).map(|i| i as f64 / fps).collect(),
+    };
+    output::prepare_dir(&args.output, &manifest, args.force)?;
+    let pending = output::pending_frames(&args.output, range.clone(), args.force);
+    let skipped = range.len() - pending.len();
+    if skipped > 0 {
+        eprintln!("{skipped} of frames {}..{} already there: skipped", range.start, range.end);
+    }
+
+    if !pending.is_empty() {
+        let gpu = Gpu::new()?;
+        eprintln!("GPU: {}", gpu.describe());
+        let mut scene = face::scene(&gpu, &model, rig)?;
+        let bar = progress_bar(pending.len());
+        let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+        let render = |frame: usize| {
+            let mut values = values_at.values_at(frame as f64 / fps);
+            manipulate.apply(&mut values);
+            let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+            scene.render(&gpu, &values, args.view, args.size, background, overlay.as_ref())
+        };
+        let stats = output::write_frames(&args.output, &pending, workers, render, &|| bar.inc(1))?;
+        bar.finish_and_clear();
+        let seconds = stats.elapsed.as_secs_f64();
+        eprintln!(
+            "{} frames ({}×{}) in {seconds:.1} s ({:.1} frames/s) written to {}",
+            stats.frames,
+            args.size.0,
+            args.size.1,
+            stats.frames as f64 / seconds,
+            args.output.display()
+        );
+    }
+
+    if let Some(video) = &args.video {
+        let audio = audio.as_ref().map(|(p, d, _)| (p.as_path(), *d));
+        output::encode_video(&args.output, fps, count, audio, video)
+            .with_context(|| format!("writing {}", video.display()))?;
+        let duration = audio.map_or(count as f64 / fps, |a| a.1);
+        eprintln!("video ({count} frames at {fps} fps, {duration:.2} s) written to {}", video.display());
+    }
+    Ok(())
+}
+
+fn frame_range(frames: Option<(usize, Option<usize>)>, count: usize) -> Result<Range<usize>> {
+    let (start, end) = frames.unwrap_or((0, None));
+    if start >= count {
+        bail!("--frames {start}..: the sequence has {count} frames (0..{count})");
+    }
+    Ok(start..end.unwrap_or(count).min(count))
+}
+
+/// Rate and time left on a terminal; nothing when the output goes to a file or a pipe.
+fn progress_bar(len: usize) -> indicatif::ProgressBar {
+    if !(std::io::stdout().is_terminal() && std::io::stderr().is_terminal()) {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    let style = indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} frames  {per_sec:.1}  {elapsed} elapsed, {eta} left",
+    )
+    .expect("a valid template");
+    bar.set_style(style);
+    bar
+}

@@ -1,0 +1,16 @@
+//! What leaves facefactor as stimuli: numbered PNG frame sequences with their manifest, and videos
+//! muxed with the recording's audio.
+
+mod sequence;
+mod video;
+
+pub use sequence::{
+    FrameStats, Manifest, SequenceError, Source, frame_path, pending_frames, prepare_dir, write_frames,
+};
+pub use video::{VideoError, encode_video, ffmpeg_available, wav_duration};
+
+/// SHA-256 of `bytes`, as lowercase hex: the identity the manifest records.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}

@@ -1,0 +1,212 @@
+//! Frame sequences: `frame_000000.png`, … and `manifest.json` in one folder.
+//!
+//! Each frame appears whole or not at all (written under a temporary name, then renamed), so a
+//! rerun resumes by skipping the frames that exist, and processes rendering disjoint ranges of one
+//! sequence share a folder. The manifest says what the frames are; a folder holding another
+//! sequence is refused rather than mixed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::anim::Manipulation;
+use crate::fsutil::write_atomically;
+use crate::gpu::{GpuError, View};
+
+/// Where an input came from (a path, or `None` for a built-in) and the SHA-256 of its content.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Source {
+    pub path: Option<String>,
+    pub sha256: String,
+}
+
+/// What a sequence folder holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub facefactor_version: String,
+    pub fps: f64,
+    pub frame_count: usize,
+    /// printf-style: what ffmpeg's `-i` takes.
+    pub frame_pattern: String,
+    /// Width, height in pixels.
+    pub size: [u32; 2],
+    pub view: View,
+    pub background: String,
+    pub manipulations: Vec<Manipulation>,
+    pub model: Source,
+    pub mesh: Source,
+    pub binding: Source,
+    pub track: Source,
+    /// Set when the sequence's length was taken from an audio file.
+    pub audio: Option<Source>,
+    /// Frame i is shown at i / fps.
+    pub times_s: Vec<f64>,
+}
+
+pub const FRAME_PATTERN: &str = "frame_%06d.png";
+const MANIFEST: &str = "manifest.json";
+
+#[derive(Debug, thiserror::Error)]
+pub enum SequenceError {
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{}: not a facefactor manifest ({message})", path.display())]
+    Manifest { path: PathBuf, message: String },
+    #[error(
+        "{} holds another sequence (it differs in {}); pass --force to replace it, or choose another folder",
+        dir.display(), fields.join(", ")
+    )]
+    Mismatch { dir: PathBuf, fields: Vec<String> },
+    #[error("rendering frame {frame}: {error}")]
+    Render { frame: usize, error: GpuError },
+}
+
+pub fn frame_path(dir: &Path, frame: usize) -> PathBuf {
+    dir.join(format!("frame_{frame:06}.png"))
+}
+
+/// Makes `dir` ready for `manifest`: creates it and writes the manifest, or checks that the one
+/// there describes the same sequence (paths may differ; contents, by hash, may not). With `force`
+/// a different sequence's frames are deleted first.
+pub fn prepare_dir(dir: &Path, manifest: &Manifest, force: bool) -> Result<(), SequenceError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |error| SequenceError::Io { path, error }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let path = dir.join(MANIFEST);
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let old: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| SequenceError::Manifest { path: path.clone(), message: e.to_string() })?;
+        let new = serde_json::to_value(manifest).expect("a manifest serialises");
+        let fields = differing_fields(&old, &new);
+        if fields.is_empty() {
+            return Ok(());
+        }
+        if !force {
+            return Err(SequenceError::Mismatch { dir: dir.into(), fields });
+        }
+        for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+            let entry = entry.map_err(io(dir))?;
+            let name = entry.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with("frame_") && name.ends_with(".png") {
+                std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
+            }
+        }
+    }
+    let text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
+    write_atomically(&path, |w| w.write_all(text.as_bytes())).map_err(io(&path))
+}
+
+/// Top-level fields that differ, ignoring the paths of the sources.
+fn differing_fields(old: &serde_json::Value, new: &serde_json::Value) -> Vec<String> {
+    let strip = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        if let Some(map) = v.as_object_mut() {
+            for source in map.values_mut() {
+                if let Some(s) = source.as_object_mut().filter(|s| s.contains_key("sha256")) {
+                    s.remove("path");
+                }
+            }
+        }
+        v
+    };
+    let (old, new) = (strip(old), strip(new));
+    let (Some(old), Some(new)) = (old.as_object(), new.as_object()) else {
+        return vec!["everything".into()];
+    };
+    let mut keys: Vec<&String> = old.keys().chain(new.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter().filter(|k| old.get(*k) != new.get(*k)).cloned().collect()
+}
+
+/// The frames of `range` still to render: those without a file (all of them with `force`).
+pub fn pending_frames(dir: &Path, range: std::ops::Range<usize>, force: bool) -> Vec<usize> {
+    range.filter(|&i| force || !frame_path(dir, i).exists()).collect()
+}
+
+/// How the time went, for the closing line and the benchmark.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameStats {
+    pub frames: usize,
+    pub elapsed: Duration,
+    /// Time the render thread spent in `render` (GPU work and readback).
+    pub render: Duration,
+}
+
+/// Renders `frames` one after another on this thread while `workers` threads encode and write
+/// the PNGs (fast compression) of the frames before. At most `workers` images wait between the
+/// two, so memory does not grow with the sequence. `done` is called after each frame is written.
+pub fn write_frames(
+    dir: &Path,
+    frames: &[usize],
+    workers: usize,
+    mut render: impl FnMut(usize) -> Result<image::RgbaImage, GpuError>,
+    done: &(dyn Fn() + Sync),
+) -> Result<FrameStats, SequenceError> {
+    let start = Instant::now();
+    let workers = workers.max(1);
+    let (tx, rx) = mpsc::sync_channel::<(usize, image::RgbaImage)>(workers);
+    let rx = Mutex::new(rx);
+    let failed = AtomicBool::new(false);
+    let first_error: Mutex<Option<SequenceError>> = Mutex::new(None);
+    let fail = |e: SequenceError| {
+        failed.store(true, Ordering::SeqCst);
+        first_error.lock().expect("no panics while held").get_or_insert(e);
+    };
+    let mut render_time = Duration::ZERO;
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let next = rx.lock().expect("no panics while held").recv();
+                    let Ok((frame, image)) = next else { break };
+                    if failed.load(Ordering::SeqCst) {
+                        continue;
+                    }
+                    let path = frame_path(dir, frame);
+                    match write_png(&path, &image) {
+                        Ok(()) => done(),
+                        Err(error) => fail(SequenceError::Io { path, error }),
+                    }
+                }
+            });
+        }
+        for &frame in frames {
+            if failed.load(Ordering::SeqCst) {
+                break;
+            }
+            let t = Instant::now();
+            let image = render(frame);
+            render_time += t.elapsed();
+            match image {
+                Ok(image) => {
+                    if tx.send((frame, image)).is_err() {
+                        break;
+                    }
+                }
+                Err(error) => fail(SequenceError::Render { frame, error }),
+            }
+        }
+        drop(tx);
+    });
+    match first_error.into_inner().expect("no panics while held") {
+        Some(e) => Err(e),
+        None => Ok(FrameStats { frames: frames.len(), elapsed: start.elapsed(), render: render_time }),
+    }
+}
+
+fn write_png(path: &Path, image: &image::RgbaImage) -> std::io::Result<()> {
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    write_atomically(path, |w| {
+        let encoder = PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Adaptive);
+        image.write_with_encoder(encoder).map_err(std::io::Error::other)
+    })
+}
