@@ -238,15 +238,49 @@ pub fn demo(dir: &Path) -> Result<()> {
         other => other?,
     }
     let stills = dir.join("stills");
-    match super::face::factor_stills(&model_path, &stills) {
-        // Without any Vulkan the analysis still stands; say how to get the renders.
+    skip_without_gpu("stills", super::face::factor_stills(&model_path, &stills))?;
+    let scores_path = dir.join("scores.csv");
+    scores(&model_path, &recording, &scores_path, None)?;
+    skip_without_gpu("resynthesis", resynthesis(dir, &model_path, &scores_path))
+}
+
+/// The demo's stimuli: three seconds of the speaker resynthesised from its scores, as recorded and
+/// with the jaw frozen (frames, and videos when ffmpeg is there).
+fn resynthesis(dir: &Path, model: &Path, track: &Path) -> Result<()> {
+    let video = facefactor::output::ffmpeg_available();
+    for (name, manipulation) in [("resynthesis", None), ("resynthesis-jaw-frozen", Some("f1,f2,f3"))] {
+        let frames = dir.join(name);
+        let mut argv: Vec<String> = [model.to_str(), Some("--track"), track.to_str(), Some("--duration"), Some("3")]
+            .into_iter()
+            .map(|s| s.context("a UTF-8 path").map(String::from))
+            .collect::<Result<_>>()?;
+        argv.extend(["--size", "640x360", "-o"].map(String::from));
+        argv.push(frames.display().to_string());
+        if let Some(m) = manipulation {
+            argv.extend(["--freeze".into(), m.into()]);
+        }
+        if video {
+            argv.extend(["--video".into(), dir.join(format!("{name}.mp4")).display().to_string()]);
+        }
+        eprintln!("facefactor sequence {}", argv.join(" "));
+        super::sequence::run_argv(&argv)?;
+    }
+    if !video {
+        eprintln!("ffmpeg is not on PATH: frames only (install ffmpeg for the videos)");
+    }
+    Ok(())
+}
+
+/// Without any Vulkan the analysis still stands: say what was skipped and how to get it.
+fn skip_without_gpu(what: &str, result: Result<()>) -> Result<()> {
+    match result {
         Err(e)
             if matches!(
                 e.root_cause().downcast_ref::<facefactor::gpu::GpuError>(),
                 Some(facefactor::gpu::GpuError::NoAdapter)
             ) =>
         {
-            eprintln!("warning: stills skipped: {e:#}");
+            eprintln!("warning: {what} skipped: {e:#}");
             Ok(())
         }
         other => other,

@@ -72,6 +72,9 @@ pub struct SequenceArgs {
     /// to every share of a job array, so that all agree on the length.
     #[arg(long)]
     pub audio: Option<PathBuf>,
+    /// Length in seconds (default: the track's last key; with --audio, the audio's).
+    #[arg(long, conflicts_with = "audio")]
+    pub duration: Option<f64>,
     /// Also write a video (H.264, yuv420p, with the audio as AAC) through ffmpeg.
     #[arg(long, value_name = "OUT.mp4")]
     pub video: Option<PathBuf>,
@@ -155,7 +158,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let (count, audio) = match &args.audio {
         Some(path) => {
             let duration = output::wav_duration(path)?;
-            let count = ((duration * fps - 1e-9).ceil() as usize).max(1);
+            let count = ((duration * fps).round() as usize).max(1);
             let gap = duration - track_end;
             if gap > 1.0 / fps {
                 eprintln!(
@@ -169,7 +172,14 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
             }
             (count, Some((path.clone(), duration, file_source(path)?)))
         }
-        None => ((track_end * fps + 1e-9).floor() as usize + 1, None),
+        None => {
+            let end = match args.duration {
+                Some(d) if d.is_finite() && d >= 0.0 => d,
+                Some(d) => bail!("--duration {d}: must be a number of seconds ≥ 0"),
+                None => track_end,
+            };
+            ((end * fps + 1e-9).floor() as usize + 1, None)
+        }
     };
     let range = frame_range(args.frames, count)?;
 
