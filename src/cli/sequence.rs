@@ -145,7 +145,18 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let model = face::load_model(args.model.as_deref())?;
     let model_source = match &args.model {
         Some(p) => file_source(p)?,
-        None => built_in(&serde_json::to_vec(&model)?),
+        // The built-in model is a recipe (its fit sums in parallel, so the last bits vary run to
+        // run): its identity is the recipe's.
+        None => built_in(
+            format!(
+                "{} {:?} {:?} {:?}",
+                env!("CARGO_PKG_VERSION"),
+                synth::SpeakerConfig::default(),
+                facefactor::builtin::speaker_prep_config(),
+                facefactor::builtin::speaker_fit_config()
+            )
+            .as_bytes(),
+        ),
     };
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let track = Track::read(&args.track)?;

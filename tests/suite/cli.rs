@@ -2,19 +2,8 @@
 //! that name the file and leave nothing half-written.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-use crate::util::{hprc_dir, tempdir};
-
-fn facefactor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefactor")).args(args).output().expect("runs")
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = facefactor(args);
-    assert!(out.status.success(), "facefactor {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
-    out
-}
+use crate::util::{facefactor, hprc_dir, ok, tempdir};
 
 fn synth_file(dir: &Path, name: &str, frames: &str) -> String {
     let path = dir.join(name).display().to_string();

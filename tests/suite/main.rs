@@ -2,6 +2,7 @@
 //! numbers are checked against independent computations (closed forms, the synthetic speaker's
 //! ground truth, brute-force references), never against the code's own earlier output.
 
+mod anim;
 mod cli;
 mod face;
 mod figures;
@@ -11,5 +12,6 @@ mod io;
 mod model;
 mod phones;
 mod prep;
+mod sequence;
 mod synth;
 mod util;

@@ -1,6 +1,7 @@
 //! Shared helpers: a temporary folder, the shared data folder, small random recordings.
 
 use std::path::PathBuf;
+use std::process::{Command, Output};
 
 use facefactor::mocap::MarkerSet;
 use facefactor::synth::SpeakerConfig;
@@ -29,6 +30,18 @@ fn shared_data(name: &str) -> Option<PathBuf> {
         eprintln!("SKIPPED: ../shared/data/{name} is absent on this machine");
         None
     }
+}
+
+/// Runs the `facefactor` binary.
+pub fn facefactor(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facefactor")).args(args).output().expect("runs")
+}
+
+/// Runs it and insists that it succeeds.
+pub fn ok(args: &[&str]) -> Output {
+    let out = facefactor(args);
+    assert!(out.status.success(), "facefactor {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    out
 }
 
 pub fn tempdir() -> tempfile::TempDir {
