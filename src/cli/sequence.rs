@@ -145,18 +145,15 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let model = face::load_model(args.model.as_deref())?;
     let model_source = match &args.model {
         Some(p) => file_source(p)?,
-        // The built-in model is a recipe (its fit sums in parallel, so the last bits vary run to
-        // run): its identity is the recipe's.
-        None => built_in(
-            format!(
-                "{} {:?} {:?} {:?}",
-                env!("CARGO_PKG_VERSION"),
-                synth::SpeakerConfig::default(),
-                facefactor::builtin::speaker_prep_config(),
-                facefactor::builtin::speaker_fit_config()
-            )
-            .as_bytes(),
-        ),
+        // What renders is the model's parameters; its report's diagnostics sum in parallel, so
+        // their last bits vary run to run.
+        None => {
+            let mut value = serde_json::to_value(&model)?;
+            if let Some(fields) = value.as_object_mut() {
+                fields.remove("report");
+            }
+            built_in(&serde_json::to_vec(&value)?)
+        }
     };
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let track = Track::read(&args.track)?;
