@@ -31,7 +31,7 @@ fn per_frame(n: usize, mut f: impl FnMut(usize)) -> f64 {
 fn bench(gpu: &Gpu, name: &str, rig: Rig, model: &model::FactorModel) {
     let vertices = rig.mesh.vertex_count();
     let basis = rig.drive(model).unwrap();
-    let mut scene = Scene::new(gpu, rig, basis);
+    let mut scene = Scene::new(gpu, rig, basis, 4);
     let values = |i: usize| {
         let t = i as f32 * 0.1;
         [2.0 * t.sin(), t.cos(), 0.5 * (2.0 * t).sin(), 1.5 * (0.7 * t).cos(), (1.3 * t).sin()]

@@ -46,10 +46,20 @@ fn run(args: &[String]) -> (Duration, u64) {
     (start.elapsed(), peak_kb)
 }
 
-fn sequence_args(track: &Path, out: &Path, size: &str, mesh: &Option<(PathBuf, PathBuf)>) -> Vec<String> {
+/// `frames` frames at 30 fps of `track`.
+fn sequence_args(
+    track: &Path,
+    frames: usize,
+    out: &Path,
+    size: &str,
+    msaa: u32,
+    mesh: &Option<(PathBuf, PathBuf)>,
+) -> Vec<String> {
     let mut args: Vec<String> = ["sequence", "--track"].map(String::from).to_vec();
     args.push(track.display().to_string());
-    args.extend(["--size".into(), size.into(), "--force".into(), "-o".into(), out.display().to_string()]);
+    args.extend(["--duration".into(), format!("{}", (frames - 1) as f64 / 30.0)]);
+    args.extend(["--size".into(), size.into(), "--msaa".into(), msaa.to_string(), "--force".into()]);
+    args.extend(["-o".into(), out.display().to_string()]);
     if let Some((m, b)) = mesh {
         args.extend(["--mesh".into(), m.display().to_string(), "--binding".into(), b.display().to_string()]);
     }
@@ -69,18 +79,19 @@ fn main() {
 
     // Throughput: 90 frames (3 s at 30 fps); a 2-frame run of the same setup is subtracted, so the
     // figure is the steady rate of the frame loop, and the setup (fit, rig, device) is shown apart.
-    let (long, short) = (dir.path().join("long.json"), dir.path().join("short.json"));
-    write_track(&long, 89.0 / 30.0);
-    write_track(&short, 1.0 / 30.0);
-    println!("| mesh | size | frames/s (steady) | setup (s) |");
-    println!("|---|---|---|---|");
+    let track = dir.path().join("track.json");
+    write_track(&track, 101.0);
+    println!("| mesh | size | MSAA | frames/s (steady) | setup (s) |");
+    println!("|---|---|---|---|---|");
     for (name, mesh) in &meshes {
         for size in ["1920x1080", "1280x720"] {
-            let out = dir.path().join("frames");
-            let (setup, _) = run(&sequence_args(&short, &out, size, mesh));
-            let (all, _) = run(&sequence_args(&long, &out, size, mesh));
-            let rate = 88.0 / (all - setup).as_secs_f64();
-            println!("| {name} | {size} | {rate:.1} | {:.2} |", setup.as_secs_f64());
+            for msaa in [4, 1] {
+                let out = dir.path().join("frames");
+                let (setup, _) = run(&sequence_args(&track, 2, &out, size, msaa, mesh));
+                let (all, _) = run(&sequence_args(&track, 90, &out, size, msaa, mesh));
+                let rate = 88.0 / (all - setup).as_secs_f64();
+                println!("| {name} | {size} | {msaa}× | {rate:.1} | {:.2} |", setup.as_secs_f64());
+            }
         }
     }
 
@@ -89,10 +100,8 @@ fn main() {
     println!("| frames (640×360, default face) | peak resident memory (MiB) | wall (s) |");
     println!("|---|---|---|");
     for frames in [300usize, 3000] {
-        let track = dir.path().join(format!("t{frames}.json"));
-        write_track(&track, (frames - 1) as f64 / 30.0);
         let out = dir.path().join(format!("m{frames}"));
-        let (wall, peak_kb) = run(&sequence_args(&track, &out, "640x360", &None));
+        let (wall, peak_kb) = run(&sequence_args(&track, frames, &out, "640x360", 4, &None));
         let written = std::fs::read_dir(&out).unwrap().count() - 1;
         assert_eq!(written, frames);
         println!("| {frames} | {:.0} | {:.1} |", peak_kb as f64 / 1024.0, wall.as_secs_f64());

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, View};
+use crate::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View};
 use crate::rig::{FaceBasis, Rig};
 
 /// Linear RGB albedo for a material, guessed from its name (skin unless it says otherwise).
@@ -46,7 +46,8 @@ pub struct Scene {
 }
 
 impl Scene {
-    pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis) -> Scene {
+    /// `samples`: 4 (4× MSAA) or 1.
+    pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis, samples: u32) -> Scene {
         let mesh = &rig.mesh;
         let mut albedo = vec![material_albedo(""); mesh.vertex_count()];
         for part in &mesh.parts {
@@ -66,6 +67,7 @@ impl Scene {
                 basis: &basis.basis,
                 factors: basis.factors,
             },
+            samples,
         );
         let face = &mesh.positions[rig.binding.face.clone()];
         let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
@@ -123,9 +125,23 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<image::RgbaImage, GpuError> {
+        let pending = self.submit(gpu, values, view, size, background, overlay)?;
+        self.renderer.finish(gpu, pending)
+    }
+
+    /// Sets the factors and submits the frame without waiting for it (see [`FaceRenderer::submit`]).
+    pub fn submit(
+        &mut self,
+        gpu: &Gpu,
+        values: &[f32],
+        view: View,
+        size: (u32, u32),
+        background: Background,
+        overlay: Option<&OverlayKind>,
+    ) -> Result<PendingFrame, GpuError> {
         self.renderer.set_factors(gpu, values);
         let camera = self.camera(view, size);
         let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
-        self.renderer.render(gpu, &camera, size, background, &overlay)
+        self.renderer.submit(gpu, &camera, size, background, &overlay)
     }
 }

@@ -116,15 +116,15 @@ pub fn parse_overlay(text: &str, model: &FactorModel) -> Result<OverlayKind> {
     Ok(OverlayKind::Vectors(k))
 }
 
-/// Builds the GPU scene for a model on a rig.
-pub fn scene(gpu: &Gpu, model: &FactorModel, rig: Rig) -> Result<Scene> {
+/// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).
+pub fn scene(gpu: &Gpu, model: &FactorModel, rig: Rig, samples: u32) -> Result<Scene> {
     let basis = rig.drive(model)?;
     let units = rig.binding.units.symbol();
     eprintln!(
         "model → mesh: scale {:.4} {units}/mm, marker RMS residual {:.2} {units}",
         basis.registration.scale, basis.registration.rms_residual
     );
-    Ok(Scene::new(gpu, rig, basis))
+    Ok(Scene::new(gpu, rig, basis, samples))
 }
 
 pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {
@@ -142,7 +142,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
-    let mut scene = scene(&gpu, &model, rig)?;
+    let mut scene = scene(&gpu, &model, rig, args.msaa)?;
     let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
@@ -154,7 +154,7 @@ pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
     let rig = load_or_default_rig(None, None)?;
     let gpu = Gpu::new()?;
-    let mut scene = scene(&gpu, &model, rig)?;
+    let mut scene = scene(&gpu, &model, rig, 4)?;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let background = super::parse_background(super::DEFAULT_BACKGROUND).expect("a valid colour");
     let mut written = 0;

@@ -109,6 +109,9 @@ pub struct RenderArgs {
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
     pub background: facefactor::gpu::Background,
+    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1.
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    pub msaa: u32,
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -126,6 +129,16 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
         return Err(format!("{w}x{h}: each side must be 1 to 16384 pixels"));
     }
     Ok((w, h))
+}
+
+/// `4` or `1`.
+pub fn parse_msaa(text: &str) -> Result<u32, String> {
+    let samples = facefactor::gpu::SAMPLE_COUNTS;
+    text.trim()
+        .parse()
+        .ok()
+        .filter(|n| samples.contains(n))
+        .ok_or_else(|| format!("`{text}`: 1 or 4 samples per pixel"))
 }
 
 /// `#rrggbb` (sRGB) or `transparent`.

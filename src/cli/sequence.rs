@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args, CommandFactory, FromArgMatches};
 
-use facefactor::anim::{FactorGroup, Manipulation, Manipulations, Track};
-use facefactor::gpu::{Gpu, View};
-use facefactor::output::{self, Manifest, Source, sha256_hex};
+use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
+use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame, View};
+use facefactor::output::{self, FrameSource, Manifest, Source, sha256_hex};
+use facefactor::scene::{OverlayKind, Scene};
 use facefactor::synth;
 
 use super::face;
-use super::{DEFAULT_BACKGROUND, parse_background, parse_size};
+use super::{DEFAULT_BACKGROUND, parse_background, parse_msaa, parse_size};
 
 #[derive(Args, Debug)]
 pub struct SequenceArgs {
@@ -55,6 +56,9 @@ pub struct SequenceArgs {
     /// Draw over the face: `markers`, or `vectors:f4`.
     #[arg(long)]
     pub overlay: Option<String>,
+    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 (about three times faster on lavapipe).
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    pub msaa: u32,
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND)]
     pub background: String,
@@ -145,15 +149,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let model = face::load_model(args.model.as_deref())?;
     let model_source = match &args.model {
         Some(p) => file_source(p)?,
-        // What renders is the model's parameters; its report's diagnostics sum in parallel, so
-        // their last bits vary run to run.
-        None => {
-            let mut value = serde_json::to_value(&model)?;
-            if let Some(fields) = value.as_object_mut() {
-                fields.remove("report");
-            }
-            built_in(&serde_json::to_vec(&value)?)
-        }
+        None => built_in(&serde_json::to_vec(&model)?),
     };
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let track = Track::read(&args.track)?;
@@ -212,6 +208,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         size: [args.size.0, args.size.1],
         view: args.view,
         background: args.background.clone(),
+        msaa: args.msaa,
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
@@ -230,16 +227,20 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     if !pending.is_empty() {
         let gpu = Gpu::new()?;
         eprintln!("GPU: {}", gpu.describe());
-        let mut scene = face::scene(&gpu, &model, rig)?;
+        let mut scene = face::scene(&gpu, &model, rig, args.msaa)?;
         let bar = progress_bar(pending.len());
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-        let render = |frame: usize| {
-            let mut values = values_at.values_at(frame as f64 / fps);
-            manipulate.apply(&mut values);
-            let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-            scene.render(&gpu, &values, args.view, args.size, background, overlay.as_ref())
+        let mut source = Frames {
+            gpu: &gpu,
+            scene: &mut scene,
+            track: &values_at,
+            manipulate: &manipulate,
+            fps,
+            args,
+            background,
+            overlay: overlay.as_ref(),
         };
-        let stats = output::write_frames(&args.output, &pending, workers, render, &|| bar.inc(1))?;
+        let stats = output::write_frames(&args.output, &pending, workers, &mut source, &|| bar.inc(1))?;
         bar.finish_and_clear();
         let seconds = stats.elapsed.as_secs_f64();
         eprintln!(
@@ -260,6 +261,33 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         eprintln!("video ({count} frames at {fps} fps, {duration:.2} s) written to {}", video.display());
     }
     Ok(())
+}
+
+/// The sequence's frames: the track at frame i / fps, manipulated, on the scene.
+struct Frames<'a> {
+    gpu: &'a Gpu,
+    scene: &'a mut Scene,
+    track: &'a FactorTrack,
+    manipulate: &'a Manipulations,
+    fps: f64,
+    args: &'a SequenceArgs,
+    background: Background,
+    overlay: Option<&'a OverlayKind>,
+}
+
+impl FrameSource for Frames<'_> {
+    type Pending = PendingFrame;
+
+    fn submit(&mut self, frame: usize) -> Result<PendingFrame, GpuError> {
+        let mut values = self.track.values_at(frame as f64 / self.fps);
+        self.manipulate.apply(&mut values);
+        let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+        self.scene.submit(self.gpu, &values, self.args.view, self.args.size, self.background, self.overlay)
+    }
+
+    fn finish(&mut self, pending: PendingFrame) -> Result<image::RgbaImage, GpuError> {
+        self.scene.renderer.finish(self.gpu, pending)
+    }
 }
 
 fn frame_range(frames: Option<(usize, Option<usize>)>, count: usize) -> Result<Range<usize>> {

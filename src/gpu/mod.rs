@@ -7,7 +7,7 @@ mod camera;
 mod renderer;
 
 pub use camera::{Camera, View};
-pub use renderer::{Background, FaceBuffers, FaceRenderer, Overlay, incident_triangles};
+pub use renderer::{Background, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, incident_triangles};
 
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.
 pub const SHADERS: [(&str, &str); 4] = [

@@ -8,7 +8,8 @@ use super::{Camera, Gpu, GpuError, shader};
 
 /// Up to this many factors fit the deform pass's parameter block.
 pub const MAX_FACTORS: usize = 16;
-const SAMPLES: u32 = 4;
+/// The sample counts every adapter supports for these formats: 1, or 4× MSAA.
+pub const SAMPLE_COUNTS: [u32; 2] = [1, 4];
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const WORKGROUP: u32 = 64;
@@ -83,16 +84,30 @@ struct CameraUniform {
     viewport: [f32; 4],
 }
 
+/// Frames that may be in flight at once: one rendering while the one before is read back.
+const READBACK_SLOTS: usize = 2;
+
 /// Targets of one image size: multisampled colour and depth, the resolve texture and the readback
-/// buffer (rows padded to 256 bytes).
+/// buffers (rows padded to 256 bytes), one per frame in flight.
 struct Target {
     size: (u32, u32),
-    msaa: wgpu::TextureView,
+    /// The multisampled colour target; without MSAA the face is drawn into `resolve` itself.
+    msaa: Option<wgpu::TextureView>,
     depth: wgpu::TextureView,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
-    readback: wgpu::Buffer,
+    readback: [wgpu::Buffer; READBACK_SLOTS],
     padded_row: u32,
+}
+
+/// A frame submitted to the GPU and not yet read back ([`FaceRenderer::finish`] reads it).
+#[must_use]
+pub struct PendingFrame {
+    slot: usize,
+    submission: wgpu::SubmissionIndex,
+    size: (u32, u32),
+    background: Background,
+    mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
 }
 
 pub struct FaceRenderer {
@@ -115,7 +130,9 @@ pub struct FaceRenderer {
     camera_group: wgpu::BindGroup,
     /// Diagonal of the rest mesh's bounds: the depth range around the camera's target.
     extent: f32,
+    samples: u32,
     target: Option<Target>,
+    next_slot: usize,
 }
 
 fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
@@ -186,6 +203,7 @@ struct RasterSpec<'a> {
     buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
     topology: wgpu::PrimitiveTopology,
     depth_write: bool,
+    samples: u32,
 }
 
 fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -> wgpu::RenderPipeline {
@@ -206,7 +224,7 @@ fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -
             stencil: Default::default(),
             bias: Default::default(),
         }),
-        multisample: wgpu::MultisampleState { count: SAMPLES, ..Default::default() },
+        multisample: wgpu::MultisampleState { count: spec.samples, ..Default::default() },
         fragment: Some(wgpu::FragmentState {
             module: spec.module,
             entry_point: Some(spec.fs),
@@ -223,7 +241,9 @@ fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -
 }
 
 impl FaceRenderer {
-    pub fn new(gpu: &Gpu, face: &FaceBuffers) -> FaceRenderer {
+    /// `samples`: 4 for 4× MSAA, 1 for none (a third of lavapipe's work at 1080p).
+    pub fn new(gpu: &Gpu, face: &FaceBuffers, samples: u32) -> FaceRenderer {
+        assert!(SAMPLE_COUNTS.contains(&samples), "samples must be 1 or 4");
         let n = face.positions.len();
         assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
         assert_eq!(face.basis.len(), n * face.factors);
@@ -314,6 +334,7 @@ impl FaceRenderer {
                 buffers: &[Some(vertex(0, per_vertex)), Some(vertex(1, per_vertex)), Some(vertex(2, per_vertex))],
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 depth_write: true,
+                samples,
             },
         );
         // Overlays: (position, colour) interleaved, 32 bytes per entry.
@@ -330,6 +351,7 @@ impl FaceRenderer {
                 buffers: &[Some(overlay_buffer(wgpu::VertexStepMode::Instance))],
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 depth_write: false,
+                samples,
             },
         );
         let line_pipeline = raster_pipeline(
@@ -342,6 +364,7 @@ impl FaceRenderer {
                 buffers: &[Some(overlay_buffer(per_vertex))],
                 topology: wgpu::PrimitiveTopology::LineList,
                 depth_write: false,
+                samples,
             },
         );
         let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
@@ -367,6 +390,8 @@ impl FaceRenderer {
             line_pipeline,
             camera_group,
             extent,
+            samples,
+            next_slot: 0,
             target: None,
         };
         renderer.set_factors(gpu, &[]);
@@ -447,16 +472,20 @@ impl FaceRenderer {
                 })
             };
             let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
-            let msaa = texture("msaa", COLOR_FORMAT, SAMPLES, attach).create_view(&Default::default());
-            let depth = texture("depth", DEPTH_FORMAT, SAMPLES, attach).create_view(&Default::default());
+            let samples = self.samples;
+            let msaa =
+                (samples > 1).then(|| texture("msaa", COLOR_FORMAT, samples, attach).create_view(&Default::default()));
+            let depth = texture("depth", DEPTH_FORMAT, samples, attach).create_view(&Default::default());
             let resolve = texture("resolve", COLOR_FORMAT, 1, attach | wgpu::TextureUsages::COPY_SRC);
             let padded_row =
                 (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("readback"),
-                size: padded_row as u64 * height as u64,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
+            let readback = std::array::from_fn(|_| {
+                gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size: padded_row as u64 * height as u64,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
             });
             let resolve_view = resolve.create_view(&Default::default());
             self.target =
@@ -470,10 +499,25 @@ impl FaceRenderer {
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        (width, height): (u32, u32),
+        size: (u32, u32),
         background: Background,
         overlay: &Overlay,
     ) -> Result<image::RgbaImage, GpuError> {
+        let pending = self.submit(gpu, camera, size, background, overlay)?;
+        self.finish(gpu, pending)
+    }
+
+    /// Deforms and renders one image and queues its readback, without waiting: the caller may set
+    /// the next frame's factors and submit it before finishing this one (at most two frames of
+    /// one size in flight), so the GPU renders while the CPU copies.
+    pub fn submit(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        background: Background,
+        overlay: &Overlay,
+    ) -> Result<PendingFrame, GpuError> {
         let aspect = width as f32 / height as f32;
         let uniform = CameraUniform {
             view_proj: camera.view_proj(aspect, self.extent).to_cols_array_2d(),
@@ -506,10 +550,13 @@ impl FaceRenderer {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("face"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.msaa,
+                    view: target.msaa.as_ref().unwrap_or(&target.resolve_view),
                     depth_slice: None,
-                    resolve_target: Some(&target.resolve_view),
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(clear), store: wgpu::StoreOp::Discard },
+                    resolve_target: target.msaa.as_ref().map(|_| &target.resolve_view),
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(clear),
+                        store: if target.msaa.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
+                    },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &target.depth,
@@ -538,10 +585,12 @@ impl FaceRenderer {
                 pass.draw(0..6, 0..overlay.dots.len() as u32);
             }
         }
+        let slot = self.next_slot;
+        self.next_slot = (slot + 1) % READBACK_SLOTS;
         encoder.copy_texture_to_buffer(
             target.resolve.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
-                buffer: &target.readback,
+                buffer: &target.readback[slot],
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(target.padded_row),
@@ -550,14 +599,36 @@ impl FaceRenderer {
             },
             wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         );
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = map_read(gpu, &target.readback)?;
+        let submission = gpu.queue.submit([encoder.finish()]);
+        let (tx, mapped) = std::sync::mpsc::channel();
+        target.readback[slot].map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        Ok(PendingFrame { slot, submission, size: (width, height), background, mapped })
+    }
+
+    /// Waits for a submitted frame and reads its pixels back.
+    pub fn finish(&mut self, gpu: &Gpu, pending: PendingFrame) -> Result<image::RgbaImage, GpuError> {
+        let (width, height) = pending.size;
+        let target = self.target.as_ref().filter(|t| t.size == pending.size).ok_or_else(|| {
+            GpuError::Readback(format!("the {width}×{height} target was replaced before its frame was read"))
+        })?;
+        let readback = &target.readback[pending.slot];
+        let readback_error = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+        gpu.device
+            .poll(wgpu::PollType::Wait { submission_index: Some(pending.submission), timeout: None })
+            .map_err(|e| readback_error(&e))?;
+        pending.mapped.recv().map_err(|e| readback_error(&e))?.map_err(|e| readback_error(&e))?;
         let row = width as usize * 4;
         let mut pixels = Vec::with_capacity(row * height as usize);
-        for r in bytes.chunks_exact(target.padded_row as usize) {
-            pixels.extend_from_slice(&r[..row]);
+        {
+            let bytes = readback.get_mapped_range(..).map_err(|e| readback_error(&e))?;
+            for r in bytes.chunks_exact(target.padded_row as usize) {
+                pixels.extend_from_slice(&r[..row]);
+            }
         }
-        if background == Background::Transparent {
+        readback.unmap();
+        if pending.background == Background::Transparent {
             unpremultiply(&mut pixels);
         }
         Ok(image::RgbaImage::from_raw(width, height, pixels).expect("width × height × 4 bytes"))

@@ -79,11 +79,12 @@ pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>
     // Variables come marker by marker, `dims` coordinates each.
     let dims = p / m;
     let zero = || (vec![vec![0.0; m]; k], vec![vec![0.0f64; m]; k]);
-    let (sum, max) = (0..n)
-        .into_par_iter()
-        .fold(
-            || (zero(), vec![0.0; p]),
-            |((mut sum, mut max), mut residual), t| {
+    // Fixed chunks of frames, combined in order: the report is the same run to run.
+    let frames: Vec<usize> = (0..n).collect();
+    let (sum, max) = frames
+        .par_chunks(512)
+        .map(|chunk| {
+            chunk.iter().fold((zero(), vec![0.0; p]), |((mut sum, mut max), mut residual), &t| {
                 residual.iter_mut().zip(z.row(t).iter()).for_each(|(r, v)| *r = *v);
                 for c in 0..k {
                     let f = scores[(t, c)];
@@ -97,10 +98,12 @@ pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>
                     }
                 }
                 ((sum, max), residual)
-            },
-        )
+            })
+        })
         .map(|(acc, _)| acc)
-        .reduce(zero, |(mut s1, mut m1), (s2, m2)| {
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(zero(), |(mut s1, mut m1), (s2, m2)| {
             for c in 0..k {
                 for i in 0..m {
                     s1[c][i] += s2[c][i];

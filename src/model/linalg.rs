@@ -69,21 +69,24 @@ impl SymOperator for Gram<'_> {
     fn apply(&self, v: MatRef<'_, f64>) -> Mat<f64> {
         const ROWS: usize = 256;
         let (n, p, b) = (self.z.nrows(), self.z.ncols(), v.ncols());
+        // Fixed groups of blocks summed in a fixed order: the result does not depend on how
+        // the threads happened to share the work (a fit is reproducible to the bit).
+        const GROUP: usize = 8;
         let blocks: Vec<usize> = (0..n).step_by(ROWS).collect();
-        let mut out = blocks
-            .par_iter()
-            .fold(
-                || (Mat::<f64>::zeros(p, b), Mat::<f64>::zeros(ROWS, b)),
-                |(mut acc, mut w), &start| {
+        let partial: Vec<Mat<f64>> = blocks
+            .par_chunks(GROUP)
+            .map(|group| {
+                let (mut acc, mut w) = (Mat::<f64>::zeros(p, b), Mat::<f64>::zeros(ROWS, b));
+                for &start in group {
                     let rows = ROWS.min(n - start);
                     let block = self.z.subrows(start, rows);
                     matmul(w.as_mut().subrows_mut(0, rows), Accum::Replace, block, v, 1.0, Par::Seq);
                     matmul(acc.as_mut(), Accum::Add, block.transpose(), w.as_ref().subrows(0, rows), 1.0, Par::Seq);
-                    (acc, w)
-                },
-            )
-            .map(|(acc, _)| acc)
-            .reduce(|| Mat::<f64>::zeros(p, b), |a, b| a + b);
+                }
+                acc
+            })
+            .collect();
+        let mut out = partial.into_iter().fold(Mat::<f64>::zeros(p, b), |a, b| a + b);
         out *= faer::Scale(1.0 / (n as f64 - 1.0));
         out
     }

@@ -36,6 +36,8 @@ pub struct Manifest {
     pub size: [u32; 2],
     pub view: View,
     pub background: String,
+    /// Samples per pixel (4: 4× MSAA).
+    pub msaa: u32,
     pub manipulations: Vec<Manipulation>,
     pub model: Source,
     pub mesh: Source,
@@ -141,14 +143,22 @@ pub struct FrameStats {
     pub render: Duration,
 }
 
-/// Renders `frames` one after another on this thread while `workers` threads encode and write
-/// the PNGs (fast compression) of the frames before. At most `workers` images wait between the
-/// two, so memory does not grow with the sequence. `done` is called after each frame is written.
-pub fn write_frames(
+/// Where frames come from: submitted one ahead, so the GPU renders frame n+1 while frame n is read.
+pub trait FrameSource {
+    type Pending;
+    fn submit(&mut self, frame: usize) -> Result<Self::Pending, GpuError>;
+    fn finish(&mut self, pending: Self::Pending) -> Result<image::RgbaImage, GpuError>;
+}
+
+/// Renders `frames` on this thread, one submitted ahead of the one being read back, while
+/// `workers` threads encode and write the PNGs (fast compression) of the frames before. At most
+/// `workers` images wait between the two, so memory does not grow with the sequence. `done` is
+/// called after each frame is written.
+pub fn write_frames<S: FrameSource>(
     dir: &Path,
     frames: &[usize],
     workers: usize,
-    mut render: impl FnMut(usize) -> Result<image::RgbaImage, GpuError>,
+    source: &mut S,
     done: &(dyn Fn() + Sync),
 ) -> Result<FrameStats, SequenceError> {
     let start = Instant::now();
@@ -179,20 +189,34 @@ pub fn write_frames(
                 }
             });
         }
-        for &frame in frames {
+        let mut in_flight: Option<(usize, S::Pending)> = None;
+        let mut step = |next: Option<usize>| -> Result<(), SequenceError> {
+            let t = Instant::now();
+            let submitted = match next {
+                Some(frame) => {
+                    Some((frame, source.submit(frame).map_err(|error| SequenceError::Render { frame, error })?))
+                }
+                None => None,
+            };
+            let image = match std::mem::replace(&mut in_flight, submitted) {
+                Some((frame, pending)) => {
+                    Some((frame, source.finish(pending).map_err(|error| SequenceError::Render { frame, error })?))
+                }
+                None => None,
+            };
+            render_time += t.elapsed();
+            if let Some(done) = image {
+                // A closed channel means every worker stopped on an error, which is recorded.
+                let _ = tx.send(done);
+            }
+            Ok(())
+        };
+        for next in frames.iter().map(|&f| Some(f)).chain([None]) {
             if failed.load(Ordering::SeqCst) {
                 break;
             }
-            let t = Instant::now();
-            let image = render(frame);
-            render_time += t.elapsed();
-            match image {
-                Ok(image) => {
-                    if tx.send((frame, image)).is_err() {
-                        break;
-                    }
-                }
-                Err(error) => fail(SequenceError::Render { frame, error }),
+            if let Err(e) = step(next) {
+                fail(e);
             }
         }
         drop(tx);
@@ -206,7 +230,8 @@ pub fn write_frames(
 fn write_png(path: &Path, image: &image::RgbaImage) -> std::io::Result<()> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     write_atomically(path, |w| {
-        let encoder = PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Adaptive);
+        // Paeth compresses rendered frames as well as adaptive filtering at half its time.
+        let encoder = PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Paeth);
         image.write_with_encoder(encoder).map_err(std::io::Error::other)
     })
 }

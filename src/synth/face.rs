@@ -9,15 +9,30 @@ use crate::rig::{Binding, BoundMarker, Mesh, Part, Still, Units};
 
 use super::layout::{self, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
-/// Grid spacing of the skin (mm).
-const STEP_X: f64 = 0.8;
-const STEP_Y: f64 = 0.9;
+/// Grid spacing of the skin (mm): fine across the mouth's band, coarse elsewhere. lavapipe's time
+/// goes by the triangle, so detail is spent only where the lips need it.
+const FINE: [f64; 2] = [0.8, 0.9];
+const COARSE: [f64; 2] = [1.6, 1.8];
+/// Half-widths of the fine bands: columns |x| < 32, rows within 14 mm of the slit.
+const FINE_BAND: [f64; 2] = [32.0, 14.0];
 /// Above this height the skin is skull-fixed (held still).
 const FOREHEAD_Y: f64 = 56.0;
 /// Half the lips' resting gap at the slit (mm).
 const LIP_GAP: f64 = 0.25;
 const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 const EYE_RADIUS: f64 = 11.5;
+
+/// Grid lines from `from` to `to` (either direction): `fine` spacing between `band.0` and `band.1`,
+/// `coarse` outside, each stretch evenly divided so the band's edges are lines.
+fn grid_lines(from: f64, to: f64, band: (f64, f64), fine: f64, coarse: f64) -> Vec<f64> {
+    let mut lines = vec![from];
+    for (end, step) in [(band.0, coarse), (band.1, fine), (to, coarse)] {
+        let start = *lines.last().expect("starts with `from`");
+        let n = ((end - start).abs() / step).ceil().max(1.0) as usize;
+        lines.extend((1..=n).map(|k| start + (end - start) * k as f64 / n as f64));
+    }
+    lines
+}
 
 fn bump(x: f64, y: f64, cx: f64, cy: f64, sx: f64, sy: f64) -> f64 {
     (-((x - cx) / sx).powi(2) / 2.0 - ((y - cy) / sy).powi(2) / 2.0).exp()
@@ -92,7 +107,7 @@ fn patch(mesh: &mut Mesh, name: &str, n: [usize; 2], range: [[f64; 2]; 2], place
 
 /// A UV sphere (outward triangles) as one part.
 fn sphere(mesh: &mut Mesh, name: &str, centre: [f64; 3], radius: f64) {
-    let (rings, segments) = (24usize, 36usize);
+    let (rings, segments) = (16usize, 24usize);
     patch(mesh, name, [segments, rings], [[0.0, std::f64::consts::TAU], [std::f64::consts::PI, 0.0]], |u, v| {
         let (s, c) = v.sin_cos();
         [centre[0] + radius * s * u.sin(), centre[1] - radius * c, centre[2] + radius * s * u.cos()]
@@ -113,14 +128,15 @@ fn build() -> Built {
     // Skin rows run from the top down, so the still forehead comes first. The slit's row is split
     // into an upper and a lower copy so the lips part.
     let (y_top, y_bottom) = (98.0, -112.0);
-    let rows = ((y_top - y_bottom) / STEP_Y).round() as usize;
-    let cols = (2.0 * 76.0 / STEP_X).round() as usize;
-    let grid_y = |j: usize| y_top - j as f64 * STEP_Y;
-    let grid_x = |i: usize| -76.0 + i as f64 * STEP_X;
-    let slit_row = ((y_top - MOUTH_Z) / STEP_Y).round() as usize;
+    let xs = grid_lines(-76.0, 76.0, (-FINE_BAND[0], FINE_BAND[0]), FINE[0], COARSE[0]);
+    let ys = grid_lines(y_top, y_bottom, (MOUTH_Z + FINE_BAND[1], MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
+    let (rows, cols) = (ys.len() - 1, xs.len() - 1);
+    let grid_y = |j: usize| ys[j];
+    let grid_x = |i: usize| xs[i];
+    let slit_row = (0..=rows).min_by(|&a, &b| (ys[a] - MOUTH_Z).abs().total_cmp(&(ys[b] - MOUTH_Z).abs())).unwrap_or(0);
     let shift = MOUTH_Z - grid_y(slit_row);
     let y_at = |j: usize| grid_y(j) + shift * (1.0 - ((j as f64 - slit_row as f64) / 12.0).abs()).max(0.0);
-    let inside = |i: usize, j: usize| i <= cols && grid_x(i).abs() <= outline(y_at(j)) + 0.5 * STEP_X;
+    let inside = |i: usize, j: usize| i <= cols && grid_x(i).abs() <= outline(y_at(j)) + 0.5 * COARSE[0];
     let in_slit = |i: usize, j: usize| j == slit_row && grid_x(i).abs() < MOUTH_HALF_WIDTH - 0.1;
     // index[j][i] (upper copy), lower[i] for the slit row.
     let mut upper = vec![vec![u32::MAX; cols + 1]; rows + 1];
@@ -154,15 +170,20 @@ fn build() -> Built {
     for j in 0..rows {
         for i in 0..cols {
             let top = |i: usize| if j == slit_row && lower[i] != u32::MAX { lower[i] } else { upper[j][i] };
-            let c = [top(i), top(i + 1), upper[j + 1][i + 1], upper[j + 1][i]];
-            if c.contains(&u32::MAX) {
+            // The cell's corners in winding order; at the outline a cell missing one corner is
+            // the triangle of the other three, so the silhouette runs diagonally, not in steps.
+            let corners = [top(i), upper[j + 1][i], upper[j + 1][i + 1], top(i + 1)];
+            let present: Vec<u32> = corners.into_iter().filter(|&v| v != u32::MAX).collect();
+            if present.len() < 3 {
                 continue;
             }
-            let (x, y) = (grid_x(i) + 0.5 * STEP_X, y_at(j) - 0.5 * STEP_Y);
+            let (x, y) = ((grid_x(i) + grid_x(i + 1)) / 2.0, (y_at(j) + y_at(j + 1)) / 2.0);
             let on_lips = (y - MOUTH_Z).abs() < 9.0 * lip_taper(x).sqrt() && x.abs() < MOUTH_HALF_WIDTH;
             let out = if on_lips { &mut lips } else { &mut skin };
-            out.push([c[0], c[3], c[2]]);
-            out.push([c[0], c[2], c[1]]);
+            out.push([present[0], present[1], present[2]]);
+            if present.len() == 4 {
+                out.push([present[0], present[2], present[3]]);
+            }
         }
     }
     for (name, tris) in [("lips", lips), ("skin", skin)] {
@@ -181,7 +202,7 @@ fn build() -> Built {
     patch(
         &mut mesh,
         "mouth",
-        [40, 30],
+        [24, 16],
         [[-MOUTH_HALF_WIDTH - 6.0, MOUTH_HALF_WIDTH + 6.0], [MOUTH_Z - 24.0, MOUTH_Z + 12.0]],
         cavity,
     );

@@ -43,7 +43,7 @@ fn default_scene(gpu: &Gpu, model: &model::FactorModel) -> Scene {
     let (mesh, binding) = synth::default_face_with_binding();
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(model).unwrap();
-    Scene::new(gpu, rig, basis)
+    Scene::new(gpu, rig, basis, 4)
 }
 
 #[test]
@@ -227,7 +227,7 @@ fn the_ict_head_renders_with_its_binding() {
     let basis = rig.drive(&model).unwrap();
     // mm of the speaker onto the head's cm: about a tenth.
     assert!((0.07..0.14).contains(&basis.registration.scale), "scale {}", basis.registration.scale);
-    let mut scene = Scene::new(&gpu, rig, basis);
+    let mut scene = Scene::new(&gpu, rig, basis, 4);
     let rest = scene.render(&gpu, &[0.0; 5], View::Front, (200, 200), BACKGROUND, None).unwrap();
     let open = scene.render(&gpu, &[-2.5, 0.0, 0.0, 0.0, 0.0], View::Front, (200, 200), BACKGROUND, None).unwrap();
     let bg = rest.get_pixel(0, 0).0;

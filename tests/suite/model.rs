@@ -118,6 +118,15 @@ fn scores_of_frames_with_missing_markers_are_least_squares_on_the_rest() {
     }
 }
 
+/// Parallel sums are combined in a fixed order, so the same recording fits to the same bits
+/// (a sequence's manifest identifies its model by hash).
+#[test]
+fn a_fit_is_reproducible_to_the_bit() {
+    let (a, _) = crate::util::speaker_model(3000, 8);
+    let (b, _) = crate::util::speaker_model(3000, 8);
+    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+}
+
 #[test]
 fn krylov_eigenpairs_agree_with_the_dense_decomposition() {
     // A 400-variable Gram matrix of low rank plus noise, as a dense face capture gives.
