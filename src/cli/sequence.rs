@@ -305,7 +305,7 @@ fn progress_bar(len: usize) -> indicatif::ProgressBar {
     }
     let bar = indicatif::ProgressBar::new(len as u64);
     let style = indicatif::ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} frames  {per_sec:.1}  {elapsed} elapsed, {eta} left",
+        "{bar:40} {pos}/{len} frames  {per_sec}  {elapsed} elapsed, {eta} left",
     )
     .expect("a valid template");
     bar.set_style(style);
