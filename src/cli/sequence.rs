@@ -244,11 +244,12 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         bar.finish_and_clear();
         let seconds = stats.elapsed.as_secs_f64();
         eprintln!(
-            "{} frames ({}×{}) in {seconds:.1} s ({:.1} frames/s) written to {}",
+            "{} frames ({}×{}) in {seconds:.1} s ({:.1} frames/s; {:.1} s of it waiting on the GPU) written to {}",
             stats.frames,
             args.size.0,
             args.size.1,
             stats.frames as f64 / seconds,
+            stats.render.as_secs_f64(),
             args.output.display()
         );
     }

@@ -139,7 +139,7 @@ pub fn pending_frames(dir: &Path, range: std::ops::Range<usize>, force: bool) ->
 pub struct FrameStats {
     pub frames: usize,
     pub elapsed: Duration,
-    /// Time the render thread spent in `render` (GPU work and readback).
+    /// Time the render thread spent submitting frames and waiting for their pixels.
     pub render: Duration,
 }
 
