@@ -16,7 +16,12 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Re
         fill(&mut w)?;
         w.flush()?;
     }
-    // Temporary files are private (0600); the result is an ordinary file.
+    persist(tmp, path)
+}
+
+/// Renames a finished temporary file into place as an ordinary file (temporary files are private,
+/// 0600; the result is 0644).
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> io::Result<()> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;

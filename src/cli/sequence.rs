@@ -204,7 +204,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         facefactor_version: env!("CARGO_PKG_VERSION").into(),
         fps,
         frame_count: count,
-        frame_pattern: "frame_%06d.png".into(),
+        frame_pattern: output::FRAME_PATTERN.into(),
         size: [args.size.0, args.size.1],
         view: args.view,
         background: args.background.clone(),

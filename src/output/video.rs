@@ -77,11 +77,6 @@ pub fn encode_video(
             stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
         });
     }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(io(tmp.path()))?;
-    }
-    tmp.persist(output).map_err(|e| VideoError::Io { path: output.into(), error: e.error })?;
+    crate::fsutil::persist(tmp, output).map_err(io(output))?;
     Ok(())
 }
