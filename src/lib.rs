@@ -36,3 +36,5 @@ pub mod prep;
 pub mod rig;
 pub mod scene;
 pub mod synth;
+#[cfg(feature = "viewer")]
+pub mod viewer;

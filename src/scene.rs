@@ -35,6 +35,23 @@ pub enum OverlayKind {
     Vectors(usize),
 }
 
+impl OverlayKind {
+    /// `markers` or `vectors:NAME`, NAME one of `factors`.
+    pub fn parse(text: &str, factors: &[String]) -> Result<OverlayKind, String> {
+        if text == "markers" {
+            return Ok(OverlayKind::Markers);
+        }
+        let name = text
+            .strip_prefix("vectors:")
+            .ok_or_else(|| format!("overlay `{text}`: expected markers or vectors:NAME"))?;
+        let k = factors
+            .iter()
+            .position(|f| f == name)
+            .ok_or_else(|| format!("the model has no factor `{name}` (it has {})", factors.join(", ")))?;
+        Ok(OverlayKind::Vectors(k))
+    }
+}
+
 /// A rigged, model-driven face on the GPU.
 pub struct Scene {
     pub rig: Rig,
@@ -139,9 +156,37 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
-        self.renderer.set_factors(gpu, values);
         let camera = self.camera(view, size);
+        self.submit_from(gpu, values, &camera, size, background, overlay)
+    }
+
+    /// As [`Scene::submit`], seen by any camera (the viewer's orbit).
+    pub fn submit_from(
+        &mut self,
+        gpu: &Gpu,
+        values: &[f32],
+        camera: &Camera,
+        size: (u32, u32),
+        background: Background,
+        overlay: Option<&OverlayKind>,
+    ) -> Result<PendingFrame, GpuError> {
+        self.renderer.set_factors(gpu, values);
         let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
-        self.renderer.submit(gpu, &camera, size, background, &overlay)
+        self.renderer.submit(gpu, camera, size, background, &overlay)
+    }
+
+    /// Sets the factors and draws the face into a GPU texture, for a window to show.
+    pub fn draw(
+        &mut self,
+        gpu: &Gpu,
+        values: &[f32],
+        camera: &Camera,
+        size: (u32, u32),
+        background: Background,
+        overlay: Option<&OverlayKind>,
+    ) -> Result<&wgpu::TextureView, GpuError> {
+        self.renderer.set_factors(gpu, values);
+        let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
+        self.renderer.draw(gpu, camera, size, background, &overlay)
     }
 }

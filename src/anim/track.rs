@@ -234,6 +234,28 @@ impl Track {
         self.curves.iter().filter_map(|c| c.keys.last()).map(|k| k.time_s).fold(0.0, f64::max)
     }
 
+    /// The track as keyframes, one per distinct key time holding the factors keyed there (a scores
+    /// CSV becomes one linear key per row). Keys of one time keep the first factor's interpolation.
+    pub fn to_keyframes(&self) -> TrackFile {
+        let mut keys: Vec<Keyframe> = Vec::new();
+        let mut all: Vec<(&str, &Key)> =
+            self.curves.iter().flat_map(|c| c.keys.iter().map(|k| (c.factor.as_str(), k))).collect();
+        all.sort_by(|a, b| a.1.time_s.total_cmp(&b.1.time_s));
+        for (factor, key) in all {
+            match keys.last_mut() {
+                Some(last) if last.time == key.time_s => {
+                    last.values.insert(factor.to_string(), key.value);
+                }
+                _ => keys.push(Keyframe {
+                    time: key.time_s,
+                    values: BTreeMap::from([(factor.to_string(), key.value)]),
+                    interpolation: key.interpolation,
+                }),
+            }
+        }
+        TrackFile { keys }
+    }
+
     /// The track laid out in a model's factor order (factors it has no curve for stay at 0).
     pub fn for_factors(&self, factors: &[String]) -> Result<FactorTrack, TrackError> {
         let mut curves = vec![None; factors.len()];

@@ -102,18 +102,8 @@ pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<Vec<f32>> 
 
 /// `markers` or `vectors:f4`.
 pub fn parse_overlay(text: &str, model: &FactorModel) -> Result<OverlayKind> {
-    if text == "markers" {
-        return Ok(OverlayKind::Markers);
-    }
-    let name = text
-        .strip_prefix("vectors:")
-        .with_context(|| format!("--overlay `{text}`: expected markers or vectors:NAME"))?;
-    let k = model
-        .factors
-        .iter()
-        .position(|f| f.name == name)
-        .with_context(|| format!("the model has no factor `{name}`"))?;
-    Ok(OverlayKind::Vectors(k))
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    OverlayKind::parse(text, &names).map_err(|e| anyhow::anyhow!("--overlay: {e}"))
 }
 
 /// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).

@@ -4,6 +4,7 @@
 pub mod commands;
 pub mod face;
 pub mod sequence;
+pub mod view;
 
 use std::path::PathBuf;
 
@@ -75,6 +76,9 @@ pub enum Command {
     /// Render a track (keyframes or scores) as numbered PNG frames with a manifest, optionally a
     /// video with the recording's audio: audiovisual stimuli.
     Sequence(sequence::SequenceArgs),
+    /// Open the animator's window: a slider per factor, a timeline with keys saved as the track
+    /// JSON that `sequence` renders, screenshots (needs the `viewer` feature).
+    View(view::ViewArgs),
     /// Synthesise the built-in speaker, fit it, print the table and draw the figures: the whole method on default data.
     Demo {
         /// Folder for the demo's files (recording, truth, model).

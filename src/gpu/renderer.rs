@@ -4,13 +4,15 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::{Camera, Gpu, GpuError, shader};
+use super::{Camera, Gpu, GpuError, map_read, shader};
 
 /// Up to this many factors fit the deform pass's parameter block.
 pub const MAX_FACTORS: usize = 16;
 /// The sample counts every adapter supports for these formats: 1, or 4× MSAA.
 pub const SAMPLE_COUNTS: [u32; 2] = [1, 4];
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// The colour target viewed without sRGB decoding.
+const ENCODED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const WORKGROUP: u32 = 64;
 
@@ -96,6 +98,9 @@ struct Target {
     depth: wgpu::TextureView,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
+    /// The resolved image as plain `Rgba8Unorm`: its sRGB-encoded bytes as they are, which is how
+    /// egui samples an image.
+    encoded_view: wgpu::TextureView,
     readback: [wgpu::Buffer; READBACK_SLOTS],
     padded_row: u32,
 }
@@ -468,7 +473,7 @@ impl FaceRenderer {
                     dimension: wgpu::TextureDimension::D2,
                     format,
                     usage,
-                    view_formats: &[],
+                    view_formats: if format == COLOR_FORMAT { &[ENCODED_FORMAT] } else { &[] },
                 })
             };
             let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
@@ -476,7 +481,8 @@ impl FaceRenderer {
             let msaa =
                 (samples > 1).then(|| texture("msaa", COLOR_FORMAT, samples, attach).create_view(&Default::default()));
             let depth = texture("depth", DEPTH_FORMAT, samples, attach).create_view(&Default::default());
-            let resolve = texture("resolve", COLOR_FORMAT, 1, attach | wgpu::TextureUsages::COPY_SRC);
+            let resolve_usage = attach | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::TEXTURE_BINDING;
+            let resolve = texture("resolve", COLOR_FORMAT, 1, resolve_usage);
             let padded_row =
                 (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
             let readback = std::array::from_fn(|_| {
@@ -488,8 +494,18 @@ impl FaceRenderer {
                 })
             });
             let resolve_view = resolve.create_view(&Default::default());
-            self.target =
-                Some(Target { size: (width, height), msaa, depth, resolve, resolve_view, readback, padded_row });
+            let encoded_view = resolve
+                .create_view(&wgpu::TextureViewDescriptor { format: Some(ENCODED_FORMAT), ..Default::default() });
+            self.target = Some(Target {
+                size: (width, height),
+                msaa,
+                depth,
+                resolve,
+                resolve_view,
+                encoded_view,
+                readback,
+                padded_row,
+            });
         }
         Ok(())
     }
@@ -514,10 +530,60 @@ impl FaceRenderer {
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        (width, height): (u32, u32),
+        size: (u32, u32),
         background: Background,
         overlay: &Overlay,
     ) -> Result<PendingFrame, GpuError> {
+        let (width, height) = size;
+        let mut encoder = self.encode_frame(gpu, camera, size, background, overlay)?;
+        let target = self.target.as_ref().expect("encode_frame made the target");
+        let slot = self.next_slot;
+        self.next_slot = (slot + 1) % READBACK_SLOTS;
+        encoder.copy_texture_to_buffer(
+            target.resolve.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &target.readback[slot],
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(target.padded_row),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        let submission = gpu.queue.submit([encoder.finish()]);
+        let (tx, mapped) = std::sync::mpsc::channel();
+        target.readback[slot].map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        Ok(PendingFrame { slot, submission, size: (width, height), background, mapped })
+    }
+
+    /// Deforms and renders one image into the target of `size` and returns it on the GPU, viewed
+    /// as `Rgba8Unorm` holding sRGB-encoded values (what a window's UI samples); nothing is read back.
+    pub fn draw(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        size: (u32, u32),
+        background: Background,
+        overlay: &Overlay,
+    ) -> Result<&wgpu::TextureView, GpuError> {
+        let encoder = self.encode_frame(gpu, camera, size, background, overlay)?;
+        gpu.queue.submit([encoder.finish()]);
+        Ok(&self.target.as_ref().expect("encode_frame made the target").encoded_view)
+    }
+
+    /// Records the deform passes and the face pass into a target of `size`.
+    fn encode_frame(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        background: Background,
+        overlay: &Overlay,
+    ) -> Result<wgpu::CommandEncoder, GpuError> {
+        self.ensure_target(gpu, width, height)?;
         let aspect = width as f32 / height as f32;
         let uniform = CameraUniform {
             view_proj: camera.view_proj(aspect, self.extent).to_cols_array_2d(),
@@ -525,6 +591,7 @@ impl FaceRenderer {
             viewport: [width as f32, height as f32, overlay.dot_px * 0.5, overlay.lift],
         };
         gpu.queue.write_buffer(&self.camera, 0, bytemuck::bytes_of(&uniform));
+        // A recorded pass keeps its buffers alive until the GPU is done, so these may drop here.
         let overlay_data = |entries: &[([f32; 3], [f32; 4])]| -> Option<wgpu::Buffer> {
             let data: Vec<[f32; 8]> =
                 entries.iter().map(|(p, c)| [p[0], p[1], p[2], 1.0, c[0], c[1], c[2], c[3]]).collect();
@@ -542,7 +609,6 @@ impl FaceRenderer {
             Background::Color(c) => wgpu::Color { r: c[0] as f64, g: c[1] as f64, b: c[2] as f64, a: 1.0 },
             Background::Transparent => wgpu::Color::TRANSPARENT,
         };
-        self.ensure_target(gpu, width, height)?;
         let target = self.target.as_ref().expect("ensured above");
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.encode_deform(&mut encoder);
@@ -585,26 +651,7 @@ impl FaceRenderer {
                 pass.draw(0..6, 0..overlay.dots.len() as u32);
             }
         }
-        let slot = self.next_slot;
-        self.next_slot = (slot + 1) % READBACK_SLOTS;
-        encoder.copy_texture_to_buffer(
-            target.resolve.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &target.readback[slot],
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(target.padded_row),
-                    rows_per_image: Some(height),
-                },
-            },
-            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        );
-        let submission = gpu.queue.submit([encoder.finish()]);
-        let (tx, mapped) = std::sync::mpsc::channel();
-        target.readback[slot].map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        Ok(PendingFrame { slot, submission, size: (width, height), background, mapped })
+        Ok(encoder)
     }
 
     /// Waits for a submitted frame and reads its pixels back.
@@ -647,17 +694,4 @@ fn unpremultiply(pixels: &mut [u8]) {
             }
         }
     }
-}
-
-/// Maps `buffer` for reading, waits, and copies its bytes out.
-fn map_read(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
-    rx.recv().map_err(|e| GpuError::Readback(e.to_string()))?.map_err(|e| GpuError::Readback(e.to_string()))?;
-    let bytes = buffer.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?.to_vec();
-    buffer.unmap();
-    Ok(bytes)
 }

@@ -1,0 +1,444 @@
+//! The window's event loop: the surface, egui's input and painting, the face texture, script
+//! steps, screenshots and frame times.
+
+use std::collections::VecDeque;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use winit::application::ApplicationHandler;
+use winit::event::WindowEvent;
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::window::{Window, WindowId};
+
+use crate::fsutil::write_atomically;
+use crate::gpu::{self, Gpu};
+use crate::model::FactorModel;
+use crate::rig::{FaceBasis, Rig};
+use crate::scene::Scene;
+
+use super::script::{Shot, Step};
+use super::state::ViewerState;
+use super::ui::{self, PanelState};
+use super::{Options, ViewerError};
+
+/// Frames left out of the frame-time statistics: start-up (pipeline and font-atlas creation).
+const WARM_UP_FRAMES: usize = 5;
+
+pub fn run(model: &FactorModel, rig: Rig, basis: FaceBasis, options: Options) -> Result<(), ViewerError> {
+    let event_loop = EventLoop::new().map_err(|e| ViewerError::Window(e.to_string()))?;
+    let script =
+        options.script.as_ref().map(|(_, s)| s.steps.iter().cloned().enumerate().collect()).unwrap_or_default();
+    let mut app = App {
+        model: model.clone(),
+        pending: Some((rig, basis)),
+        options,
+        window: None,
+        script,
+        wait_frames: 0,
+        error: None,
+        repaint_at: None,
+        intervals_ms: Vec::new(),
+        work_ms: Vec::new(),
+    };
+    event_loop.run_app(&mut app).map_err(|e| ViewerError::Window(e.to_string()))?;
+    if let Some(e) = app.error {
+        return Err(e);
+    }
+    if app.options.frame_times {
+        app.print_frame_times();
+    }
+    Ok(())
+}
+
+struct App {
+    model: FactorModel,
+    /// The rig and basis until the window exists and the scene is built from them.
+    pending: Option<(Rig, FaceBasis)>,
+    options: Options,
+    window: Option<Running>,
+    /// Steps left, with their index in the script.
+    script: VecDeque<(usize, Step)>,
+    wait_frames: u32,
+    error: Option<ViewerError>,
+    repaint_at: Option<Instant>,
+    intervals_ms: Vec<f64>,
+    work_ms: Vec<f64>,
+}
+
+/// Everything that exists once the window is open.
+struct Running {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    gpu: Gpu,
+    scene: Scene,
+    egui_ctx: egui::Context,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
+    /// The face texture as egui knows it, and the size it was registered at.
+    face_texture: Option<(egui::TextureId, (u32, u32))>,
+    state: ViewerState,
+    panel: PanelState,
+    last_frame: Instant,
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.window.is_some() {
+            return;
+        }
+        match self.open(event_loop) {
+            Ok(running) => {
+                running.window.request_redraw();
+                self.window = Some(running);
+            }
+            Err(e) => {
+                self.error = Some(e);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(running) = self.window.as_mut() else { return };
+        let response = running.egui_state.on_window_event(&running.window, &event);
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                if size.width > 0 && size.height > 0 {
+                    running.config.width = size.width;
+                    running.config.height = size.height;
+                    running.surface.configure(&running.gpu.device, &running.config);
+                }
+                running.window.request_redraw();
+            }
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = self.frame(event_loop) {
+                    self.error = Some(e);
+                    event_loop.exit();
+                }
+            }
+            _ if response.repaint => running.window.request_redraw(),
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(running) = self.window.as_ref() else { return };
+        match self.repaint_at {
+            Some(at) if at <= Instant::now() => {
+                self.repaint_at = None;
+                running.window.request_redraw();
+            }
+            Some(at) => event_loop.set_control_flow(ControlFlow::WaitUntil(at)),
+            None => event_loop.set_control_flow(ControlFlow::Wait),
+        }
+    }
+}
+
+impl App {
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<Running, ViewerError> {
+        let window_error = |e: &dyn std::fmt::Display| ViewerError::Window(e.to_string());
+        let (width, height) = self.options.window;
+        let attributes = Window::default_attributes()
+            .with_title("facefactor")
+            .with_inner_size(winit::dpi::PhysicalSize::new(width, height));
+        let window = Arc::new(event_loop.create_window(attributes).map_err(|e| window_error(&e))?);
+        let display = Box::new(event_loop.owned_display_handle());
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle(display));
+        let surface = instance.create_surface(window.clone()).map_err(|e| window_error(&e))?;
+        let gpu = Gpu::for_surface(&instance, &surface)?;
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&gpu.adapter, size.width.max(1), size.height.max(1))
+            .ok_or_else(|| ViewerError::Window(format!("{} cannot present to this window", gpu.describe())))?;
+        let formats = surface.get_capabilities(&gpu.adapter).formats;
+        // egui blends in sRGB-encoded values and writes them to a plain (not sRGB) surface.
+        if let Some(&plain) = formats.iter().find(|f| !f.is_srgb()) {
+            config.format = plain;
+        }
+        config.usage = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        config.present_mode = wgpu::PresentMode::AutoVsync;
+        surface.configure(&gpu.device, &config);
+
+        let samples = self.options.msaa.unwrap_or(if gpu.info().device_type == wgpu::DeviceType::Cpu { 1 } else { 4 });
+        let (rig, basis) = self.pending.take().expect("the scene is built once");
+        let scene = Scene::new(&gpu, rig, basis, samples);
+        eprintln!("viewer: {} ({samples} sample{} per pixel)", gpu.describe(), if samples > 1 { "s" } else { "" });
+
+        let view = self.options.view;
+        let mut state = ViewerState::new(&self.model, self.options.fps, scene.camera(view, (width, height)));
+        state.preset = Some(view);
+        if let Some(track) = &self.options.track {
+            state.load_track(track)?;
+        }
+        let panel = PanelState::new(&state);
+        let egui_ctx = egui::Context::default();
+        let max_side = gpu.device.limits().max_texture_dimension_2d as usize;
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(max_side),
+        );
+        let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, config.format, egui_wgpu::RendererOptions::default());
+        Ok(Running {
+            window,
+            surface,
+            config,
+            gpu,
+            scene,
+            egui_ctx,
+            egui_state,
+            egui_renderer,
+            face_texture: None,
+            state,
+            panel,
+            last_frame: Instant::now(),
+        })
+    }
+
+    /// Runs the script's steps due this frame; returns a screenshot to take and whether to quit.
+    fn script_steps(&mut self) -> Result<(Option<Shot>, bool), ViewerError> {
+        if self.wait_frames > 0 {
+            self.wait_frames -= 1;
+            return Ok((None, false));
+        }
+        let running = self.window.as_mut().expect("frames run with a window");
+        while let Some((index, step)) = self.script.pop_front() {
+            match step {
+                Step::Frames(n) => {
+                    self.wait_frames = n.saturating_sub(1);
+                    return Ok((None, false));
+                }
+                Step::Screenshot(shot) => return Ok((Some(shot), false)),
+                Step::Quit => return Ok((None, true)),
+                step => step.apply(&mut running.state).map_err(|error| ViewerError::Step {
+                    script: self.options.script.as_ref().map_or_else(String::new, |s| s.0.clone()),
+                    index: index + 1,
+                    step: format!("{step:?}"),
+                    error: Box::new(error),
+                })?,
+            }
+        }
+        Ok((None, false))
+    }
+
+    fn frame(&mut self, event_loop: &ActiveEventLoop) -> Result<(), ViewerError> {
+        let start = Instant::now();
+        let (mut shot, quit) = self.script_steps()?;
+        let scripted = !self.script.is_empty() || self.wait_frames > 0;
+        let background = self.options.background;
+        let running = self.window.as_mut().expect("frames run with a window");
+        let dt = start.duration_since(running.last_frame);
+        running.last_frame = start;
+        running.state.advance(dt.as_secs_f64());
+
+        let input = running.egui_state.take_egui_input(&running.window);
+        let face_id = running.face_texture.map(|t| t.0);
+        let mut ui_output = None;
+        let mut output = running.egui_ctx.run_ui(input, |ui| {
+            ui_output = Some(ui::draw(ui, &mut running.state, &mut running.panel, face_id));
+        });
+        let ui_output = ui_output.expect("the UI ran");
+        shot = shot.or(ui_output.shot);
+        running.egui_state.handle_platform_output(&running.window, output.platform_output);
+
+        // The face, at the physical size of the area the panels leave.
+        let ppp = output.pixels_per_point;
+        let rect = ui_output.face_rect;
+        let face_size = ((rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32);
+        if let Some(view) = running.state.preset {
+            running.state.camera = running.scene.camera(view, face_size);
+        }
+        let state = &running.state;
+        let face = running.scene.draw(
+            &running.gpu,
+            &state.values,
+            &state.camera,
+            face_size,
+            background,
+            state.overlay.as_ref(),
+        )?;
+        let device = &running.gpu.device;
+        match running.face_texture {
+            Some((_, size)) if size == face_size => {}
+            Some((id, _)) => {
+                running.egui_renderer.update_egui_texture_from_wgpu_texture(device, face, wgpu::FilterMode::Linear, id);
+                running.face_texture = Some((id, face_size));
+            }
+            None => {
+                let id = running.egui_renderer.register_native_texture(device, face, wgpu::FilterMode::Linear);
+                running.face_texture = Some((id, face_size));
+            }
+        }
+
+        let mut textures = std::mem::take(&mut output.textures_delta);
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                running.egui_renderer.update_texture(device, &running.gpu.queue, id, delta);
+            }
+        }
+        let jobs = running.egui_ctx.tessellate(output.shapes, ppp);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [running.config.width, running.config.height],
+            pixels_per_point: ppp,
+        };
+        let frame = match running.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                running.surface.configure(device, &running.config);
+                None
+            }
+            _ => None,
+        };
+        if let Some(frame) = frame {
+            let view = frame.texture.create_view(&Default::default());
+            running.paint(&view, &jobs, &screen);
+            if let Some(shot) = shot.take() {
+                running.screenshot(&shot, &jobs, &screen, background)?;
+            }
+            running.gpu.queue.present(frame);
+        } else {
+            // Nothing shown this frame: try the screenshot on the next one.
+            if let Some(s) = shot.take() {
+                self.script.push_front((usize::MAX, Step::Screenshot(s)));
+            }
+            running.window.request_redraw();
+        }
+        for id in textures.free.drain() {
+            running.egui_renderer.free_texture(&id);
+        }
+
+        let work = start.elapsed();
+        if self.work_ms.len() >= WARM_UP_FRAMES {
+            self.intervals_ms.push(dt.as_secs_f64() * 1e3);
+        }
+        self.work_ms.push(work.as_secs_f64() * 1e3);
+        if quit {
+            event_loop.exit();
+            return Ok(());
+        }
+        let repaint_delay =
+            output.viewport_output.get(&egui::ViewportId::ROOT).map_or(Duration::MAX, |v| v.repaint_delay);
+        if scripted || !self.script.is_empty() || running.state.timeline.playing || repaint_delay.is_zero() {
+            running.window.request_redraw();
+        } else if repaint_delay < Duration::from_secs(3600) {
+            self.repaint_at = Some(Instant::now() + repaint_delay);
+        }
+        Ok(())
+    }
+
+    fn print_frame_times(&self) {
+        let stats = |v: &[f64]| {
+            let mut s = v.to_vec();
+            s.sort_by(f64::total_cmp);
+            let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
+            let at = |q: f64| s.get(((s.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
+            format!("mean {mean:.1} ms, median {:.1} ms, p95 {:.1} ms", at(0.5), at(0.95))
+        };
+        let work = &self.work_ms[WARM_UP_FRAMES.min(self.work_ms.len())..];
+        let (w, h) = self.options.window;
+        println!("viewer frames: {} at {w}×{h} after {WARM_UP_FRAMES} warm-up", work.len());
+        println!("frame interval: {}", stats(&self.intervals_ms));
+        println!("work per frame: {}", stats(work));
+    }
+}
+
+impl Running {
+    /// egui's panels, with the face texture among them, into `view`.
+    fn paint(
+        &mut self,
+        view: &wgpu::TextureView,
+        jobs: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) {
+        let gpu = &self.gpu;
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let extra = self.egui_renderer.update_buffers(&gpu.device, &gpu.queue, &mut encoder, jobs, screen);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            self.egui_renderer.render(&mut pass, jobs, screen);
+        }
+        gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
+    }
+
+    /// The window as shown (painted again into a texture that can be read), or the face alone at
+    /// a chosen size through the offscreen path, as `facefactor render` draws it.
+    fn screenshot(
+        &mut self,
+        shot: &Shot,
+        jobs: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+        background: gpu::Background,
+    ) -> Result<(), ViewerError> {
+        let image = match shot {
+            Shot::Window(_) => {
+                let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("window screenshot"),
+                    size: wgpu::Extent3d {
+                        width: self.config.width,
+                        height: self.config.height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: self.config.format,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                    view_formats: &[],
+                });
+                self.paint(&texture.create_view(&Default::default()), jobs, screen);
+                gpu::read_texture(&self.gpu, &texture)?
+            }
+            &Shot::Sized { size: [w, h], .. } => {
+                let state = &self.state;
+                let camera = state.preset.map_or(state.camera, |v| self.scene.camera(v, (w, h)));
+                let pending = self.scene.submit_from(
+                    &self.gpu,
+                    &state.values,
+                    &camera,
+                    (w, h),
+                    background,
+                    state.overlay.as_ref(),
+                )?;
+                let image = self.scene.renderer.finish(&self.gpu, pending)?;
+                // The face's target now has this size: register it again at the next frame.
+                self.face_texture = self.face_texture.map(|(id, _)| (id, (0, 0)));
+                image
+            }
+        };
+        write_png(shot.path(), &image)?;
+        self.state.status =
+            format!("screenshot {}×{} saved to {}", image.width(), image.height(), shot.path().display());
+        eprintln!("{}", self.state.status);
+        Ok(())
+    }
+}
+
+fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), ViewerError> {
+    write_atomically(path, |w| {
+        image.write_with_encoder(image::codecs::png::PngEncoder::new(w)).map_err(std::io::Error::other)
+    })
+    .map_err(|error| ViewerError::Io { path: path.into(), error })
+}
