@@ -15,3 +15,5 @@ mod prep;
 mod sequence;
 mod synth;
 mod util;
+#[cfg(feature = "viewer")]
+mod viewer;
