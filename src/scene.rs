@@ -3,7 +3,9 @@
 
 use glam::Vec3;
 
-use crate::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View};
+use crate::gpu::{
+    Background, Camera, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View,
+};
 use crate::rig::{FaceBasis, Rig};
 
 /// Linear RGB albedo for a material, guessed from its name (skin unless it says otherwise).
@@ -184,7 +186,7 @@ impl Scene {
         size: (u32, u32),
         background: Background,
         overlay: Option<&OverlayKind>,
-    ) -> Result<&wgpu::TextureView, GpuError> {
+    ) -> Result<DrawnFace<'_>, GpuError> {
         self.renderer.set_factors(gpu, values);
         let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
         self.renderer.draw(gpu, camera, size, background, &overlay)

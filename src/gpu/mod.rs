@@ -3,18 +3,23 @@
 //! its overlays into an offscreen target read back as an image. Takes plain buffers; knows nothing
 //! of markers or models.
 
+mod blit;
 mod camera;
 mod renderer;
 
+pub use blit::Blit;
 pub use camera::{Camera, View};
-pub use renderer::{Background, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, incident_triangles};
+pub use renderer::{
+    Background, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, incident_triangles,
+};
 
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.
-pub const SHADERS: [(&str, &str); 4] = [
+pub const SHADERS: [(&str, &str); 5] = [
     ("deform.wgsl", include_str!("../../shaders/deform.wgsl")),
     ("normals.wgsl", include_str!("../../shaders/normals.wgsl")),
     ("face.wgsl", include_str!("../../shaders/face.wgsl")),
     ("overlay.wgsl", include_str!("../../shaders/overlay.wgsl")),
+    ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
 ];
 
 fn shader(name: &str) -> &'static str {

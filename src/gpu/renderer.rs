@@ -98,11 +98,18 @@ struct Target {
     depth: wgpu::TextureView,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
-    /// The resolved image as plain `Rgba8Unorm`: its sRGB-encoded bytes as they are, which is how
-    /// egui samples an image.
+    /// The resolved image as plain `Rgba8Unorm`: its sRGB-encoded bytes as they are.
     encoded_view: wgpu::TextureView,
     readback: [wgpu::Buffer; READBACK_SLOTS],
     padded_row: u32,
+}
+
+/// A face drawn on the GPU ([`FaceRenderer::draw`]), viewed two ways.
+pub struct DrawnFace<'a> {
+    /// Reads linear values (sRGB-decoded): to show in an sRGB target.
+    pub decoded: &'a wgpu::TextureView,
+    /// Reads the stored sRGB-encoded values as they are: to show in a plain `Unorm` target.
+    pub encoded: &'a wgpu::TextureView,
 }
 
 /// A frame submitted to the GPU and not yet read back ([`FaceRenderer::finish`] reads it).
@@ -559,8 +566,8 @@ impl FaceRenderer {
         Ok(PendingFrame { slot, submission, size: (width, height), background, mapped })
     }
 
-    /// Deforms and renders one image into the target of `size` and returns it on the GPU, viewed
-    /// as `Rgba8Unorm` holding sRGB-encoded values (what a window's UI samples); nothing is read back.
+    /// Deforms and renders one image into the target of `size` and leaves it on the GPU for a
+    /// window to show; nothing is read back.
     pub fn draw(
         &mut self,
         gpu: &Gpu,
@@ -568,10 +575,11 @@ impl FaceRenderer {
         size: (u32, u32),
         background: Background,
         overlay: &Overlay,
-    ) -> Result<&wgpu::TextureView, GpuError> {
+    ) -> Result<DrawnFace<'_>, GpuError> {
         let encoder = self.encode_frame(gpu, camera, size, background, overlay)?;
         gpu.queue.submit([encoder.finish()]);
-        Ok(&self.target.as_ref().expect("encode_frame made the target").encoded_view)
+        let target = self.target.as_ref().expect("encode_frame made the target");
+        Ok(DrawnFace { decoded: &target.resolve_view, encoded: &target.encoded_view })
     }
 
     /// Records the deform passes and the face pass into a target of `size`.

@@ -12,7 +12,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
 use crate::fsutil::write_atomically;
-use crate::gpu::{self, Gpu};
+use crate::gpu::{self, Blit, Gpu};
 use crate::model::FactorModel;
 use crate::rig::{FaceBasis, Rig};
 use crate::scene::Scene;
@@ -38,15 +38,14 @@ pub fn run(model: &FactorModel, rig: Rig, basis: FaceBasis, options: Options) ->
         wait_frames: 0,
         error: None,
         repaint_at: None,
-        intervals_ms: Vec::new(),
-        work_ms: Vec::new(),
+        times: FrameTimes::default(),
     };
     event_loop.run_app(&mut app).map_err(|e| ViewerError::Window(e.to_string()))?;
     if let Some(e) = app.error {
         return Err(e);
     }
     if app.options.frame_times {
-        app.print_frame_times();
+        app.times.print(app.options.window);
     }
     Ok(())
 }
@@ -62,8 +61,62 @@ struct App {
     wait_frames: u32,
     error: Option<ViewerError>,
     repaint_at: Option<Instant>,
-    intervals_ms: Vec<f64>,
-    work_ms: Vec<f64>,
+    times: FrameTimes,
+}
+
+/// Per-frame phases in milliseconds, for `--frame-times`.
+#[derive(Default)]
+struct FrameTimes {
+    frames: usize,
+    interval: Vec<f64>,
+    ui: Vec<f64>,
+    face: Vec<f64>,
+    acquire: Vec<f64>,
+    paint: Vec<f64>,
+    total: Vec<f64>,
+}
+
+impl FrameTimes {
+    /// Records one frame from the instants between its phases; the first frames are start-up.
+    fn record(&mut self, interval: Duration, marks: [Instant; 5]) {
+        self.frames += 1;
+        if self.frames <= WARM_UP_FRAMES {
+            return;
+        }
+        let ms = |a: Instant, b: Instant| b.duration_since(a).as_secs_f64() * 1e3;
+        self.interval.push(interval.as_secs_f64() * 1e3);
+        self.ui.push(ms(marks[0], marks[1]));
+        self.face.push(ms(marks[1], marks[2]));
+        self.acquire.push(ms(marks[2], marks[3]));
+        self.paint.push(ms(marks[3], marks[4]));
+        self.total.push(ms(marks[0], marks[4]));
+    }
+
+    fn print(&self, (w, h): (u32, u32)) {
+        let stats = |v: &[f64]| {
+            let mut s = v.to_vec();
+            s.sort_by(f64::total_cmp);
+            let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
+            let at = |q: f64| s.get(((s.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
+            format!("mean {mean:6.1} ms, median {:6.1} ms, p95 {:6.1} ms", at(0.5), at(0.95))
+        };
+        println!("viewer frames: {} at {w}×{h} after {WARM_UP_FRAMES} warm-up", self.total.len());
+        println!("frame interval       {}", stats(&self.interval));
+        println!("work per frame       {}", stats(&self.total));
+        println!("  panels (egui)      {}", stats(&self.ui));
+        println!("  face (GPU, waited) {}", stats(&self.face));
+        println!("  surface acquire    {}", stats(&self.acquire));
+        println!("  paint + present    {}", stats(&self.paint));
+    }
+}
+
+/// Everything the face image depends on.
+#[derive(Clone, PartialEq)]
+struct FaceKey {
+    values: Vec<f32>,
+    camera: crate::gpu::Camera,
+    size: (u32, u32),
+    overlay: Option<crate::scene::OverlayKind>,
 }
 
 /// Everything that exists once the window is open.
@@ -76,8 +129,10 @@ struct Running {
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
-    /// The face texture as egui knows it, and the size it was registered at.
-    face_texture: Option<(egui::TextureId, (u32, u32))>,
+    /// Shows the face texture in its area of the frame, beneath the panels.
+    blit: Blit,
+    /// What the face texture shows now: a frame that changes only the panels does not redraw it.
+    face_drawn: Option<FaceKey>,
     state: ViewerState,
     panel: PanelState,
     last_frame: Instant,
@@ -185,6 +240,7 @@ impl App {
             Some(max_side),
         );
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, config.format, egui_wgpu::RendererOptions::default());
+        let blit = Blit::new(&gpu, config.format);
         Ok(Running {
             window,
             surface,
@@ -194,7 +250,8 @@ impl App {
             egui_ctx,
             egui_state,
             egui_renderer,
-            face_texture: None,
+            blit,
+            face_drawn: None,
             state,
             panel,
             last_frame: Instant::now(),
@@ -238,51 +295,57 @@ impl App {
         running.state.advance(dt.as_secs_f64());
 
         let input = running.egui_state.take_egui_input(&running.window);
-        let face_id = running.face_texture.map(|t| t.0);
         let mut ui_output = None;
         let mut output = running.egui_ctx.run_ui(input, |ui| {
-            ui_output = Some(ui::draw(ui, &mut running.state, &mut running.panel, face_id));
+            ui_output = Some(ui::draw(ui, &mut running.state, &mut running.panel));
         });
         let ui_output = ui_output.expect("the UI ran");
         shot = shot.or(ui_output.shot);
         running.egui_state.handle_platform_output(&running.window, output.platform_output);
+        let ppp = output.pixels_per_point;
+        let jobs = running.egui_ctx.tessellate(std::mem::take(&mut output.shapes), ppp);
+        let after_ui = Instant::now();
 
         // The face, at the physical size of the area the panels leave.
-        let ppp = output.pixels_per_point;
         let rect = ui_output.face_rect;
         let face_size = ((rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32);
         if let Some(view) = running.state.preset {
             running.state.camera = running.scene.camera(view, face_size);
         }
         let state = &running.state;
-        let face = running.scene.draw(
-            &running.gpu,
-            &state.values,
-            &state.camera,
-            face_size,
-            background,
-            state.overlay.as_ref(),
-        )?;
-        let device = &running.gpu.device;
-        match running.face_texture {
-            Some((_, size)) if size == face_size => {}
-            Some((id, _)) => {
-                running.egui_renderer.update_egui_texture_from_wgpu_texture(device, face, wgpu::FilterMode::Linear, id);
-                running.face_texture = Some((id, face_size));
-            }
-            None => {
-                let id = running.egui_renderer.register_native_texture(device, face, wgpu::FilterMode::Linear);
-                running.face_texture = Some((id, face_size));
+        let key = FaceKey {
+            values: state.values.clone(),
+            camera: state.camera,
+            size: face_size,
+            overlay: state.overlay.clone(),
+        };
+        if running.face_drawn.as_ref() != Some(&key) {
+            let face = running.scene.draw(
+                &running.gpu,
+                &key.values,
+                &key.camera,
+                face_size,
+                background,
+                key.overlay.as_ref(),
+            )?;
+            let view = if running.config.format.is_srgb() { face.decoded } else { face.encoded };
+            let origin = [(rect.min.x * ppp).round().max(0.0) as u32, (rect.min.y * ppp).round().max(0.0) as u32];
+            running.blit.set_source(&running.gpu, view, origin, [face_size.0, face_size.1]);
+            running.face_drawn = Some(key);
+            if self.options.frame_times {
+                // Measured apart: wait for the GPU (lavapipe's threads) to finish the face.
+                let _ = running.gpu.device.poll(wgpu::PollType::wait_indefinitely());
             }
         }
+        let after_face = Instant::now();
 
+        let device = &running.gpu.device;
         let mut textures = std::mem::take(&mut output.textures_delta);
         for (id, deltas) in textures.set.drain() {
             for delta in &deltas {
                 running.egui_renderer.update_texture(device, &running.gpu.queue, id, delta);
             }
         }
-        let jobs = running.egui_ctx.tessellate(output.shapes, ppp);
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [running.config.width, running.config.height],
             pixels_per_point: ppp,
@@ -295,6 +358,7 @@ impl App {
             }
             _ => None,
         };
+        let after_acquire = Instant::now();
         if let Some(frame) = frame {
             let view = frame.texture.create_view(&Default::default());
             running.paint(&view, &jobs, &screen);
@@ -313,11 +377,7 @@ impl App {
             running.egui_renderer.free_texture(&id);
         }
 
-        let work = start.elapsed();
-        if self.work_ms.len() >= WARM_UP_FRAMES {
-            self.intervals_ms.push(dt.as_secs_f64() * 1e3);
-        }
-        self.work_ms.push(work.as_secs_f64() * 1e3);
+        self.times.record(dt, [start, after_ui, after_face, after_acquire, Instant::now()]);
         if quit {
             event_loop.exit();
             return Ok(());
@@ -331,25 +391,10 @@ impl App {
         }
         Ok(())
     }
-
-    fn print_frame_times(&self) {
-        let stats = |v: &[f64]| {
-            let mut s = v.to_vec();
-            s.sort_by(f64::total_cmp);
-            let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
-            let at = |q: f64| s.get(((s.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
-            format!("mean {mean:.1} ms, median {:.1} ms, p95 {:.1} ms", at(0.5), at(0.95))
-        };
-        let work = &self.work_ms[WARM_UP_FRAMES.min(self.work_ms.len())..];
-        let (w, h) = self.options.window;
-        println!("viewer frames: {} at {w}×{h} after {WARM_UP_FRAMES} warm-up", work.len());
-        println!("frame interval: {}", stats(&self.intervals_ms));
-        println!("work per frame: {}", stats(work));
-    }
 }
 
 impl Running {
-    /// egui's panels, with the face texture among them, into `view`.
+    /// The face in its area, then egui's panels, into `view`.
     fn paint(
         &mut self,
         view: &wgpu::TextureView,
@@ -378,6 +423,7 @@ impl Running {
                     multiview_mask: None,
                 })
                 .forget_lifetime();
+            self.blit.draw(&mut pass, screen.size_in_pixels);
             self.egui_renderer.render(&mut pass, jobs, screen);
         }
         gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
@@ -423,8 +469,8 @@ impl Running {
                     state.overlay.as_ref(),
                 )?;
                 let image = self.scene.renderer.finish(&self.gpu, pending)?;
-                // The face's target now has this size: register it again at the next frame.
-                self.face_texture = self.face_texture.map(|(id, _)| (id, (0, 0)));
+                // The face's target now has this size: draw it again at the window's next frame.
+                self.face_drawn = None;
                 image
             }
         };

@@ -38,7 +38,7 @@ pub enum Step {
     Set(BTreeMap<String, f64>),
     /// Every factor back to 0.
     ResetAll,
-    /// Move the playhead to this time, seconds.
+    /// Move the playhead to this time, seconds (the timeline lengthens to reach it).
     Time(f64),
     Play,
     Pause,
@@ -106,7 +106,11 @@ impl Step {
                 }
             }
             Step::ResetAll => state.reset_all(),
-            Step::Time(t) => state.set_time(*t),
+            Step::Time(t) => {
+                // A script keys where it says: the timeline grows to reach it.
+                state.timeline.length_s = state.timeline.length_s.max(*t);
+                state.set_time(*t);
+            }
             Step::Play => state.play(),
             Step::Pause => state.timeline.playing = false,
             Step::Loop(on) => state.timeline.looping = *on,

@@ -54,12 +54,7 @@ fn factor_color(k: usize) -> Color32 {
     PALETTE[k % PALETTE.len()]
 }
 
-pub fn draw(
-    ui: &mut egui::Ui,
-    state: &mut ViewerState,
-    panel: &mut PanelState,
-    face: Option<egui::TextureId>,
-) -> UiOutput {
+pub fn draw(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelState) -> UiOutput {
     let mut shot = None;
     egui::Panel::left("factors").resizable(true).default_size(290.0).show(ui, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
@@ -75,7 +70,7 @@ pub fn draw(
         });
     });
     egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| timeline(ui, state));
-    let face_rect = egui::CentralPanel::no_frame().show(ui, |ui| face_view(ui, state, face)).inner;
+    let face_rect = egui::CentralPanel::no_frame().show(ui, |ui| face_view(ui, state)).inner;
     UiOutput { face_rect, shot }
 }
 
@@ -118,6 +113,9 @@ fn view_controls(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelSt
     });
     ui.small("drag: orbit · right or middle drag: pan · scroll: zoom");
     let names = state.names();
+    if let Some(OverlayKind::Vectors(k)) = state.overlay {
+        panel.vector_factor = k;
+    }
     ui.horizontal(|ui| {
         ui.label("Overlay");
         ui.radio_value(&mut state.overlay, None, "none");
@@ -165,15 +163,17 @@ fn track_controls(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelS
     ui.text_edit_singleline(&mut panel.track_path);
     ui.horizontal(|ui| {
         let path = PathBuf::from(&panel.track_path);
-        if ui.button("Save").on_hover_text("keyframe JSON, as `facefactor sequence --track` reads").clicked() {
-            if let Err(e) = state.save_track(&path) {
-                state.status = format!("error: {e}");
-            }
-        }
-        if ui.button("Load").on_hover_text("keyframe JSON or a scores CSV").clicked() {
-            if let Err(e) = state.load_track(&path) {
-                state.status = format!("error: {e}");
-            }
+        let saved = ui.button("Save").on_hover_text("keyframe JSON, as `facefactor sequence --track` reads");
+        let loaded = ui.button("Load").on_hover_text("keyframe JSON or a scores CSV");
+        let result = if saved.clicked() {
+            state.save_track(&path)
+        } else if loaded.clicked() {
+            state.load_track(&path)
+        } else {
+            Ok(())
+        };
+        if let Err(e) = result {
+            state.status = format!("error: {e}");
         }
     });
 }
@@ -263,13 +263,10 @@ fn timeline_canvas(ui: &mut egui::Ui, state: &mut ViewerState) {
     }
 }
 
-/// The face texture, filling what the panels leave; the mouse moves the camera.
-fn face_view(ui: &mut egui::Ui, state: &mut ViewerState, face: Option<egui::TextureId>) -> Rect {
+/// The area the panels leave, where the window shows the face; the mouse there moves the camera.
+fn face_view(ui: &mut egui::Ui, state: &mut ViewerState) -> Rect {
     let rect = ui.max_rect();
     let response = ui.allocate_rect(rect, Sense::click_and_drag());
-    if let Some(id) = face {
-        ui.painter().image(id, rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
-    }
     let camera = &mut state.camera;
     let delta = response.drag_delta();
     if response.dragged_by(egui::PointerButton::Primary) && delta != Vec2::ZERO {
