@@ -55,6 +55,9 @@ fn factor_color(k: usize) -> Color32 {
 }
 
 pub fn draw(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelState) -> UiOutput {
+    if !ui.ctx().egui_wants_keyboard_input() {
+        shortcuts(ui, state);
+    }
     let mut shot = None;
     egui::Panel::left("factors").resizable(true).default_size(290.0).show(ui, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
@@ -72,6 +75,37 @@ pub fn draw(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelState) 
     egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| timeline(ui, state));
     let face_rect = egui::CentralPanel::no_frame().show(ui, |ui| face_view(ui, state)).inner;
     UiOutput { face_rect, shot }
+}
+
+/// Space play/pause, K add or update a key, ←/→ one frame, Page Up/Down the previous/next key,
+/// Home/End the start/end.
+fn shortcuts(ui: &egui::Ui, state: &mut ViewerState) {
+    use egui::Key;
+    let pressed = |key| ui.input(|i| i.key_pressed(key));
+    let frame = 1.0 / state.timeline.fps;
+    if pressed(Key::Space) {
+        if state.timeline.playing { state.timeline.playing = false } else { state.play() }
+    }
+    if pressed(Key::K) {
+        state.add_or_update_key();
+    }
+    for (key, step) in [(Key::ArrowLeft, -frame), (Key::ArrowRight, frame)] {
+        if pressed(key) {
+            state.set_time(state.timeline.snap(state.timeline.time_s + step));
+        }
+    }
+    if pressed(Key::PageUp) {
+        state.jump_to_key(false);
+    }
+    if pressed(Key::PageDown) {
+        state.jump_to_key(true);
+    }
+    if pressed(Key::Home) {
+        state.set_time(0.0);
+    }
+    if pressed(Key::End) {
+        state.set_time(state.timeline.length_s);
+    }
 }
 
 fn factor_sliders(ui: &mut egui::Ui, state: &mut ViewerState) {

@@ -104,6 +104,44 @@ fn a_scores_csv_is_resampled_linearly_and_its_frame_column_ignored() {
 }
 
 #[test]
+fn a_track_as_keyframes_merges_equal_times_and_keeps_the_curves() {
+    // f1 keyed at 0 and 1, f4 at 1 and 2: three keyframes, the one at t = 1 holding both.
+    let file = TrackFile {
+        keys: vec![
+            Keyframe {
+                time: 1.0,
+                values: [("f1".into(), 3.0), ("f4".into(), -1.0)].into(),
+                interpolation: Interpolation::Linear,
+            },
+            Keyframe { time: 0.0, values: [("f1".into(), 1.0)].into(), interpolation: Interpolation::Linear },
+            Keyframe { time: 2.0, values: [("f4".into(), 1.0)].into(), interpolation: Interpolation::Step },
+        ],
+    };
+    let track = Track::from_keyframes(Path::new("k.json"), &file).unwrap();
+    let keyframes = track.to_keyframes();
+    let times: Vec<f64> = keyframes.keys.iter().map(|k| k.time).collect();
+    assert_eq!(times, [0.0, 1.0, 2.0]);
+    assert_eq!(keyframes.keys[1].values.len(), 2);
+    assert_eq!(keyframes.keys[2].interpolation, Interpolation::Step);
+    // The same curves: f1 = 1 + 2t on [0, 1] then held at 3; f4 = −1 up to t = 1, then −1 + 2(t − 1).
+    let again = Track::from_keyframes(Path::new("k.json"), &keyframes).unwrap();
+    let names: Vec<String> = ["f1", "f2", "f3", "f4", "f5"].map(String::from).to_vec();
+    let (a, b) = (track.for_factors(&names).unwrap(), again.for_factors(&names).unwrap());
+    for t in [0.0, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0] {
+        let expected_f1 = if t < 1.0 { 1.0 + 2.0 * t } else { 3.0 };
+        let expected_f4 = if t < 1.0 {
+            -1.0
+        } else if t < 2.0 {
+            -1.0 + 2.0 * (t - 1.0)
+        } else {
+            1.0
+        };
+        assert_eq!(a.values_at(t), b.values_at(t), "t = {t}");
+        assert!((b.values_at(t)[0] - expected_f1).abs() < 1e-12 && (b.values_at(t)[3] - expected_f4).abs() < 1e-12);
+    }
+}
+
+#[test]
 fn track_errors_name_the_file_line_and_field() {
     let bad = Track::from_csv(Path::new("s.csv"), "time,f1,f2\n0,1,2\n0.1,1,x\n").unwrap_err();
     let message = bad.to_string();

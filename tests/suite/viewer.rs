@@ -239,4 +239,10 @@ fn keys_saved_in_the_viewer_render_as_a_sequence() {
         assert!(png(&d.join("still.png")) == *frame, "the sequence's frame for {set} is not the still");
     }
     assert!(frames[5] != frames[0] && frames[5] != frames[10], "mid-way the face is between the keys");
+
+    // Opened again with --track, the viewer at t = 0.5 shows the sequence's frame 5.
+    let script = r#"{"steps": [{"time": 0.5}, {"screenshot": {"path": "half.png", "size": [96, 72]}}, "quit"]}"#;
+    std::fs::write(d.join("half.json"), script).unwrap();
+    view(d, &["--track", "keys.json", "--view", "front", "--msaa", "1", "--script", "half.json"]);
+    assert!(png(&d.join("half.png")) == frames[5], "the viewer's pose at 0.5 s is not the sequence's frame 5");
 }
