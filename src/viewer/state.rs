@@ -234,7 +234,8 @@ impl ViewerState {
         }
     }
 
-    /// The value of factor `k` at `t` as the keys interpolate it (for drawing curves).
+    /// Every factor's value at `t` as the keys interpolate it (for drawing the curves); `None`
+    /// without keys.
     pub fn track_values_at(&self, t: f64) -> Option<Vec<f64>> {
         self.track.as_ref().map(|track| track.values_at(t))
     }
