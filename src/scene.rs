@@ -172,8 +172,7 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
-        self.renderer.set_factors(gpu, values);
-        let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
+        let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.submit(gpu, camera, size, background, &overlay)
     }
 
@@ -187,8 +186,13 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<DrawnFace<'_>, GpuError> {
-        self.renderer.set_factors(gpu, values);
-        let overlay = overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default();
+        let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.draw(gpu, camera, size, background, &overlay)
+    }
+
+    /// Hands the factor values to the renderer and builds the overlay drawn at them.
+    fn set_factors(&self, gpu: &Gpu, values: &[f32], size: (u32, u32), overlay: Option<&OverlayKind>) -> Overlay {
+        self.renderer.set_factors(gpu, values);
+        overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default()
     }
 }

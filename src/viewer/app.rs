@@ -26,12 +26,18 @@ use super::{Options, ViewerError};
 const WARM_UP_FRAMES: usize = 5;
 
 pub fn run(model: &FactorModel, rig: Rig, basis: FaceBasis, options: Options) -> Result<(), ViewerError> {
+    // The camera is the preset's: framed to the face when the window opens.
+    let placeholder = crate::gpu::Camera::framing(options.view, glam::Vec3::ZERO, 1.0, 1.0);
+    let mut state = ViewerState::new(model, options.fps, placeholder);
+    state.preset = Some(options.view);
+    if let Some(track) = &options.track {
+        state.load_track(track)?;
+    }
     let event_loop = EventLoop::new().map_err(|e| ViewerError::Window(e.to_string()))?;
     let script =
         options.script.as_ref().map(|(_, s)| s.steps.iter().cloned().enumerate().collect()).unwrap_or_default();
     let mut app = App {
-        model: model.clone(),
-        pending: Some((rig, basis)),
+        pending: Some((rig, basis, state)),
         options,
         window: None,
         script,
@@ -51,9 +57,8 @@ pub fn run(model: &FactorModel, rig: Rig, basis: FaceBasis, options: Options) ->
 }
 
 struct App {
-    model: FactorModel,
-    /// The rig and basis until the window exists and the scene is built from them.
-    pending: Option<(Rig, FaceBasis)>,
+    /// The rig, basis and edited state until the window exists and the scene is built from them.
+    pending: Option<(Rig, FaceBasis, ViewerState)>,
     options: Options,
     window: Option<Running>,
     /// Steps left, with their index in the script.
@@ -218,16 +223,11 @@ impl App {
         surface.configure(&gpu.device, &config);
 
         let samples = self.options.msaa.unwrap_or(if gpu.info().device_type == wgpu::DeviceType::Cpu { 1 } else { 4 });
-        let (rig, basis) = self.pending.take().expect("the scene is built once");
+        let (rig, basis, mut state) = self.pending.take().expect("the scene is built once");
         let scene = Scene::new(&gpu, rig, basis, samples);
         eprintln!("viewer: {} ({samples} sample{} per pixel)", gpu.describe(), if samples > 1 { "s" } else { "" });
 
-        let view = self.options.view;
-        let mut state = ViewerState::new(&self.model, self.options.fps, scene.camera(view, (width, height)));
-        state.preset = Some(view);
-        if let Some(track) = &self.options.track {
-            state.load_track(track)?;
-        }
+        state.camera = scene.camera(self.options.view, (width, height));
         let panel = PanelState::new(&state);
         let egui_ctx = egui::Context::default();
         let max_side = gpu.device.limits().max_texture_dimension_2d as usize;
