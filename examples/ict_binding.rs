@@ -17,6 +17,14 @@ const FACE: [u32; 2] = [0, 9408];
 const HEAD_NECK: [u32; 2] = [9409, 11247];
 const UPPER_TEETH: [u32; 2] = [17039, 19246];
 const EYES: [u32; 2] = [21451, 26718];
+const MOUTH_SOCKET: [u32; 2] = [11248, 13293];
+const GUMS_TONGUE: [u32; 2] = [14062, 17038];
+const LOWER_TEETH: [u32; 2] = [19247, 21450];
+/// Below this height (cm, just above the mouth slit) the tongue, the lower gums and the floor of
+/// the mouth ride on the jaw; above it the upper gums are skull-fixed.
+const JAW_Y: f32 = -3.1;
+/// The layout's markers on the jaw bone (the chin).
+const JAW_MARKERS: [&str; 5] = ["E5", "E6", "E7", "E8", "E9"];
 /// Multi-PIE landmarks: nose tip, mouth corners, upper and lower lip midpoints, chin.
 const NOSE_TIP: usize = 30;
 const CORNERS: [usize; 2] = [48, 54];
@@ -121,17 +129,26 @@ fn main() -> Result<()> {
         .filter(|v| (HEAD_NECK[0]..=HEAD_NECK[1]).contains(v))
         .collect();
     let forehead = (FACE[0]..=FACE[1]).filter(|&v| mesh.positions[v as usize][1] > FOREHEAD_Y);
+    let range = |[a, b]: [u32; 2]| a..=b;
+    let below_jaw_line = |v: &u32| mesh.positions[*v as usize][1] < JAW_Y;
+    let upper_gums = range(GUMS_TONGUE).filter(|v| !below_jaw_line(v));
     let mut still = vec![Still::Range(UPPER_TEETH), Still::Range(EYES)];
-    still.extend(Still::runs(rigid.into_iter().chain(forehead)));
+    still.extend(Still::runs(rigid.into_iter().chain(forehead).chain(upper_gums)));
+    let carried = range(LOWER_TEETH).chain(range(GUMS_TONGUE).chain(range(MOUTH_SOCKET)).filter(below_jaw_line));
+    let jaw = rig::JawBinding {
+        markers: JAW_MARKERS.iter().map(|m| m.to_string()).collect(),
+        vertices: Still::runs(carried),
+    };
     let binding = Binding {
         description: "ICT FaceKit generic_neutral_mesh.obj (MIT, USC ICT; not included): the synthetic speaker's \
-                      65-marker layout at ICT vertices. Still: forehead, back of the head, upper teeth, eyes. \
+                      65-marker layout at ICT vertices. Still: forehead, back of the head, upper teeth and gums, eyes. The jaw carries the lower teeth, the tongue and the floor of the mouth. \
                       Written by `cargo run --example ict_binding`."
             .into(),
         mesh_units: Units::Cm,
         markers,
         still,
         face: Some(FACE),
+        jaw: Some(jaw),
     };
     print!("{}", binding.to_json());
     Ok(())

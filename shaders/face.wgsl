@@ -1,5 +1,6 @@
-// The face: lit skin with a soft wrap-around key light, a cool fill, a rim light and a faint
-// sheen, so the surface's shape reads without texture.
+// The face, lit in linear light (the target is sRGB): a hemisphere sky scaled by the baked
+// ambient occlusion, a warm key, a cool fill and a rim light, each with a wrapped diffuse term
+// (light scattered under the skin softens and reddens the terminator) and a GGX specular lobe.
 
 struct Camera {
     view_proj: mat4x4<f32>,
@@ -8,31 +9,85 @@ struct Camera {
     viewport: vec4<f32>,
 }
 
+struct Material {
+    // x: opacity; y: alpha cutoff (0 = none); z: 1 when textured.
+    params: vec4<f32>,
+}
+
 @group(0) @binding(0) var<uniform> camera: Camera;
+@group(1) @binding(0) var<uniform> material: Material;
+@group(1) @binding(1) var base_color: texture_2d<f32>;
+@group(1) @binding(2) var base_sampler: sampler;
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
-    @location(2) albedo: vec3<f32>,
+    // rgb: albedo; a: ambient occlusion.
+    @location(2) surface: vec4<f32>,
+    // xy: uv; z: roughness; w: specular reflectance.
+    @location(3) gloss: vec4<f32>,
 }
 
 @vertex
-fn vs_main(@location(0) position: vec4<f32>, @location(1) normal: vec4<f32>, @location(2) albedo: vec4<f32>) -> VertexOut {
+fn vs_main(
+    @location(0) position: vec4<f32>,
+    @location(1) normal: vec4<f32>,
+    @location(2) surface: vec4<f32>,
+    @location(3) gloss: vec4<f32>,
+) -> VertexOut {
     var out: VertexOut;
     out.clip = camera.view_proj * vec4<f32>(position.xyz, 1.0);
     out.world = position.xyz;
     out.normal = normal.xyz;
-    out.albedo = albedo.rgb;
+    out.surface = surface;
+    out.gloss = gloss;
     return out;
 }
+
+const PI: f32 = 3.14159265;
 
 fn wrap(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
     return max((dot(n, l) + w) / (1.0 + w), 0.0);
 }
 
+// GGX (Trowbridge–Reitz) with Smith–Schlick visibility and Schlick's Fresnel, times n·l.
+fn ggx(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32) -> f32 {
+    let h = normalize(v + l);
+    let nl = max(dot(n, l), 0.0);
+    let nv = max(dot(n, v), 1e-3);
+    let nh = max(dot(n, h), 0.0);
+    let a = max(roughness * roughness, 0.002);
+    let a2 = a * a;
+    let d = a2 / (PI * pow(nh * nh * (a2 - 1.0) + 1.0, 2.0));
+    let k = a / 2.0;
+    let vis = 1.0 / ((nl * (1.0 - k) + k) * (nv * (1.0 - k) + k));
+    let f = f0 + (1.0 - f0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    return d * vis * f * nl / 4.0;
+}
+
+// The skin's response to one light: wrapped diffuse with a reddened terminator, plus specular.
+fn lit(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, albedo: vec3<f32>, roughness: f32, f0: f32) -> vec3<f32> {
+    let soft = wrap(n, l, 0.35);
+    let scatter = wrap(n, l, 0.9) - wrap(n, l, 0.0);
+    return albedo * soft + albedo * vec3<f32>(0.30, 0.06, 0.03) * scatter + vec3<f32>(ggx(n, v, l, roughness, f0));
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var albedo = in.surface.rgb;
+    var alpha = material.params.x;
+    if material.params.z > 0.5 {
+        let texel = textureSample(base_color, base_sampler, in.gloss.xy);
+        albedo *= texel.rgb;
+        alpha *= texel.a;
+    }
+    if material.params.y > 0.0 && alpha < material.params.y {
+        discard;
+    }
+    let ao = in.surface.a;
+    let roughness = in.gloss.z;
+    let f0 = in.gloss.w;
     let view = normalize(camera.eye.xyz - in.world);
     var n = normalize(in.normal);
     if !front {
@@ -40,17 +95,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     }
     let key = normalize(vec3<f32>(-0.45, 0.55, 0.70));
     let fill = normalize(vec3<f32>(0.70, 0.05, 0.55));
-    let rim = normalize(vec3<f32>(0.20, 0.40, -0.90));
-    let sky = mix(vec3<f32>(0.22, 0.18, 0.17), vec3<f32>(0.34, 0.36, 0.42), 0.5 + 0.5 * n.y);
-    var light = sky;
-    light += vec3<f32>(1.00, 0.95, 0.88) * 0.95 * wrap(n, key, 0.35);
-    light += vec3<f32>(0.55, 0.62, 0.75) * 0.35 * wrap(n, fill, 0.2);
-    // Light scattered under the skin reddens the terminator a little.
-    let scatter = wrap(n, key, 0.9) - wrap(n, key, 0.0);
-    var color = in.albedo * light + in.albedo * vec3<f32>(0.35, 0.08, 0.04) * scatter;
-    let rim_amount = pow(1.0 - max(dot(n, view), 0.0), 3.0) * max(dot(n, rim) + 0.6, 0.0);
-    color += vec3<f32>(0.30, 0.28, 0.27) * rim_amount;
-    let h = normalize(key + view);
-    color += vec3<f32>(0.10) * pow(max(dot(n, h), 0.0), 40.0);
-    return vec4<f32>(color, 1.0);
+    let rim = normalize(vec3<f32>(0.25, 0.45, -0.85));
+    // Sky above, warm bounce below; occluded where the surface sees little of either.
+    let sky = mix(vec3<f32>(0.16, 0.12, 0.11), vec3<f32>(0.30, 0.32, 0.38), 0.5 + 0.5 * n.y);
+    // Direct light reaches into cavities less than the eye does: occlusion darkens it too, softly.
+    let shadow = mix(0.25, 1.0, ao);
+    var color = albedo * sky * ao;
+    color += vec3<f32>(1.00, 0.94, 0.86) * 1.05 * shadow * lit(n, view, key, albedo, roughness, f0);
+    color += vec3<f32>(0.50, 0.58, 0.72) * 0.35 * shadow * lit(n, view, fill, albedo, roughness, f0);
+    let rim_amount = pow(1.0 - max(dot(n, view), 0.0), 3.0) * max(dot(n, rim) + 0.5, 0.0);
+    color += vec3<f32>(0.35, 0.33, 0.32) * rim_amount * ao;
+    return vec4<f32>(color, alpha);
 }

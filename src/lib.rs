@@ -24,6 +24,7 @@
 //! ```
 
 pub mod anim;
+pub mod appearance;
 pub mod builtin;
 pub mod figures;
 pub mod fsutil;

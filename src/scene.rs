@@ -1,33 +1,18 @@
-//! A driven face ready for the GPU: the rig's mesh and basis as plain buffers, colours by material,
-//! the camera framing of the face, and the overlays of the method's figures (markers, ±kσ vectors).
+//! A driven face ready for the GPU: the rig's mesh and basis as plain buffers with its look (see
+//! `appearance`), the camera framing of the face, and the overlays of the method's figures
+//! (markers, ±kσ vectors).
 
 use glam::Vec3;
 
+use crate::appearance::{self, Look};
 use crate::gpu::{
     Background, Camera, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View,
 };
 use crate::rig::{FaceBasis, Rig};
 
-/// Linear RGB albedo for a material, guessed from its name (skin unless it says otherwise).
-pub fn material_albedo(material: &str) -> [f32; 3] {
-    let m = material.to_lowercase();
-    let has = |words: &[&str]| words.iter().any(|w| m.contains(w));
-    if has(&["iris"]) {
-        [0.05, 0.09, 0.12]
-    } else if has(&["lash", "brow", "occlusion"]) {
-        [0.02, 0.015, 0.01]
-    } else if has(&["eye", "sclera", "lacrimal"]) {
-        [0.80, 0.78, 0.76]
-    } else if has(&["teeth", "tooth"]) {
-        [0.78, 0.74, 0.62]
-    } else if has(&["mouth", "gum", "tongue", "socket"]) {
-        [0.16, 0.03, 0.03]
-    } else if has(&["lip"]) {
-        [0.56, 0.22, 0.20]
-    } else {
-        [0.62, 0.40, 0.31]
-    }
-}
+/// The jaw opening the occlusion is also baked at (σ of the first factor; negative opens), so
+/// the teeth and the mouth's walls are lit as they are when the mouth is open.
+const OPEN_JAW_SD: f32 = -2.5;
 
 /// What to draw over the face.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,6 +44,7 @@ pub struct Scene {
     pub rig: Rig,
     pub basis: FaceBasis,
     pub renderer: FaceRenderer,
+    pub look: Look,
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
@@ -68,21 +54,19 @@ impl Scene {
     /// `samples`: 4 (4× MSAA) or 1.
     pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis, samples: u32) -> Scene {
         let mesh = &rig.mesh;
-        let mut albedo = vec![material_albedo(""); mesh.vertex_count()];
-        for part in &mesh.parts {
-            let color = material_albedo(&part.material);
-            for t in &mesh.triangles[part.first..part.first + part.count] {
-                for &v in t {
-                    albedo[v as usize] = color;
-                }
-            }
+        let mut poses = vec![mesh.positions.clone()];
+        if basis.factors > 0 {
+            poses.push(basis.deform(&mesh.positions, &[OPEN_JAW_SD]));
         }
+        let look = appearance::look(mesh, Some(&rig.binding), &poses);
         let renderer = FaceRenderer::new(
             gpu,
             &FaceBuffers {
                 positions: &mesh.positions,
                 triangles: &mesh.triangles,
-                albedo: &albedo,
+                surface: &look.surface,
+                materials: &look.materials,
+                parts: &look.parts,
                 basis: &basis.basis,
                 factors: basis.factors,
             },
@@ -95,7 +79,7 @@ impl Scene {
         });
         let center = (lo + hi) / 2.0;
         let radius = (hi - lo).length() / 2.0 * 0.92;
-        Scene { rig, basis, renderer, center, radius }
+        Scene { rig, basis, renderer, look, center, radius }
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {

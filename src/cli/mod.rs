@@ -101,8 +101,8 @@ pub struct RenderArgs {
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,
-    /// Camera preset.
-    #[arg(long, value_enum, default_value_t = facefactor::gpu::View::Front)]
+    /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
+    #[arg(long, default_value = "front")]
     pub view: facefactor::gpu::View,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]

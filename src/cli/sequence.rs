@@ -30,8 +30,8 @@ pub struct SequenceArgs {
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Camera preset.
-    #[arg(long, value_enum, default_value_t = View::Front)]
+    /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
+    #[arg(long, default_value = "front")]
     pub view: View,
     /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
     #[arg(long, requires = "binding")]

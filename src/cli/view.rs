@@ -26,8 +26,8 @@ pub struct ViewArgs {
     /// Window size, WIDTHxHEIGHT (physical pixels).
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub window: (u32, u32),
-    /// The camera preset the window opens with.
-    #[arg(long, value_enum, default_value_t = facefactor::gpu::View::ThreeQuarter)]
+    /// The camera the window opens with: a preset (front, profile, three-quarter, back) or yaw=DEG,pitch=DEG.
+    #[arg(long, default_value = "three-quarter")]
     pub view: facefactor::gpu::View,
     /// Samples per pixel for the face: 4 (4× MSAA) or 1. Default: 4 on a GPU, 1 on a CPU renderer.
     #[arg(long, value_parser = parse_msaa)]

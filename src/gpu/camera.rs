@@ -1,16 +1,96 @@
-//! An orbit camera around the face, and the three preset views of the method's figures.
+//! An orbit camera around the face, the preset views of the method's figures, and any other angle.
 
 use glam::{Mat4, Vec3};
 
-/// A preset view direction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+/// Where the camera looks from: a preset, or any yaw and pitch around the face.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "String", into = "String")]
 pub enum View {
     Front,
     /// From the face's left (+x).
     Profile,
     /// 35° toward the left, slightly from above.
     ThreeQuarter,
+    /// From behind.
+    Back,
+    /// Degrees about the vertical (0 = front, 90 = the face's left) and up.
+    Angles {
+        yaw_deg: f32,
+        pitch_deg: f32,
+    },
+}
+
+impl View {
+    /// Yaw and pitch in degrees.
+    pub fn angles(self) -> (f32, f32) {
+        match self {
+            View::Front => (0.0, 0.0),
+            View::Profile => (90.0, 0.0),
+            View::ThreeQuarter => (35.0, 8.0),
+            View::Back => (180.0, 0.0),
+            View::Angles { yaw_deg, pitch_deg } => (yaw_deg, pitch_deg),
+        }
+    }
+}
+
+impl std::str::FromStr for View {
+    type Err = String;
+
+    /// `front`, `profile`, `three-quarter`, `back`, or `yaw=DEG,pitch=DEG` (either may be left out).
+    fn from_str(text: &str) -> Result<View, String> {
+        Ok(match text {
+            "front" => View::Front,
+            "profile" => View::Profile,
+            "three-quarter" => View::ThreeQuarter,
+            "back" => View::Back,
+            _ => {
+                let (mut yaw_deg, mut pitch_deg) = (0.0, 0.0);
+                for item in text.split(',').map(str::trim) {
+                    let (key, value) = item.split_once('=').ok_or_else(|| {
+                        format!("view `{text}`: expected front, profile, three-quarter, back or yaw=DEG,pitch=DEG")
+                    })?;
+                    let value: f32 = value
+                        .trim()
+                        .parse()
+                        .ok()
+                        .filter(|v: &f32| v.is_finite())
+                        .ok_or_else(|| format!("view `{text}`: `{value}` is not a number of degrees"))?;
+                    match key.trim() {
+                        "yaw" => yaw_deg = value,
+                        "pitch" if value.abs() < 90.0 => pitch_deg = value,
+                        "pitch" => return Err(format!("view `{text}`: pitch must lie strictly between -90 and 90")),
+                        other => return Err(format!("view `{text}`: unknown angle `{other}` (yaw or pitch)")),
+                    }
+                }
+                View::Angles { yaw_deg, pitch_deg }
+            }
+        })
+    }
+}
+
+impl std::fmt::Display for View {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            View::Front => f.write_str("front"),
+            View::Profile => f.write_str("profile"),
+            View::ThreeQuarter => f.write_str("three-quarter"),
+            View::Back => f.write_str("back"),
+            View::Angles { yaw_deg, pitch_deg } => write!(f, "yaw={yaw_deg},pitch={pitch_deg}"),
+        }
+    }
+}
+
+impl TryFrom<String> for View {
+    type Error = String;
+    fn try_from(text: String) -> Result<View, String> {
+        text.parse()
+    }
+}
+
+impl From<View> for String {
+    fn from(view: View) -> String {
+        view.to_string()
+    }
 }
 
 /// Looks at `target` from `distance`, rotated `yaw` about +y (0 = from +z) and `pitch` up.
@@ -27,11 +107,8 @@ pub struct Camera {
 impl Camera {
     /// A preset view that fits a sphere (`center`, `radius`) into an image of `aspect` = w / h.
     pub fn framing(view: View, center: Vec3, radius: f32, aspect: f32) -> Camera {
-        let (yaw, pitch) = match view {
-            View::Front => (0.0, 0.0),
-            View::Profile => (90f32.to_radians(), 0.0),
-            View::ThreeQuarter => (35f32.to_radians(), 8f32.to_radians()),
-        };
+        let (yaw, pitch) = view.angles();
+        let (yaw, pitch) = (yaw.to_radians(), pitch.to_radians());
         let fov_y = 25f32.to_radians();
         let half = (fov_y / 2.0).tan().min((fov_y / 2.0).tan() * aspect).atan();
         Camera { target: center, distance: radius / half.sin(), yaw, pitch, fov_y }

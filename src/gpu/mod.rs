@@ -5,10 +5,12 @@
 
 mod blit;
 mod camera;
+mod material;
 mod renderer;
 
 pub use blit::Blit;
 pub use camera::{Camera, View};
+pub use material::{Blending, MaterialDesc, PartDraw, SurfaceVertex};
 pub use renderer::{
     Background, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, incident_triangles,
 };

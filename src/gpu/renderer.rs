@@ -4,6 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
 use super::{Camera, Gpu, GpuError, map_read, shader};
 
 /// Up to this many factors fit the deform pass's parameter block.
@@ -16,12 +17,14 @@ const ENCODED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const WORKGROUP: u32 = 64;
 
-/// What the renderer draws: the rest mesh, its colours and its factor basis.
+/// What the renderer draws: the rest mesh, its surface, its parts and its factor basis.
 pub struct FaceBuffers<'a> {
     pub positions: &'a [[f32; 3]],
     pub triangles: &'a [[u32; 3]],
-    /// Linear RGB albedo per vertex.
-    pub albedo: &'a [[f32; 3]],
+    pub surface: &'a [SurfaceVertex],
+    pub materials: &'a [MaterialDesc],
+    /// Runs of triangles and their materials; triangles in no part are not drawn.
+    pub parts: &'a [PartDraw],
     /// `basis[v * factors + k]`.
     pub basis: &'a [[f32; 3]],
     pub factors: usize,
@@ -125,18 +128,23 @@ pub struct PendingFrame {
 pub struct FaceRenderer {
     vertex_count: u32,
     factor_count: u32,
-    index_count: u32,
     deform_params: wgpu::Buffer,
     deformed: wgpu::Buffer,
     normals: wgpu::Buffer,
-    albedo: wgpu::Buffer,
+    surface: wgpu::Buffer,
     indices: wgpu::Buffer,
     camera: wgpu::Buffer,
     deform_pipeline: wgpu::ComputePipeline,
     deform_group: wgpu::BindGroup,
     normals_pipeline: wgpu::ComputePipeline,
     normals_group: wgpu::BindGroup,
-    face_pipeline: wgpu::RenderPipeline,
+    /// Face pipelines by [blended][culled].
+    face_pipelines: [[wgpu::RenderPipeline; 2]; 2],
+    material_groups: Vec<wgpu::BindGroup>,
+    /// Opaque and masked parts, drawn first.
+    opaque: Vec<Draw>,
+    /// Blended parts, drawn after, farthest first.
+    blended: Vec<Draw>,
     dot_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     camera_group: wgpu::BindGroup,
@@ -201,12 +209,18 @@ fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wg
     })
 }
 
-/// Vertex attributes: one vec4 per buffer, at consecutive locations.
-const VEC4_LAYOUTS: [[wgpu::VertexAttribute; 1]; 3] = [
-    wgpu::vertex_attr_array![0 => Float32x4],
-    wgpu::vertex_attr_array![1 => Float32x4],
-    wgpu::vertex_attr_array![2 => Float32x4],
-];
+/// Vertex attributes: positions and normals one vec4 each; the surface two.
+const VEC4_LAYOUTS: [[wgpu::VertexAttribute; 1]; 2] =
+    [wgpu::vertex_attr_array![0 => Float32x4], wgpu::vertex_attr_array![1 => Float32x4]];
+const SURFACE_LAYOUT: [wgpu::VertexAttribute; 2] = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4];
+
+/// One part's draw: its index range, material and pipeline, and where it sits (for sorting).
+struct Draw {
+    indices: std::ops::Range<u32>,
+    material: usize,
+    culled: bool,
+    centroid: glam::Vec3,
+}
 
 struct RasterSpec<'a> {
     module: &'a wgpu::ShaderModule,
@@ -216,6 +230,8 @@ struct RasterSpec<'a> {
     topology: wgpu::PrimitiveTopology,
     depth_write: bool,
     samples: u32,
+    blend: Option<wgpu::BlendState>,
+    cull: Option<wgpu::Face>,
 }
 
 fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -> wgpu::RenderPipeline {
@@ -228,7 +244,7 @@ fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -
             compilation_options: Default::default(),
             buffers: spec.buffers,
         },
-        primitive: wgpu::PrimitiveState { topology: spec.topology, cull_mode: None, ..Default::default() },
+        primitive: wgpu::PrimitiveState { topology: spec.topology, cull_mode: spec.cull, ..Default::default() },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(spec.depth_write),
@@ -243,7 +259,7 @@ fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: COLOR_FORMAT,
-                blend: None,
+                blend: spec.blend,
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),
@@ -259,16 +275,16 @@ impl FaceRenderer {
         let n = face.positions.len();
         assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
         assert_eq!(face.basis.len(), n * face.factors);
-        assert_eq!(face.albedo.len(), n);
+        assert_eq!(face.surface.len(), n);
         let rest = storage(gpu, "rest", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), wgpu::BufferUsages::empty());
         let basis_data = if face.basis.is_empty() { vec![[0.0; 4]] } else { vec4s(face.basis, 0.0) };
         let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
         let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
         let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), both);
         let normals = storage(gpu, "normals", &vec![0u8; n * 16], both);
-        let albedo = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("albedo"),
-            contents: bytemuck::cast_slice(&vec4s(face.albedo, 1.0)),
+        let surface = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("surface"),
+            contents: bytemuck::cast_slice(face.surface),
             usage: wgpu::BufferUsages::VERTEX,
         });
         let flat: Vec<u32> = face.triangles.iter().flatten().copied().collect();
@@ -323,6 +339,12 @@ impl FaceRenderer {
             bind_group_layouts: &[Some(&camera_layout)],
             immediate_size: 0,
         });
+        let material_layout = material::layout(gpu);
+        let face_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("face"),
+            bind_group_layouts: &[Some(&camera_layout), Some(&material_layout)],
+            immediate_size: 0,
+        });
         let module = |name: &str| {
             gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(name),
@@ -336,19 +358,60 @@ impl FaceRenderer {
             attributes: &VEC4_LAYOUTS[i],
         };
         let per_vertex = wgpu::VertexStepMode::Vertex;
-        let face_pipeline = raster_pipeline(
-            gpu,
-            &raster_layout,
-            RasterSpec {
-                module: &face_module,
-                vs: "vs_main",
-                fs: "fs_main",
-                buffers: &[Some(vertex(0, per_vertex)), Some(vertex(1, per_vertex)), Some(vertex(2, per_vertex))],
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                depth_write: true,
-                samples,
-            },
-        );
+        let surface_layout =
+            wgpu::VertexBufferLayout { array_stride: 32, step_mode: per_vertex, attributes: &SURFACE_LAYOUT };
+        let face_pipeline = |blended: bool, culled: bool| {
+            raster_pipeline(
+                gpu,
+                &face_layout,
+                RasterSpec {
+                    module: &face_module,
+                    vs: "vs_main",
+                    fs: "fs_main",
+                    buffers: &[Some(vertex(0, per_vertex)), Some(vertex(1, per_vertex)), Some(surface_layout.clone())],
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    depth_write: !blended,
+                    samples,
+                    blend: blended.then_some(wgpu::BlendState {
+                        color: wgpu::BlendComponent {
+                            src_factor: wgpu::BlendFactor::SrcAlpha,
+                            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                            operation: wgpu::BlendOperation::Add,
+                        },
+                        alpha: wgpu::BlendComponent {
+                            src_factor: wgpu::BlendFactor::One,
+                            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                            operation: wgpu::BlendOperation::Add,
+                        },
+                    }),
+                    cull: culled.then_some(wgpu::Face::Back),
+                },
+            )
+        };
+        let face_pipelines = [
+            [face_pipeline(false, false), face_pipeline(false, true)],
+            [face_pipeline(true, false), face_pipeline(true, true)],
+        ];
+        let material_groups = material::bind_groups(gpu, &material_layout, face.materials);
+        let (mut opaque, mut blended) = (Vec::new(), Vec::new());
+        for part in face.parts {
+            let m = &face.materials[part.material];
+            let tris = &face.triangles[part.first as usize..(part.first + part.count) as usize];
+            let centroid =
+                tris.iter().flatten().map(|&v| glam::Vec3::from(face.positions[v as usize])).sum::<glam::Vec3>()
+                    / (3 * tris.len()).max(1) as f32;
+            let draw = Draw {
+                indices: part.first * 3..(part.first + part.count) * 3,
+                material: part.material,
+                culled: !m.double_sided,
+                centroid,
+            };
+            match m.blending {
+                Blending::Hidden => {}
+                Blending::Blend => blended.push(draw),
+                Blending::Opaque | Blending::Mask(_) => opaque.push(draw),
+            }
+        }
         // Overlays: (position, colour) interleaved, 32 bytes per entry.
         let paired = [wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4]];
         let overlay_buffer =
@@ -364,6 +427,8 @@ impl FaceRenderer {
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 depth_write: false,
                 samples,
+                blend: None,
+                cull: None,
             },
         );
         let line_pipeline = raster_pipeline(
@@ -377,6 +442,8 @@ impl FaceRenderer {
                 topology: wgpu::PrimitiveTopology::LineList,
                 depth_write: false,
                 samples,
+                blend: None,
+                cull: None,
             },
         );
         let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
@@ -386,18 +453,20 @@ impl FaceRenderer {
         let renderer = FaceRenderer {
             vertex_count: n as u32,
             factor_count: face.factors as u32,
-            index_count: flat.len() as u32,
             deform_params,
             deformed,
             normals,
-            albedo,
+            surface,
             indices,
             camera,
             deform_pipeline: compute_pipeline(gpu, "deform.wgsl", &deform_layout),
             deform_group,
             normals_pipeline: compute_pipeline(gpu, "normals.wgsl", &normals_layout),
             normals_group,
-            face_pipeline,
+            face_pipelines,
+            material_groups,
+            opaque,
+            blended,
             dot_pipeline,
             line_pipeline,
             camera_group,
@@ -642,12 +711,21 @@ impl FaceRenderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.camera_group, &[]);
-            pass.set_pipeline(&self.face_pipeline);
             pass.set_vertex_buffer(0, self.deformed.slice(..));
             pass.set_vertex_buffer(1, self.normals.slice(..));
-            pass.set_vertex_buffer(2, self.albedo.slice(..));
+            pass.set_vertex_buffer(2, self.surface.slice(..));
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..self.index_count, 0, 0..1);
+            // Opaque parts first; blended ones after, the farthest first, over what they cover.
+            let eye = camera.eye();
+            let mut blended: Vec<&Draw> = self.blended.iter().collect();
+            blended.sort_by(|a, b| b.centroid.distance(eye).total_cmp(&a.centroid.distance(eye)));
+            for (is_blended, draw) in
+                self.opaque.iter().map(|d| (false, d)).chain(blended.into_iter().map(|d| (true, d)))
+            {
+                pass.set_pipeline(&self.face_pipelines[is_blended as usize][draw.culled as usize]);
+                pass.set_bind_group(1, &self.material_groups[draw.material], &[]);
+                pass.draw_indexed(draw.indices.clone(), 0, 0..1);
+            }
             if let Some(lines) = &lines {
                 pass.set_pipeline(&self.line_pipeline);
                 pass.set_vertex_buffer(0, lines.slice(..));

@@ -47,6 +47,17 @@ impl Still {
     }
 }
 
+/// Parts that move rigidly with the jaw bone (lower teeth, tongue, floor of the mouth), and the
+/// markers on the bone whose motion says how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JawBinding {
+    /// Markers on the jaw bone (chin, lower incisors): at least two.
+    pub markers: Vec<String>,
+    /// The vertices carried by the jaw: single vertices or inclusive ranges.
+    pub vertices: Vec<Still>,
+}
+
 /// A binding file (JSON).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,6 +75,9 @@ pub struct Binding {
     /// The inclusive vertex range of the face proper: what cameras frame and `rig-eval` scores.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub face: Option<[u32; 2]>,
+    /// What the jaw carries rigidly; without it those parts follow the nearest skin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jaw: Option<JawBinding>,
 }
 
 impl Binding {
@@ -117,23 +131,44 @@ impl Binding {
             names.push(m.name.clone());
             vertices.push(v);
         }
-        let mut still = vec![false; n];
-        for entry in &self.still {
-            let [a, b] = match *entry {
-                Still::Vertex(v) => [v, v],
-                Still::Range(r) => r,
-            };
-            if a > b || b as usize >= n {
-                return Err(bad(format!("still range [{a}, {b}] is not within the mesh's {n} vertices")));
+        let mark = |entries: &[Still], what: &str| -> Result<Vec<bool>, RigError> {
+            let mut marked = vec![false; n];
+            for entry in entries {
+                let [a, b] = match *entry {
+                    Still::Vertex(v) => [v, v],
+                    Still::Range(r) => r,
+                };
+                if a > b || b as usize >= n {
+                    return Err(bad(format!("{what} range [{a}, {b}] is not within the mesh's {n} vertices")));
+                }
+                marked[a as usize..=b as usize].fill(true);
             }
-            still[a as usize..=b as usize].fill(true);
-        }
+            Ok(marked)
+        };
+        let still = mark(&self.still, "still")?;
+        let jaw = match &self.jaw {
+            None => None,
+            Some(jaw) => {
+                let markers = jaw
+                    .markers
+                    .iter()
+                    .map(|m| {
+                        names.iter().position(|n| n == m).ok_or_else(|| bad(format!("jaw marker {m} is not bound")))
+                    })
+                    .collect::<Result<Vec<usize>, RigError>>()?;
+                if markers.len() < 2 {
+                    return Err(bad("the jaw needs at least two markers".into()));
+                }
+                let carried = mark(&jaw.vertices, "jaw")?;
+                Some(ResolvedJaw { markers, carried: (0..n as u32).filter(|&v| carried[v as usize]).collect() })
+            }
+        };
         let face = match self.face {
             Some([a, b]) if a <= b && (b as usize) < n => a as usize..b as usize + 1,
             Some([a, b]) => return Err(bad(format!("face range [{a}, {b}] is not within the mesh's {n} vertices"))),
             None => 0..n,
         };
-        Ok(ResolvedBinding { names, vertices, followers, still, face, units: self.mesh_units })
+        Ok(ResolvedBinding { names, vertices, followers, still, face, units: self.mesh_units, jaw })
     }
 }
 
@@ -156,6 +191,14 @@ pub struct ResolvedBinding {
     /// The face region's vertices (the whole mesh unless the binding says).
     pub face: std::ops::Range<usize>,
     pub units: Units,
+    pub jaw: Option<ResolvedJaw>,
+}
+
+/// The jaw's markers (indices into the binding's) and the vertices it carries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResolvedJaw {
+    pub markers: Vec<usize>,
+    pub carried: Vec<u32>,
 }
 
 impl ResolvedBinding {

@@ -7,6 +7,7 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use super::RigError;
+use super::material::{self, Material};
 
 /// Length units of a mesh's coordinates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -45,11 +46,25 @@ pub struct Mesh {
     pub parts: Vec<Part>,
     /// Declared by the file (glTF: metres) or `None` (OBJ: the binding or the user says).
     pub units: Option<Units>,
+    /// The file's materials (an OBJ's MTL, a glTF's), which parts name.
+    pub materials: Vec<Material>,
+    /// One texture coordinate per vertex (glTF `TEXCOORD_0`), or none.
+    pub uvs: Vec<[f32; 2]>,
 }
 
 impl Mesh {
+    /// A mesh of positions and triangles alone.
+    pub fn new(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>, parts: Vec<Part>, units: Option<Units>) -> Mesh {
+        Mesh { positions, triangles, parts, units, materials: Vec::new(), uvs: Vec::new() }
+    }
+
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
+    }
+
+    /// The file's material of that name.
+    pub fn material(&self, name: &str) -> Option<&Material> {
+        self.materials.iter().find(|m| m.name == name)
     }
 
     fn check(self, path: &Path) -> Result<Mesh, RigError> {
@@ -86,18 +101,28 @@ fn open_text(path: &Path) -> Result<Box<dyn BufRead>, RigError> {
 }
 
 /// OBJ: `v` positions, `f` faces (any of the `v`, `v/vt`, `v//vn`, `v/vt/vn` forms, negative
-/// indices, quads and n-gons fanned into triangles), `g`/`o`/`usemtl` starting parts.
+/// indices, quads and n-gons fanned into triangles), `g`/`o`/`usemtl` starting parts, and the
+/// materials of its `mtllib` files beside it (a missing MTL leaves the parts to their names).
 pub fn read_obj(path: &Path) -> Result<Mesh, RigError> {
-    read_obj_from(open_text(path)?, path)
+    let (mut mesh, libraries) = read_obj_from(open_text(path)?, path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for library in libraries {
+        let mtl = dir.join(&library);
+        if mtl.is_file() {
+            mesh.materials.extend(material::read_mtl(&mtl)?);
+        }
+    }
+    Ok(mesh)
 }
 
-fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<Mesh, RigError> {
+fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<String>), RigError> {
     let err = |line: usize, message: String| RigError::Mesh { path: path.into(), line: Some(line), message };
     let mut positions = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut parts: Vec<Part> = Vec::new();
     let (mut group, mut material) = (String::from("default"), String::new());
     let mut corners: Vec<u32> = Vec::new();
+    let mut libraries = Vec::new();
     for (n, line) in reader.lines().enumerate() {
         let line_no = n + 1;
         let line = line.map_err(|e| RigError::Io { path: path.into(), source: e })?;
@@ -148,10 +173,11 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<Mesh, RigError
             }
             "g" | "o" => group = words.collect::<Vec<_>>().join(" "),
             "usemtl" => material = words.collect::<Vec<_>>().join(" "),
+            "mtllib" => libraries.push(words.collect::<Vec<_>>().join(" ")),
             _ => {}
         }
     }
-    Mesh { positions, triangles, parts, units: None }.check(path)
+    Ok((Mesh::new(positions, triangles, parts, None).check(path)?, libraries))
 }
 
 /// Only the vertex positions of an OBJ (a blendshape of a known topology).
@@ -180,8 +206,21 @@ pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
 /// node's world transform applied; metres, as the format declares.
 pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
     let gerr = |message: String| RigError::Mesh { path: path.into(), line: None, message };
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| gerr(e.to_string()))?;
-    let mut mesh = Mesh { positions: Vec::new(), triangles: Vec::new(), parts: Vec::new(), units: Some(Units::M) };
+    let (doc, buffers, images) = gltf::import(path).map_err(|e| gerr(e.to_string()))?;
+    let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::M));
+    mesh.materials = doc.materials().map(|m| material::gltf_material(&m, &images)).collect();
+    // Parts refer to materials by name: unnamed and repeated names get unique ones.
+    let mut seen = std::collections::HashSet::new();
+    for (i, m) in mesh.materials.iter_mut().enumerate() {
+        if m.name.is_empty() || !seen.insert(m.name.clone()) {
+            m.name = format!("material {i}");
+            seen.insert(m.name.clone());
+        }
+    }
+    // glTF's default material, for primitives that name none.
+    let default_material = format!("material {}", mesh.materials.len());
+    let mut uvs: Vec<[f32; 2]> = Vec::new();
+    let mut textured = false;
     let scene =
         doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the file has no scene".into()))?;
     let mut stack: Vec<(gltf::Node, glam::Mat4)> = scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
@@ -198,6 +237,16 @@ pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
             let base = mesh.positions.len() as u32;
             mesh.positions.extend(positions.map(|p| world.transform_point3(glam::Vec3::from(p)).to_array()));
             let count = mesh.positions.len() as u32 - base;
+            match reader.read_tex_coords(0) {
+                Some(t) => {
+                    uvs.extend(t.into_f32());
+                    textured = true;
+                }
+                None => uvs.extend(std::iter::repeat_n([0.0; 2], count as usize)),
+            }
+            if uvs.len() != mesh.positions.len() {
+                return Err(gerr(format!("primitive {pi} of mesh {:?} has fewer UVs than vertices", gmesh.name())));
+            }
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(ix) => ix.into_u32().collect(),
                 None => (0..count).collect(),
@@ -211,9 +260,18 @@ pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
             let first = mesh.triangles.len();
             mesh.triangles.extend(indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
             let name = format!("{}/{}", gmesh.name().unwrap_or("mesh"), pi);
-            let material = prim.material().name().unwrap_or("").to_string();
+            let material = match prim.material().index() {
+                Some(i) => mesh.materials[i].name.clone(),
+                None => default_material.clone(),
+            };
             mesh.parts.push(Part { name, material, first, count: mesh.triangles.len() - first });
         }
+    }
+    if mesh.parts.iter().any(|p| p.material == default_material) {
+        mesh.materials.push(Material { double_sided: Some(false), ..Material::named(&default_material) });
+    }
+    if textured {
+        mesh.uvs = uvs;
     }
     mesh.check(path)
 }

@@ -3,13 +3,17 @@
 
 mod binding;
 pub mod eval;
+mod jaw;
+mod material;
 mod mesh;
 mod register;
 mod skin;
 
 use std::path::{Path, PathBuf};
 
-pub use binding::{Binding, BoundMarker, ResolvedBinding, Still};
+pub use binding::{Binding, BoundMarker, JawBinding, ResolvedBinding, ResolvedJaw, Still};
+pub use jaw::RigidMotion;
+pub use material::{AlphaMode, Material, read_mtl};
 pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions};
 pub use register::{Similarity, umeyama};
 pub use skin::{SkinWeights, skin_weights};
@@ -94,9 +98,20 @@ impl Rig {
             ))
         })?;
         let motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
-        let fields: Vec<Vec<[f64; 3]>> = (0..k)
+        let mut fields: Vec<Vec<[f64; 3]>> = (0..k)
             .map(|f| self.weights.interpolate(&(0..on_mesh.len()).map(|m| motion[m * k + f]).collect::<Vec<_>>()))
             .collect();
+        // What the jaw carries moves with the bone's rigid motion, fitted to its markers.
+        if let Some(jaw) = &self.binding.jaw {
+            let at: Vec<[f64; 3]> = jaw.markers.iter().map(|&m| on_mesh[m]).collect();
+            for (f, field) in fields.iter_mut().enumerate() {
+                let moved: Vec<[f64; 3]> = jaw.markers.iter().map(|&m| motion[m * k + f]).collect();
+                let rigid = RigidMotion::fit(&at, &moved);
+                for &v in &jaw.carried {
+                    field[v as usize] = rigid.displacement(self.mesh.positions[v as usize].map(|c| c as f64));
+                }
+            }
+        }
         let basis = (0..self.mesh.vertex_count())
             .flat_map(|v| fields.iter().map(move |field| field[v].map(|c| c as f32)))
             .collect();

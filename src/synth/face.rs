@@ -5,7 +5,7 @@
 //! The skin is a height field over a fine grid cut to a face outline, so the features are sums of
 //! smooth bumps placed where a face has them (brow, eye sockets, nose, cheekbones, lips, chin).
 
-use crate::rig::{Binding, BoundMarker, Mesh, Part, Still, Units};
+use crate::rig::{Binding, BoundMarker, JawBinding, Mesh, Part, Still, Units};
 
 use super::layout::{self, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
@@ -121,10 +121,12 @@ struct Built {
     /// Still vertices after the skin: eyes, mouth cavity, upper teeth.
     still_parts: std::ops::Range<usize>,
     skin: std::ops::Range<usize>,
+    /// The lower teeth: carried by the jaw.
+    lower_teeth: std::ops::Range<usize>,
 }
 
 fn build() -> Built {
-    let mut mesh = Mesh { positions: Vec::new(), triangles: Vec::new(), parts: Vec::new(), units: Some(Units::Mm) };
+    let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::Mm));
     // Skin rows run from the top down, so the still forehead comes first. The slit's row is split
     // into an upper and a lower copy so the lips part.
     let (y_top, y_bottom) = (98.0, -112.0);
@@ -186,10 +188,16 @@ fn build() -> Built {
             }
         }
     }
+    // Both are skin: the vermilion is painted from the lip contour, with a smooth border.
     for (name, tris) in [("lips", lips), ("skin", skin)] {
         let first = mesh.triangles.len();
         mesh.triangles.extend(tris);
-        mesh.parts.push(Part { name: name.into(), material: name.into(), first, count: mesh.triangles.len() - first });
+        mesh.parts.push(Part {
+            name: name.into(),
+            material: "skin".into(),
+            first,
+            count: mesh.triangles.len() - first,
+        });
     }
     // Still parts: eyeballs with irises, the mouth cavity, the upper teeth.
     let still_start = mesh.positions.len();
@@ -213,15 +221,19 @@ fn build() -> Built {
     };
     patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [0.0, 5.0]], teeth(MOUTH_Z + 0.3, 7.0));
     let still_end = mesh.positions.len();
-    // The lower teeth move with the skin around them (they are not held).
+    // The lower teeth ride on the jaw.
     patch(&mut mesh, "teeth", [28, 6], [[-16.0, 16.0], [-5.0, 0.0]], teeth(MOUTH_Z - 0.3, 7.8));
-    Built { mesh, forehead, still_parts: still_start..still_end, skin: 0..skin_end }
+    let lower_teeth = still_end..mesh.positions.len();
+    Built { mesh, forehead, still_parts: still_start..still_end, skin: 0..skin_end, lower_teeth }
 }
 
 /// The default face mesh.
 pub fn default_face() -> Mesh {
     build().mesh
 }
+
+/// The layout's markers on the jaw bone (the chin), whose motion carries the lower teeth.
+const JAW_ON_LAYOUT: [&str; 5] = ["E5", "E6", "E7", "E8", "E9"];
 
 /// The default face with its binding to the synthetic speaker's layout: each marker on the skin
 /// vertex nearest its rest position (layout x, y, z → mesh −x, z, y: a rotation, not a mirror).
@@ -247,6 +259,10 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
             Still::Range([built.still_parts.start as u32, built.still_parts.end as u32 - 1]),
         ],
         face: Some([0, built.skin.end as u32 - 1]),
+        jaw: Some(JawBinding {
+            markers: JAW_ON_LAYOUT.iter().map(|m| m.to_string()).collect(),
+            vertices: vec![Still::Range([built.lower_teeth.start as u32, built.lower_teeth.end as u32 - 1])],
+        }),
     };
     (mesh, binding)
 }
@@ -269,9 +285,11 @@ pub fn default_face_hprc_binding() -> Binding {
             BoundMarker { name: sensor.into(), ..at.clone() }
         })
         .collect();
+    let jaw = layout_binding.jaw.clone().map(|jaw| JawBinding { markers: vec!["JAW".into(), "JAWL".into()], ..jaw });
     Binding {
         description: "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL".into(),
         markers,
+        jaw,
         ..layout_binding
     }
 }

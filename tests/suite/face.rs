@@ -121,12 +121,8 @@ fn grid(n: usize) -> rig::Mesh {
         }
     }
     let count = triangles.len();
-    rig::Mesh {
-        positions,
-        triangles,
-        parts: vec![rig::Part { name: "grid".into(), material: "skin".into(), first: 0, count }],
-        units: Some(Units::Mm),
-    }
+    let parts = vec![rig::Part { name: "grid".into(), material: "skin".into(), first: 0, count }];
+    rig::Mesh::new(positions, triangles, parts, Some(Units::Mm))
 }
 
 fn bound(vertices: &[u32], still: Vec<Still>) -> Binding {
@@ -140,6 +136,7 @@ fn bound(vertices: &[u32], still: Vec<Still>) -> Binding {
             .collect(),
         still,
         face: None,
+        jaw: None,
     }
 }
 
@@ -193,10 +190,51 @@ fn bindings_name_what_is_wrong() {
     // A model marker the binding lacks is named.
     let (model, _) = crate::util::speaker_model(600, 2);
     let (face, mut binding) = synth::default_face_with_binding();
-    binding.markers.retain(|m| m.name != "L4" && m.name != "E7");
-    let rig = Rig::new(face, &binding, Path::new("b.json")).unwrap();
+    binding.markers.retain(|m| m.name != "L4" && m.name != "E3");
+    let rig = Rig::new(face.clone(), &binding, Path::new("b.json")).unwrap();
     let err = rig.drive(&model).unwrap_err().to_string();
-    assert!(err.contains("L4") && err.contains("E7"), "{err}");
+    assert!(err.contains("L4") && err.contains("E3"), "{err}");
+    // So is a jaw marker the binding does not bind.
+    binding.markers.retain(|m| m.name != "E7");
+    let err = binding.resolve(&face, Path::new("b.json")).unwrap_err().to_string();
+    assert!(err.contains("jaw marker E7 is not bound"), "{err}");
+}
+
+#[test]
+fn a_rigid_motion_is_recovered_from_its_markers() {
+    // d(p) = t + ω × (p − c) at four points off a line: the fit gives t and ω back.
+    let (t, omega) = (glam::DVec3::new(0.5, -2.0, 1.0), glam::DVec3::new(0.01, -0.03, 0.02));
+    let at = [[10.0, 0.0, 0.0], [0.0, 12.0, 1.0], [-9.0, -3.0, 2.0], [1.0, 2.0, 15.0]];
+    let c = at.iter().map(|p| glam::DVec3::from(*p)).sum::<glam::DVec3>() / 4.0;
+    let moved: Vec<[f64; 3]> = at.iter().map(|p| (t + omega.cross(glam::DVec3::from(*p) - c)).to_array()).collect();
+    let fit = rig::RigidMotion::fit(&at, &moved);
+    // The ridge that keeps two-marker jaws determined shrinks ω by about a thousandth.
+    assert!((fit.translation - t).length() < 1e-9, "{fit:?}");
+    assert!((fit.rotation - omega).length() < 2e-3 * omega.length(), "{fit:?}");
+}
+
+#[test]
+fn the_lower_teeth_ride_rigidly_on_the_jaw() {
+    let (model, _) = crate::util::speaker_model(1200, 4);
+    let (mesh, binding) = synth::default_face_with_binding();
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive(&model).unwrap();
+    let jaw = rig.binding.jaw.as_ref().unwrap();
+    let (k, p) = (basis.factors, |v: u32| glam::Vec3::from(rig.mesh.positions[v as usize]));
+    let b = |v: u32, f: usize| glam::Vec3::from(basis.basis[v as usize * k + f]);
+    // An infinitesimal rigid motion keeps every distance: (d(p) − d(q)) · (p − q) = 0.
+    let teeth = &jaw.carried;
+    for f in 0..k {
+        let scale = teeth.iter().map(|&v| b(v, f).length()).fold(0.0, f32::max);
+        for (i, &v) in teeth.iter().enumerate().step_by(7) {
+            let w = teeth[(i * 31 + 5) % teeth.len()];
+            let stretch = (b(v, f) - b(w, f)).dot(p(v) - p(w)) / (p(v) - p(w)).length().max(1e-3);
+            assert!(stretch.abs() < 1e-4 * scale.max(1e-3), "factor {f}: teeth {v}, {w} stretch by {stretch}");
+        }
+    }
+    // The jaw factor carries them down with the chin (f1 = −1σ opens the jaw).
+    let chin = rig.binding.vertices[rig.binding.index_of("E7").unwrap()];
+    assert!(b(chin, 0).y > 0.0 && teeth.iter().all(|&v| b(v, 0).y > 0.2 * b(chin, 0).y));
 }
 
 #[test]

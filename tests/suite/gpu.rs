@@ -19,7 +19,7 @@ const GOLDEN_TOLERANCE: u8 = 6;
 const GOLDEN_OUTLIERS: f64 = 0.002;
 const BACKGROUND: Background = Background::Color([0.02, 0.025, 0.03]);
 
-fn gpu() -> Gpu {
+pub fn gpu() -> Gpu {
     // Silence the harmless XDG_RUNTIME_DIR warning of the Vulkan loader.
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         let dir = std::env::temp_dir().join(format!("facefactor-xdg-{}", std::process::id()));
@@ -35,11 +35,11 @@ fn gpu() -> Gpu {
     Gpu::new().expect("a Vulkan device (install mesa-vulkan-drivers for lavapipe)")
 }
 
-fn speaker() -> model::FactorModel {
+pub fn speaker() -> model::FactorModel {
     crate::util::speaker_model(2400, 9).0
 }
 
-fn default_scene(gpu: &Gpu, model: &model::FactorModel) -> Scene {
+pub fn default_scene(gpu: &Gpu, model: &model::FactorModel) -> Scene {
     let (mesh, binding) = synth::default_face_with_binding();
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(model).unwrap();

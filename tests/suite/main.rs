@@ -9,6 +9,7 @@ mod figures;
 mod gpu;
 mod hprc;
 mod io;
+mod look;
 mod model;
 mod phones;
 mod prep;

@@ -1,0 +1,358 @@
+//! How a rigged mesh looks: each part's colour, opacity and gloss, from the file's material where
+//! it says something and from the part's name where it does not (ICT's grey placeholders); the
+//! lips' vermilion from the binding's lip contour on meshes without a lip material; irises with a
+//! pupil and a limbal ring; and ambient occlusion baked once per vertex. Plain data out, for the
+//! renderer; nothing here knows wgpu.
+
+pub mod occlusion;
+
+use glam::{Vec2, Vec3};
+
+use crate::gpu::{Blending, MaterialDesc, PartDraw, SurfaceVertex};
+use crate::rig::{AlphaMode, Mesh, ResolvedBinding};
+
+/// What a part of a face is, as far as its look goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tissue {
+    Skin,
+    Lips,
+    Sclera,
+    Iris,
+    Hair,
+    Teeth,
+    Gums,
+    /// The mouth's walls and floor.
+    Mouth,
+    /// Helper shells a renderer of the mesh's authors blends with textures we do not have (ICT's
+    /// eye occlusion, eye blend and lacrimal fluid): left out.
+    Hidden,
+}
+
+impl Tissue {
+    /// The tissue a material's name says, if it says one.
+    pub fn from_name(name: &str) -> Option<Tissue> {
+        let m = name.to_lowercase();
+        let has = |words: &[&str]| words.iter().any(|w| m.contains(w));
+        Some(if has(&["occlusion", "eyeblend", "eye_blend", "lacrimal", "tearline", "tear_line"]) {
+            Tissue::Hidden
+        } else if has(&["iris", "pupil", "cornea"]) {
+            Tissue::Iris
+        } else if has(&["lash", "brow", "hair"]) {
+            Tissue::Hair
+        } else if has(&["sclera", "eye"]) {
+            Tissue::Sclera
+        } else if has(&["teeth", "tooth"]) {
+            Tissue::Teeth
+        } else if has(&["gum", "tongue"]) {
+            Tissue::Gums
+        } else if has(&["mouth", "socket", "cavity"]) {
+            Tissue::Mouth
+        } else if has(&["lip"]) {
+            Tissue::Lips
+        } else if has(&["skin", "face", "head", "neck", "body"]) {
+            Tissue::Skin
+        } else {
+            return None;
+        })
+    }
+
+    /// Linear RGB albedo, GGX roughness and specular strength (F0).
+    pub fn look(self) -> ([f32; 3], f32, f32) {
+        match self {
+            Tissue::Skin => ([0.60, 0.37, 0.28], 0.55, 0.028),
+            Tissue::Lips => ([0.52, 0.12, 0.115], 0.38, 0.03),
+            Tissue::Sclera => ([0.78, 0.74, 0.70], 0.12, 0.05),
+            Tissue::Iris => ([0.16, 0.08, 0.035], 0.12, 0.05),
+            Tissue::Hair => ([0.025, 0.018, 0.012], 0.6, 0.02),
+            Tissue::Teeth => ([0.80, 0.75, 0.63], 0.3, 0.04),
+            Tissue::Gums => ([0.55, 0.17, 0.17], 0.35, 0.03),
+            Tissue::Mouth => ([0.32, 0.07, 0.07], 0.4, 0.02),
+            Tissue::Hidden => ([0.0; 3], 1.0, 0.0),
+        }
+    }
+}
+
+/// Eyelashes drawn as cards meant for a strand texture read as black bands when opaque: without
+/// their texture they are blended at this opacity.
+const LASH_OPACITY: f32 = 0.55;
+/// The pupil's and the limbal ring's radii as fractions of the iris radius.
+const PUPIL: f32 = 0.38;
+const LIMBUS: f32 = 0.86;
+/// Width of the vermilion border's blend, in millimetres.
+const VERMILION_EDGE_MM: f32 = 0.7;
+/// How far behind the lip contour the vermilion reaches (the inner lip), in millimetres.
+const VERMILION_DEPTH_MM: f32 = 9.0;
+/// The lip contour of the synthetic speaker's layout: corner, upper lip, corner, lower lip.
+pub const LIP_CONTOUR: [&str; 12] = ["L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8", "L9", "L10", "L11", "L12"];
+
+/// A mesh's look, ready for the renderer.
+pub struct Look {
+    pub surface: Vec<SurfaceVertex>,
+    pub materials: Vec<MaterialDesc>,
+    pub parts: Vec<PartDraw>,
+    /// The tissue of each material (as `materials`).
+    pub tissues: Vec<Tissue>,
+}
+
+/// Resolves the mesh's materials, colours its vertices and bakes occlusion over `poses` (vertex
+/// positions of the mesh in the poses to bake, e.g. mouth closed and open). A binding with the lip
+/// contour gives a mesh without a lip material its vermilion.
+pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3]>]) -> Look {
+    let mut materials = Vec::new();
+    let mut tissues = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    let mut parts = Vec::new();
+    let n = mesh.vertex_count();
+    let mut surface = vec![SurfaceVertex::default(); n];
+    for (i, uv) in mesh.uvs.iter().enumerate() {
+        surface[i].uv = *uv;
+    }
+    let mut vertex_tissue = vec![None; n];
+    for part in &mesh.parts {
+        let index = match names.iter().position(|m| *m == part.material) {
+            Some(i) => i,
+            None => {
+                let file = mesh.material(&part.material);
+                let tissue = Tissue::from_name(&part.material);
+                let (mut color, roughness, specular) = tissue.unwrap_or(Tissue::Skin).look();
+                let textured = file.is_some_and(|m| m.texture.is_some());
+                if let Some(c) = file.and_then(|m| m.base_color)
+                    && (textured || tissue.is_none())
+                {
+                    color = [c[0], c[1], c[2]];
+                }
+                let mut opacity = file.and_then(|m| m.base_color).map_or(1.0, |c| c[3]);
+                let lashes = !textured && part.material.to_lowercase().contains("lash");
+                if lashes {
+                    opacity = opacity.min(LASH_OPACITY);
+                }
+                let blending = match file.map_or(AlphaMode::Opaque, |m| m.alpha_mode) {
+                    _ if tissue == Some(Tissue::Hidden) => Blending::Hidden,
+                    _ if lashes => Blending::Blend,
+                    AlphaMode::Opaque => Blending::Opaque,
+                    AlphaMode::Mask(cutoff) => Blending::Mask(cutoff),
+                    AlphaMode::Blend => Blending::Blend,
+                };
+                materials.push(MaterialDesc {
+                    opacity,
+                    blending,
+                    double_sided: file.and_then(|m| m.double_sided).unwrap_or(true),
+                    texture: file.and_then(|m| m.texture.clone()),
+                    color,
+                    roughness,
+                    specular,
+                });
+                tissues.push(tissue.unwrap_or(Tissue::Skin));
+                names.push(part.material.clone());
+                names.len() - 1
+            }
+        };
+        parts.push(PartDraw { first: part.first as u32, count: part.count as u32, material: index });
+        let m = &materials[index];
+        for t in &mesh.triangles[part.first..part.first + part.count] {
+            for &v in t {
+                let s = &mut surface[v as usize];
+                (s.albedo, s.roughness, s.specular) = (m.color, m.roughness, m.specular);
+                vertex_tissue[v as usize] = Some(tissues[index]);
+            }
+        }
+    }
+    if let Some(binding) = binding
+        && !tissues.contains(&Tissue::Lips)
+    {
+        paint_vermilion(mesh, binding, &vertex_tissue, &mut surface);
+    }
+    for (index, &tissue) in tissues.iter().enumerate() {
+        if tissue == Tissue::Iris && materials[index].texture.is_none() {
+            paint_iris(mesh, &parts, index, &tissues, &mut surface);
+        }
+    }
+    let mut occluders = vec![true; mesh.triangles.len()];
+    for p in &parts {
+        if materials[p.material].blending != Blending::Opaque {
+            occluders[p.first as usize..(p.first + p.count) as usize].fill(false);
+        }
+    }
+    let ao = occlusion::bake(poses, &mesh.triangles, &occluders);
+    for (s, a) in surface.iter_mut().zip(ao) {
+        s.occlusion = a;
+    }
+    Look { surface, materials, parts, tissues }
+}
+
+/// Millimetres in mesh units.
+fn mm(binding: &ResolvedBinding) -> f32 {
+    match binding.units {
+        crate::rig::Units::Mm => 1.0,
+        crate::rig::Units::Cm => 0.1,
+        crate::rig::Units::M => 0.001,
+    }
+}
+
+/// A closed Catmull–Rom curve through `points`, `per` samples a segment (the lip outline is round
+/// between its twelve markers, not a polygon).
+fn closed_spline(points: &[Vec2], per: usize) -> Vec<Vec2> {
+    let n = points.len();
+    let mut out = Vec::with_capacity(n * per);
+    for i in 0..n {
+        let [p0, p1, p2, p3] = [n - 1, 0, 1, 2].map(|k| points[(i + k) % n]);
+        for s in 0..per {
+            let t = s as f32 / per as f32;
+            let (t2, t3) = (t * t, t * t * t);
+            out.push(
+                0.5 * ((2.0 * p1)
+                    + (p2 - p0) * t
+                    + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2
+                    + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3),
+            );
+        }
+    }
+    out
+}
+
+/// Signed distance to a closed polygon: positive inside.
+fn signed_distance(polygon: &[Vec2], q: Vec2) -> f32 {
+    let mut inside = false;
+    let mut nearest = f32::MAX;
+    for i in 0..polygon.len() {
+        let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+        let ab = b - a;
+        let t = ((q - a).dot(ab) / ab.length_squared().max(f32::MIN_POSITIVE)).clamp(0.0, 1.0);
+        nearest = nearest.min((a + ab * t - q).length());
+        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * ab.x {
+            inside = !inside;
+        }
+    }
+    if inside { nearest } else { -nearest }
+}
+
+/// Colours the skin inside the binding's lip contour (seen from the front) with vermilion, with a
+/// soft border; the inner lip behind the contour too, down to a few millimetres' depth.
+fn paint_vermilion(mesh: &Mesh, binding: &ResolvedBinding, tissue: &[Option<Tissue>], surface: &mut [SurfaceVertex]) {
+    let Some(contour) = LIP_CONTOUR
+        .iter()
+        .map(|name| binding.index_of(name).map(|m| Vec3::from(mesh.positions[binding.vertices[m] as usize])))
+        .collect::<Option<Vec<Vec3>>>()
+    else {
+        return;
+    };
+    let outline = closed_spline(&contour.iter().map(|p| p.truncate()).collect::<Vec<_>>(), 8);
+    let front = contour.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+    let unit = mm(binding);
+    let (lips, _, _) = Tissue::Lips.look();
+    let (lips_roughness, lips_specular) = (Tissue::Lips.look().1, Tissue::Lips.look().2);
+    for (v, p) in mesh.positions.iter().enumerate() {
+        if tissue[v] != Some(Tissue::Skin) || p[2] < front - VERMILION_DEPTH_MM * unit {
+            continue;
+        }
+        let d = signed_distance(&outline, Vec2::new(p[0], p[1])) / (VERMILION_EDGE_MM * unit);
+        let w = smoothstep(-1.0, 1.0, d);
+        if w > 0.0 {
+            let s = &mut surface[v];
+            for c in 0..3 {
+                s.albedo[c] += (lips[c] - s.albedo[c]) * w;
+            }
+            s.roughness += (lips_roughness - s.roughness) * w;
+            s.specular += (lips_specular - s.specular) * w;
+        }
+    }
+}
+
+fn smoothstep(a: f32, b: f32, t: f32) -> f32 {
+    let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+/// Vertices of the parts drawn with material `index`.
+fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
+    let mut vertices: Vec<u32> = parts
+        .iter()
+        .filter(|p| p.material == index)
+        .flat_map(|p| mesh.triangles[p.first as usize..(p.first + p.count) as usize].iter().flatten().copied())
+        .collect();
+    vertices.sort_unstable();
+    vertices.dedup();
+    vertices
+}
+
+/// Gives an untextured iris a pupil and a darker limbal ring. Each connected iris (an eye) looks
+/// along the line from the nearest eyeball's centre through its own centre; the eyeball's shell in
+/// front of it (a cornea drawn as sclera, as ICT's is) shows the same iris, fading into the white
+/// at the limbus.
+fn paint_iris(mesh: &Mesh, parts: &[PartDraw], index: usize, tissues: &[Tissue], surface: &mut [SurfaceVertex]) {
+    let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
+    let centroid = |vs: &[u32]| vs.iter().map(|&v| p(v)).sum::<Vec3>() / vs.len().max(1) as f32;
+    let eyeballs: Vec<(Vec3, Vec<u32>)> = tissues
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| **t == Tissue::Sclera)
+        .flat_map(|(i, _)| components(mesh, &part_vertices(mesh, parts, i)))
+        .map(|c| (centroid(&c), c))
+        .collect();
+    let (base, _, _) = Tissue::Iris.look();
+    let (white, _, _) = Tissue::Sclera.look();
+    let iris_color = |r: f32| {
+        let pupil = 1.0 - smoothstep(PUPIL - 0.06, PUPIL + 0.04, r);
+        let ring = smoothstep(LIMBUS - 0.1, LIMBUS + 0.06, r);
+        // Lighter fibres toward the pupil, a dark ring at the rim, black in the middle.
+        let fibre = 1.0 + 0.6 * (1.0 - smoothstep(PUPIL, LIMBUS, r));
+        base.map(|b| b * fibre * (1.0 - 0.7 * ring) * (1.0 - pupil) + 0.006 * pupil)
+    };
+    for iris in components(mesh, &part_vertices(mesh, parts, index)) {
+        let c = centroid(&iris);
+        let Some((eye, shell)) = eyeballs.iter().min_by(|a, b| a.0.distance(c).total_cmp(&b.0.distance(c))) else {
+            continue;
+        };
+        let axis = (c - *eye).normalize_or(Vec3::Z);
+        let radial = |v: u32| (p(v) - c).reject_from_normalized(axis).length();
+        let radius = iris.iter().map(|&v| radial(v)).fold(0.0, f32::max);
+        if radius <= 0.0 {
+            continue;
+        }
+        for &v in &iris {
+            surface[v as usize].albedo = iris_color(radial(v) / radius);
+        }
+        for &v in shell.iter().filter(|&&v| (p(v) - c).dot(axis) > 0.0) {
+            let r = radial(v) / radius;
+            let w = 1.0 - smoothstep(0.95, 1.05, r);
+            if w > 0.0 {
+                let ic = iris_color(r.min(1.0));
+                surface[v as usize].albedo = [0, 1, 2].map(|k| white[k] + (ic[k] - white[k]) * w);
+            }
+        }
+    }
+}
+
+/// The connected pieces of a set of vertices (joined by the mesh's triangles).
+fn components(mesh: &Mesh, vertices: &[u32]) -> Vec<Vec<u32>> {
+    let mut parent: std::collections::HashMap<u32, u32> = vertices.iter().map(|&v| (v, v)).collect();
+    fn find(parent: &mut std::collections::HashMap<u32, u32>, v: u32) -> u32 {
+        let mut r = v;
+        while parent[&r] != r {
+            r = parent[&r];
+        }
+        let mut x = v;
+        while parent[&x] != r {
+            let next = parent[&x];
+            parent.insert(x, r);
+            x = next;
+        }
+        r
+    }
+    for t in &mesh.triangles {
+        if t.iter().all(|v| parent.contains_key(v)) {
+            for k in 1..3 {
+                let (a, b) = (find(&mut parent, t[0]), find(&mut parent, t[k]));
+                if a != b {
+                    parent.insert(a, b);
+                }
+            }
+        }
+    }
+    let mut groups: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+    for &v in vertices {
+        let r = find(&mut parent, v);
+        groups.entry(r).or_default().push(v);
+    }
+    groups.into_values().collect()
+}

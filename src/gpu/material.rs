@@ -1,0 +1,161 @@
+//! What the face pass needs to know of a surface: per-vertex albedo, occlusion and gloss, and per
+//! part a material (opacity, alpha mode, sidedness, base-colour texture) bound as group 1.
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::Gpu;
+
+/// Per-vertex surface attributes, as the face shader reads them (locations 2 and 3).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SurfaceVertex {
+    /// Linear RGB.
+    pub albedo: [f32; 3],
+    /// Baked ambient occlusion: 1 = open sky.
+    pub occlusion: f32,
+    pub uv: [f32; 2],
+    /// GGX roughness (perceptual, 0..1).
+    pub roughness: f32,
+    /// Specular reflectance at normal incidence (F0).
+    pub specular: f32,
+}
+const _: () = assert!(std::mem::size_of::<SurfaceVertex>() == 32);
+
+/// How a part is composited.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Blending {
+    Opaque,
+    /// Drawn where alpha ≥ the cutoff.
+    Mask(f32),
+    /// Blended over what is behind, after every opaque part, back to front.
+    Blend,
+    /// Not drawn.
+    Hidden,
+}
+
+/// One material as the renderer takes it.
+#[derive(Clone, Debug)]
+pub struct MaterialDesc {
+    pub opacity: f32,
+    pub blending: Blending,
+    pub double_sided: bool,
+    /// sRGB-encoded RGBA, multiplied into the albedo.
+    pub texture: Option<image::RgbaImage>,
+    /// The resolved albedo, roughness and specular (the vertices carry them; kept for reference).
+    pub color: [f32; 3],
+    pub roughness: f32,
+    pub specular: f32,
+}
+
+/// Triangles `first..first + count` drawn with material `material`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PartDraw {
+    pub first: u32,
+    pub count: u32,
+    pub material: usize,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct MaterialUniform {
+    /// opacity, alpha cutoff (0 = none), textured (0/1), unused.
+    params: [f32; 4],
+}
+
+pub(super) fn layout(gpu: &Gpu) -> wgpu::BindGroupLayout {
+    let fragment = wgpu::ShaderStages::FRAGMENT;
+    gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("material"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: fragment,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: fragment,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 2,
+                visibility: fragment,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
+
+fn upload(gpu: &Gpu, image: &image::RgbaImage) -> wgpu::TextureView {
+    let size = wgpu::Extent3d { width: image.width(), height: image.height(), depth_or_array_layers: 1 };
+    let texture = gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("base colour"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        image.as_raw(),
+    );
+    texture.create_view(&Default::default())
+}
+
+/// The bind group of each material (an untextured one samples a white texel).
+pub(super) fn bind_groups(
+    gpu: &Gpu,
+    layout: &wgpu::BindGroupLayout,
+    materials: &[MaterialDesc],
+) -> Vec<wgpu::BindGroup> {
+    let white = upload(gpu, &image::RgbaImage::from_pixel(1, 1, image::Rgba([255; 4])));
+    let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("base colour"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    materials
+        .iter()
+        .map(|m| {
+            let cutoff = if let Blending::Mask(c) = m.blending { c } else { 0.0 };
+            let uniform = MaterialUniform { params: [m.opacity, cutoff, m.texture.is_some() as u32 as f32, 0.0] };
+            let buffer = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("material"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let view = m.texture.as_ref().map(|t| upload(gpu, t));
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("material"),
+                layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: buffer.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(view.as_ref().unwrap_or(&white)),
+                    },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                ],
+            })
+        })
+        .collect()
+}

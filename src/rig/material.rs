@@ -1,0 +1,129 @@
+//! Materials as mesh files declare them: an OBJ's MTL (`Kd`, `d`, `Tr`) and glTF's PBR base colour
+//! (factor, texture), alpha mode and sidedness. What the renderer makes of a material that says
+//! nothing useful (a grey placeholder) is decided later, by name (`appearance`).
+
+use std::path::Path;
+
+use super::RigError;
+
+/// How a material's alpha is used (glTF's `alphaMode`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    Opaque,
+    /// Drawn where alpha ≥ the cutoff, not at all elsewhere.
+    Mask(f32),
+    /// Blended over what is behind it.
+    Blend,
+}
+
+/// One material of a mesh file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    /// Linear RGBA base colour, when the file gives one (alpha: opacity).
+    pub base_color: Option<[f32; 4]>,
+    /// The base-colour texture (sRGB-encoded RGBA), sampled with the mesh's UVs.
+    pub texture: Option<image::RgbaImage>,
+    pub alpha_mode: AlphaMode,
+    /// `None` where the format does not say (OBJ): drawn from both sides.
+    pub double_sided: Option<bool>,
+}
+
+impl Material {
+    pub fn named(name: &str) -> Material {
+        Material {
+            name: name.into(),
+            base_color: None,
+            texture: None,
+            alpha_mode: AlphaMode::Opaque,
+            double_sided: None,
+        }
+    }
+}
+
+/// Reads an MTL file: `newmtl`, `Kd` (diffuse colour), `d` (opacity) and `Tr` (transparency,
+/// 1 − d). A material with opacity below 1 is blended.
+pub fn read_mtl(path: &Path) -> Result<Vec<Material>, RigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+    parse_mtl(&text, path)
+}
+
+pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<Vec<Material>, RigError> {
+    let err = |line: usize, message: String| RigError::Mesh { path: path.into(), line: Some(line), message };
+    let mut out: Vec<Material> = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line_no = n + 1;
+        let line = line.split('#').next().unwrap_or("");
+        let mut words = line.split_whitespace();
+        let Some(tag) = words.next() else { continue };
+        let numbers = |words: std::str::SplitWhitespace, want: usize| -> Result<Vec<f32>, RigError> {
+            let values: Vec<f32> = words
+                .take(want)
+                .map(|w| w.parse::<f32>().ok().filter(|v| v.is_finite()))
+                .collect::<Option<_>>()
+                .ok_or_else(|| err(line_no, format!("`{tag}` needs numbers")))?;
+            if values.is_empty() {
+                return Err(err(line_no, format!("`{tag}` needs a value")));
+            }
+            Ok(values)
+        };
+        if tag == "newmtl" {
+            out.push(Material::named(&words.collect::<Vec<_>>().join(" ")));
+            continue;
+        }
+        let Some(current) = out.last_mut() else { continue };
+        let opacity = |m: &mut Material, d: f32| {
+            let d = d.clamp(0.0, 1.0);
+            let mut c = m.base_color.unwrap_or([1.0; 4]);
+            c[3] = d;
+            m.base_color = Some(c);
+            m.alpha_mode = if d < 1.0 { AlphaMode::Blend } else { AlphaMode::Opaque };
+        };
+        match tag {
+            "Kd" => {
+                let v = numbers(words, 3)?;
+                // `Kd r` alone means grey.
+                let [r, g, b] = if v.len() == 3 { [v[0], v[1], v[2]] } else { [v[0]; 3] };
+                let a = current.base_color.map_or(1.0, |c| c[3]);
+                current.base_color = Some([r, g, b, a]);
+            }
+            "d" => opacity(current, numbers(words, 1)?[0]),
+            "Tr" => opacity(current, 1.0 - numbers(words, 1)?[0]),
+            _ => {}
+        }
+    }
+    Ok(out)
+}
+
+/// glTF materials (PBR metallic-roughness base colour, alpha, sidedness), in the file's order.
+pub(crate) fn gltf_material(material: &gltf::Material, images: &[gltf::image::Data]) -> Material {
+    let pbr = material.pbr_metallic_roughness();
+    let texture =
+        pbr.base_color_texture().and_then(|info| images.get(info.texture().source().index())).and_then(to_rgba);
+    Material {
+        name: material.name().unwrap_or("").to_string(),
+        base_color: Some(pbr.base_color_factor()),
+        texture,
+        alpha_mode: match material.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask(material.alpha_cutoff().unwrap_or(0.5)),
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        },
+        double_sided: Some(material.double_sided()),
+    }
+}
+
+/// A decoded glTF image as 8-bit RGBA.
+fn to_rgba(data: &gltf::image::Data) -> Option<image::RgbaImage> {
+    use gltf::image::Format;
+    let (w, h) = (data.width, data.height);
+    let px = &data.pixels;
+    let rgba: Vec<u8> = match data.format {
+        Format::R8G8B8A8 => px.clone(),
+        Format::R8G8B8 => px.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
+        Format::R8G8 => px.chunks_exact(2).flat_map(|p| [p[0], p[0], p[0], p[1]]).collect(),
+        Format::R8 => px.iter().flat_map(|&v| [v, v, v, 255]).collect(),
+        _ => return None,
+    };
+    image::RgbaImage::from_raw(w, h, rgba)
+}

@@ -1,0 +1,275 @@
+//! How faces look: materials from MTL and glTF files (colours, opacity, textures, blending order),
+//! the ICT head's eyes and lips, the baked occlusion, and the camera's angles.
+
+use std::path::{Path, PathBuf};
+
+use facefactor::appearance::{self, Tissue};
+use facefactor::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, Overlay, View};
+use facefactor::rig::{self, AlphaMode, Binding, Rig};
+use facefactor::scene::Scene;
+
+use crate::gpu::{default_scene, gpu, speaker};
+use crate::util::{ict_dir, tempdir};
+
+const BACKGROUND: Background = Background::Color([0.0, 0.0, 0.0]);
+
+/// Where a mesh point lands in an image of `size` seen by `camera`.
+fn project(camera: &Camera, size: (u32, u32), p: glam::Vec3) -> (u32, u32) {
+    let clip = camera.view_proj(size.0 as f32 / size.1 as f32, 10.0) * p.extend(1.0);
+    let ndc = clip.truncate() / clip.w;
+    let x = (ndc.x * 0.5 + 0.5) * size.0 as f32;
+    let y = (0.5 - ndc.y * 0.5) * size.1 as f32;
+    (x.clamp(0.0, size.0 as f32 - 1.0) as u32, y.clamp(0.0, size.1 as f32 - 1.0) as u32)
+}
+
+/// Renders a mesh without factors, seen from the front, framed on a sphere of `radius` at the origin.
+fn render_plain(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32)) -> (image::RgbaImage, Camera) {
+    let look = appearance::look(mesh, None, &[mesh.positions.clone()]);
+    let mut renderer = FaceRenderer::new(
+        gpu,
+        &FaceBuffers {
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+            surface: &look.surface,
+            materials: &look.materials,
+            parts: &look.parts,
+            basis: &[],
+            factors: 0,
+        },
+        1,
+    );
+    let camera = Camera::framing(View::Front, glam::Vec3::ZERO, radius, size.0 as f32 / size.1 as f32);
+    (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)
+}
+
+fn luminance(p: image::Rgba<u8>) -> f32 {
+    (0.2126 * p[0] as f32 + 0.7152 * p[1] as f32 + 0.0722 * p[2] as f32) / 255.0
+}
+
+#[test]
+fn mtl_colours_and_opacity_are_read() {
+    let dir = tempdir();
+    let path = dir.path().join("m.mtl");
+    std::fs::write(&path, "newmtl a\nKd 0.1 0.2 0.3\nd 0.25\nnewmtl b # grey\nKd 0.5\nTr 0.0\nnewmtl c\n").unwrap();
+    let m = rig::read_mtl(&path).unwrap();
+    assert_eq!(m.len(), 3);
+    assert_eq!(m[0].base_color, Some([0.1, 0.2, 0.3, 0.25]));
+    assert_eq!(m[0].alpha_mode, AlphaMode::Blend);
+    assert_eq!(m[1].base_color, Some([0.5, 0.5, 0.5, 1.0]));
+    assert_eq!(m[1].alpha_mode, AlphaMode::Opaque);
+    assert_eq!(m[2].base_color, None);
+    std::fs::write(&path, "newmtl a\nKd 0.1 x 0.3\n").unwrap();
+    let err = rig::read_mtl(&path).unwrap_err().to_string();
+    assert!(err.contains("m.mtl:2") && err.contains("Kd"), "{err}");
+}
+
+/// Two unit quads facing +z: a half-transparent red one at z = 1, listed first, and an opaque
+/// blue one behind it at z = 0.
+fn glass_over_wall(dir: &Path) -> PathBuf {
+    std::fs::write(dir.join("g.mtl"), "newmtl glass\nKd 1 0 0\nd 0.5\nnewmtl wall\nKd 0 0 1\n").unwrap();
+    let obj = "mtllib g.mtl\n\
+        v -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
+        v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+        usemtl glass\nf 1 2 3 4\nusemtl wall\nf 5 6 7 8\n";
+    std::fs::write(dir.join("g.obj"), obj).unwrap();
+    dir.join("g.obj")
+}
+
+#[test]
+fn blended_parts_are_drawn_after_the_opaque_ones() {
+    let dir = tempdir();
+    let mesh = rig::read_mesh(&glass_over_wall(dir.path())).unwrap();
+    let gpu = gpu();
+    let (image, _) = render_plain(&gpu, &mesh, 1.5, (64, 64));
+    let centre = image.get_pixel(32, 32);
+    // Drawn in file order the wall would cover the glass (which writes no depth): pure blue.
+    assert!(centre[0] > 60 && centre[2] > 60, "red glass over the blue wall, both seen: {centre:?}");
+    assert!(centre[1] < 40, "no green but the specular sheen: {centre:?}");
+}
+
+/// A GLB with one square (2 m, facing +z) textured with an n × n black-and-white checker.
+fn checker_glb(n: u32) -> Vec<u8> {
+    let checker = image::RgbaImage::from_fn(n, n, |i, j| {
+        if (i + j) % 2 == 0 { image::Rgba([255, 255, 255, 255]) } else { image::Rgba([0, 0, 0, 255]) }
+    });
+    let mut png = Vec::new();
+    checker.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    let mut bin: Vec<u8> = Vec::new();
+    for p in [[-1f32, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]] {
+        p.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    for uv in [[0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]] {
+        uv.iter().for_each(|c| bin.extend(c.to_le_bytes()));
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend(i.to_le_bytes());
+    }
+    bin.extend([0, 0]);
+    let image_offset = bin.len();
+    bin.extend(&png);
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+        "materials": [{"name": "checker", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "samplers": [{"magFilter": 9728, "minFilter": 9728}],
+        "images": [{"bufferView": 3, "mimeType": "image/png"}],
+        "buffers": [{"byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12},
+            {"buffer": 0, "byteOffset": image_offset, "byteLength": png.len()}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-1, -1, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let mut json = serde_json::to_vec(&json).unwrap();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut glb = Vec::new();
+    glb.extend(b"glTF");
+    glb.extend(2u32.to_le_bytes());
+    glb.extend((12 + 8 + json.len() as u32 + 8 + bin.len() as u32).to_le_bytes());
+    glb.extend((json.len() as u32).to_le_bytes());
+    glb.extend(b"JSON");
+    glb.extend(&json);
+    glb.extend((bin.len() as u32).to_le_bytes());
+    glb.extend(b"BIN\0");
+    glb.extend(&bin);
+    glb
+}
+
+#[test]
+fn a_gltf_base_colour_texture_is_rendered() {
+    let dir = tempdir();
+    let path = dir.path().join("checker.glb");
+    std::fs::write(&path, checker_glb(4)).unwrap();
+    let mesh = rig::read_mesh(&path).unwrap();
+    assert_eq!(mesh.uvs.len(), 4);
+    let material = mesh.material("checker").unwrap();
+    assert!(material.texture.is_some() && material.double_sided == Some(false));
+    let gpu = gpu();
+    let size = (160, 160);
+    let (image, camera) = render_plain(&gpu, &mesh, 1.5, size);
+    let (mut white, mut black) = (Vec::new(), Vec::new());
+    for j in 0..4 {
+        for i in 0..4 {
+            // Texel (i, j) (row j from the image's top) covers u in [i/4, (i+1)/4], v likewise.
+            let (u, v) = ((i as f32 + 0.5) / 4.0, (j as f32 + 0.5) / 4.0);
+            let (x, y) = project(&camera, size, glam::Vec3::new(2.0 * u - 1.0, 1.0 - 2.0 * v, 0.0));
+            let l = luminance(*image.get_pixel(x, y));
+            if (i + j) % 2 == 0 { white.push(l) } else { black.push(l) }
+        }
+    }
+    let darkest_white = white.iter().copied().fold(1.0, f32::min);
+    let brightest_black = black.iter().copied().fold(0.0, f32::max);
+    assert!(darkest_white > 0.35, "white texels lit: {white:?}");
+    // Black texels still show the specular sheen of a dielectric.
+    assert!(brightest_black < 0.35 * darkest_white, "black texels stay dark: {black:?} vs {white:?}");
+}
+
+#[test]
+fn views_parse_and_angles_equal_the_presets() {
+    for (text, view) in [("front", View::Front), ("back", View::Back), ("three-quarter", View::ThreeQuarter)] {
+        assert_eq!(text.parse::<View>().unwrap(), view);
+        assert_eq!(view.to_string(), text);
+    }
+    assert_eq!("yaw=-30,pitch=12.5".parse::<View>().unwrap(), View::Angles { yaw_deg: -30.0, pitch_deg: 12.5 });
+    assert_eq!("pitch=5".parse::<View>().unwrap(), View::Angles { yaw_deg: 0.0, pitch_deg: 5.0 });
+    for bad in ["sideways", "yaw=abc", "pitch=90", "roll=3", "yaw=inf"] {
+        assert!(bad.parse::<View>().is_err(), "{bad}");
+    }
+    let gpu = gpu();
+    let model = speaker();
+    let mut scene = default_scene(&gpu, &model);
+    let mut render = |view: View| scene.render(&gpu, &[0.0; 5], view, (96, 96), BACKGROUND, None).unwrap();
+    assert_eq!(render(View::Profile), render("yaw=90,pitch=0".parse().unwrap()));
+    assert_ne!(render(View::Front), render(View::Back));
+}
+
+#[test]
+fn the_ict_head_shows_its_eyes_and_red_lips() {
+    let Some(ict) = ict_dir() else { return };
+    let gpu = gpu();
+    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
+    assert!(mesh.material("M_EyeOcclusion").is_some(), "the MTL beside the OBJ is read");
+    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let basis = rig.drive(&speaker()).unwrap();
+    let mut scene = Scene::new(&gpu, rig, basis, 4);
+    let size = (600, 600);
+    let image = scene.render(&gpu, &[0.0; 5], View::Front, size, BACKGROUND, None).unwrap();
+    let camera = scene.camera(View::Front, size);
+    let mesh = &scene.rig.mesh;
+    let material_of = |name: &str| {
+        scene.look.tissues[scene
+            .look
+            .parts
+            .iter()
+            .find(|p| {
+                let part = mesh.parts.iter().find(|q| q.first as u32 == p.first).unwrap();
+                part.material == name
+            })
+            .unwrap()
+            .material]
+    };
+    assert_eq!(material_of("M_EyeOcclusion"), Tissue::Hidden);
+    assert_eq!(material_of("M_IrisLeft"), Tissue::Iris);
+    // The eyes: every pixel of the eyeball's front half, which the occlusion shells covered black.
+    for sclera in ["M_ScleraLeft", "M_ScleraRight"] {
+        let part = mesh.parts.iter().find(|p| p.material == sclera).unwrap();
+        let vertices: Vec<glam::Vec3> = mesh.triangles[part.first..part.first + part.count]
+            .iter()
+            .flatten()
+            .map(|&v| glam::Vec3::from(mesh.positions[v as usize]))
+            .collect();
+        let centre = vertices.iter().sum::<glam::Vec3>() / vertices.len() as f32;
+        let front: Vec<glam::Vec3> =
+            vertices.iter().copied().filter(|p| p.z > centre.z + 0.6 * (p - centre).length()).collect();
+        let mean = front
+            .iter()
+            .map(|p| {
+                let (x, y) = project(&camera, size, *p);
+                luminance(*image.get_pixel(x, y))
+            })
+            .sum::<f32>()
+            / front.len() as f32;
+        assert!(mean > 0.12, "{sclera}: the eye's mean luminance {mean:.3} (black shells: below 0.05)");
+    }
+    let marker = |name: &str| {
+        glam::Vec3::from(mesh.positions[scene.rig.binding.vertices[scene.rig.binding.index_of(name).unwrap()] as usize])
+    };
+    let redness = |p: glam::Vec3| {
+        let (x, y) = project(&camera, size, p);
+        let c = image.get_pixel(x, y);
+        c[0] as f32 / (c[1] as f32 + 1.0)
+    };
+    let (upper, lower) = (marker("L4"), marker("L10"));
+    // The upper lip just below its border, the lower lip between the slit and its border.
+    let lips = 0.5 * (redness(upper.lerp(lower, 0.1)) + redness(upper.lerp(lower, 0.7)));
+    let cheek = redness(marker("G2"));
+    assert!(lips > 1.15 * cheek, "the lips ({lips:.2}) are redder than the cheek ({cheek:.2})");
+    // Baked occlusion: the mouth socket (ICT vertices 11248–13293) and the tongue are dark.
+    let ao = |pick: &dyn Fn(usize, glam::Vec3) -> bool| {
+        let values: Vec<f32> = (0..mesh.vertex_count())
+            .filter(|&v| pick(v, glam::Vec3::from(mesh.positions[v])))
+            .map(|v| scene.look.surface[v].occlusion)
+            .collect();
+        values.iter().sum::<f32>() / values.len() as f32
+    };
+    let g2 = marker("G2");
+    let socket = ao(&|v, _| (11_248..=13_293).contains(&v));
+    let tongue = ao(&|v, _| (14_062..=17_038).contains(&v));
+    let cheek = ao(&|v, p| v <= 9_408 && p.distance(g2) < 1.0);
+    assert!(cheek > 0.8, "the cheek sees most of the sky: {cheek}");
+    assert!(socket < 0.5 * cheek && tongue < 0.5 * cheek, "mouth socket {socket}, tongue {tongue}, cheek {cheek}");
+}
