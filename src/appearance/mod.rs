@@ -239,8 +239,7 @@ fn paint_vermilion(mesh: &Mesh, binding: &ResolvedBinding, tissue: &[Option<Tiss
     let outline = closed_spline(&contour.iter().map(|p| p.truncate()).collect::<Vec<_>>(), 8);
     let front = contour.iter().map(|p| p.z).fold(f32::MAX, f32::min);
     let unit = mm(binding);
-    let (lips, _, _) = Tissue::Lips.look();
-    let (lips_roughness, lips_specular) = (Tissue::Lips.look().1, Tissue::Lips.look().2);
+    let (lips, lips_roughness, lips_specular) = Tissue::Lips.look();
     for (v, p) in mesh.positions.iter().enumerate() {
         if tissue[v] != Some(Tissue::Skin) || p[2] < front - VERMILION_DEPTH_MM * unit {
             continue;
