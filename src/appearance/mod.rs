@@ -100,6 +100,8 @@ pub struct Look {
 pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3]>]) -> Look {
     let mut materials = Vec::new();
     let mut tissues = Vec::new();
+    // Per material: the albedo, roughness and specular its vertices get.
+    let mut looks: Vec<([f32; 3], f32, f32)> = Vec::new();
     let mut names: Vec<String> = Vec::new();
     let mut parts = Vec::new();
     let n = mesh.vertex_count();
@@ -138,21 +140,18 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
                     blending,
                     double_sided: file.and_then(|m| m.double_sided).unwrap_or(true),
                     texture: file.and_then(|m| m.texture.clone()),
-                    color,
-                    roughness,
-                    specular,
                 });
+                looks.push((color, roughness, specular));
                 tissues.push(tissue.unwrap_or(Tissue::Skin));
                 names.push(part.material.clone());
                 names.len() - 1
             }
         };
         parts.push(PartDraw { first: part.first as u32, count: part.count as u32, material: index });
-        let m = &materials[index];
         for t in &mesh.triangles[part.first..part.first + part.count] {
             for &v in t {
                 let s = &mut surface[v as usize];
-                (s.albedo, s.roughness, s.specular) = (m.color, m.roughness, m.specular);
+                (s.albedo, s.roughness, s.specular) = looks[index];
                 vertex_tissue[v as usize] = Some(tissues[index]);
             }
         }

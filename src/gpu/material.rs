@@ -42,10 +42,6 @@ pub struct MaterialDesc {
     pub double_sided: bool,
     /// sRGB-encoded RGBA, multiplied into the albedo.
     pub texture: Option<image::RgbaImage>,
-    /// The resolved albedo, roughness and specular (the vertices carry them; kept for reference).
-    pub color: [f32; 3],
-    pub roughness: f32,
-    pub specular: f32,
 }
 
 /// Triangles `first..first + count` drawn with material `material`.
