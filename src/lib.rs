@@ -26,6 +26,7 @@
 pub mod anim;
 pub mod appearance;
 pub mod builtin;
+pub mod export;
 pub mod figures;
 pub mod fsutil;
 pub mod gpu;

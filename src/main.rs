@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches};
 
-use cli::{Cli, Command, commands, face, sequence, view};
+use cli::{Cli, Command, commands, export, face, sequence, view};
 
 /// The Vulkan loader complains on every start without a runtime directory (containers, CI, ssh
 /// sessions); give it a private one.
@@ -46,6 +46,10 @@ fn main() -> ExitCode {
         Command::Sequence(args) => {
             let sub = matches.subcommand_matches("sequence").expect("clap matched the sequence subcommand");
             sequence::manipulations(sub).and_then(|m| sequence::run(args, &m))
+        }
+        Command::Export(args) => {
+            let sub = matches.subcommand_matches("export").expect("clap matched the export subcommand");
+            sequence::manipulations(sub).and_then(|m| export::run(args, &m))
         }
         Command::View(args) => view::run(args),
         Command::Demo { output } => commands::demo(output),

@@ -138,6 +138,20 @@ impl Manipulations {
     }
 
     /// Applies every step, in order, to one frame's values.
+    /// What the manipulations do to each of `factors` factors, as `value ↦ a · value + b`: each
+    /// step maps one factor affinely, so their composition does too (and slopes scale by `a`).
+    pub fn affine(&self, factors: usize) -> Vec<(f64, f64)> {
+        let mut map = vec![(1.0, 0.0); factors];
+        for step in &self.steps {
+            match step {
+                Step::Set(ks, v) => ks.iter().for_each(|&k| map[k] = (0.0, *v)),
+                Step::Scale(k, by) => map[*k] = (map[*k].0 * by, map[*k].1 * by),
+                Step::Offset(k, by) => map[*k].1 += by,
+            }
+        }
+        map
+    }
+
     pub fn apply(&self, values: &mut [f64]) {
         for step in &self.steps {
             match step {

@@ -79,6 +79,45 @@ impl Curve {
         self.keys.iter().map(|k| k.time_s)
     }
 
+    /// How each segment between two keys is interpolated (every key's but the last's).
+    pub fn segment_interpolations(&self) -> impl Iterator<Item = Interpolation> + '_ {
+        self.keys.iter().rev().skip(1).map(|k| k.interpolation)
+    }
+
+    /// The curve's slope (σ per second) just before and just after `t`: they differ at keys where
+    /// a segment ends in a corner. Held values have slope 0.
+    pub fn slopes_at(&self, t: f64) -> (f64, f64) {
+        let keys = &self.keys;
+        let last = keys.len() - 1;
+        let slope = |i: usize, t: f64| {
+            let (a, b) = (keys[i], keys[i + 1]);
+            let h = b.time_s - a.time_s;
+            let s = (t - a.time_s) / h;
+            match a.interpolation {
+                Interpolation::Step => 0.0,
+                Interpolation::Linear => (b.value - a.value) / h,
+                Interpolation::Smooth => {
+                    let d00 = 6.0 * s * s - 6.0 * s;
+                    let d10 = 3.0 * s * s - 4.0 * s + 1.0;
+                    let d11 = 3.0 * s * s - 2.0 * s;
+                    (d00 * (a.value - b.value)) / h + d10 * self.slopes[i] + d11 * self.slopes[i + 1]
+                }
+            }
+        };
+        // Segment i holds (t_i, t_i+1] from the left and [t_i, t_i+1) from the right.
+        let before = if t <= keys[0].time_s || t > keys[last].time_s {
+            0.0
+        } else {
+            slope(keys.partition_point(|k| k.time_s < t) - 1, t)
+        };
+        let after = if t < keys[0].time_s || t >= keys[last].time_s {
+            0.0
+        } else {
+            slope(keys.partition_point(|k| k.time_s <= t) - 1, t)
+        };
+        (before, after)
+    }
+
     /// The value at `t` (held before the first key and after the last).
     pub fn value_at(&self, t: f64) -> f64 {
         let keys = &self.keys;
@@ -278,6 +317,11 @@ pub struct FactorTrack {
 }
 
 impl FactorTrack {
+    /// Each factor's curve (none where the track leaves the factor at 0).
+    pub fn curves(&self) -> &[Option<Curve>] {
+        &self.curves
+    }
+
     /// Every factor's value at `t`.
     pub fn values_at(&self, t: f64) -> Vec<f64> {
         self.curves.iter().map(|c| c.as_ref().map_or(0.0, |c| c.value_at(t))).collect()

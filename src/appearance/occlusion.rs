@@ -40,21 +40,9 @@ fn directions(count: usize) -> Vec<Vec3> {
         .collect()
 }
 
-fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut normals = vec![Vec3::ZERO; positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|v| positions[v as usize]);
-        let area_normal = (b - a).cross(c - a);
-        for &v in t {
-            normals[v as usize] += area_normal;
-        }
-    }
-    normals.into_iter().map(|n| n.normalize_or_zero()).collect()
-}
-
 fn bake_pose(positions: &[[f32; 3]], triangles: &[[u32; 3]], occluders: &[bool]) -> Vec<f32> {
     let p: Vec<Vec3> = positions.iter().map(|q| Vec3::from(*q)).collect();
-    let normals = vertex_normals(&p, triangles);
+    let normals = crate::rig::vertex_normals(positions, triangles);
     let (lo, hi) = p.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), q| (lo.min(*q), hi.max(*q)));
     let centre = (lo + hi) / 2.0;
     let radius = ((hi - lo).length() / 2.0).max(f32::MIN_POSITIVE);

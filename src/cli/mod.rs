@@ -2,6 +2,7 @@
 //! configuration structs; `commands` runs them.
 
 pub mod commands;
+pub mod export;
 pub mod face;
 pub mod sequence;
 pub mod view;
@@ -76,6 +77,10 @@ pub enum Command {
     /// Render a track (keyframes or scores) as numbered PNG frames with a manifest, optionally a
     /// video with the recording's audio: audiovisual stimuli.
     Sequence(sequence::SequenceArgs),
+    /// Write the driven face as glTF 2.0 (GLB or glTF + bin): its parts and materials, one morph
+    /// target per factor (weight = the factor in σ), and a track as its animation, for Blender,
+    /// Unity, Unreal, three.js and every other engine.
+    Export(export::ExportArgs),
     /// Open the animator's window: a slider per factor, a timeline with keys saved as the track
     /// JSON that `sequence` renders, screenshots (needs the `viewer` feature).
     View(view::ViewArgs),

@@ -9,7 +9,9 @@ use clap::{ArgMatches, Args, CommandFactory, FromArgMatches};
 
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame, View};
+use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Source, sha256_hex};
+use facefactor::rig::Rig;
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::synth;
 
@@ -40,19 +42,8 @@ pub struct SequenceArgs {
     /// assets/bindings/default-face-hprc.json for the HPRC sensors).
     #[arg(long)]
     pub binding: Option<PathBuf>,
-    /// Hold factors still: `f4,f5` at 0 σ (the speaker's mean), or `f4,f5=1.5`. Manipulations apply
-    /// in the order given on the command line and are recorded in the manifest.
-    #[arg(long, value_name = "F,...[=VALUE]")]
-    pub freeze: Vec<String>,
-    /// Multiply factors: `f1=0.5` halves the jaw's opening, `f4=2` doubles the rounding.
-    #[arg(long, value_name = "F=FACTOR,...")]
-    pub scale: Vec<String>,
-    /// Add to factors (σ): `f4=-1`.
-    #[arg(long, value_name = "F=VALUE,...")]
-    pub offset: Vec<String>,
-    /// Keep only the jaw factors (lips frozen at 0) or only the lip factors (jaw frozen at 0) moving.
-    #[arg(long, value_enum)]
-    pub only: Vec<FactorGroup>,
+    #[command(flatten)]
+    pub manipulations: ManipulationArgs,
     /// Draw over the face: `markers`, or `vectors:f4`.
     #[arg(long)]
     pub overlay: Option<String>,
@@ -85,6 +76,24 @@ pub struct SequenceArgs {
     /// Threads encoding PNGs while the GPU renders (default: one per core).
     #[arg(long)]
     pub jobs: Option<usize>,
+}
+
+/// The manipulations of a track (read back in command-line order by [`manipulations`]).
+#[derive(Args, Debug)]
+pub struct ManipulationArgs {
+    /// Hold factors still: `f4,f5` at 0 σ (the speaker's mean), or `f4,f5=1.5`. Manipulations apply
+    /// in the order given on the command line and are recorded in the manifest.
+    #[arg(long, value_name = "F,...[=VALUE]")]
+    pub freeze: Vec<String>,
+    /// Multiply factors: `f1=0.5` halves the jaw's opening, `f4=2` doubles the rounding.
+    #[arg(long, value_name = "F=FACTOR,...")]
+    pub scale: Vec<String>,
+    /// Add to factors (σ): `f4=-1`.
+    #[arg(long, value_name = "F=VALUE,...")]
+    pub offset: Vec<String>,
+    /// Keep only the jaw factors (lips frozen at 0) or only the lip factors (jaw frozen at 0) moving.
+    #[arg(long, value_enum)]
+    pub only: Vec<FactorGroup>,
 }
 
 /// `A..B`, `A..`.
@@ -124,13 +133,38 @@ pub fn manipulations(matches: &ArgMatches) -> Result<Vec<Manipulation>> {
     Ok(placed.into_iter().map(|(_, m)| m).collect())
 }
 
-fn file_source(path: &Path) -> Result<Source> {
+pub fn file_source(path: &Path) -> Result<Source> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     Ok(Source { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
 }
 
 fn built_in(bytes: &[u8]) -> Source {
     Source { path: None, sha256: sha256_hex(bytes) }
+}
+
+/// The identities of a model (its file's or the built-in one's).
+pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Source> {
+    match path {
+        Some(p) => file_source(p),
+        None => Ok(built_in(&serde_json::to_vec(model)?)),
+    }
+}
+
+/// The identities of the mesh and the binding (files, or the default face's).
+pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Source, Source)> {
+    let mesh = match mesh {
+        Some(p) => file_source(p)?,
+        None => {
+            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
+            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
+            built_in(&bytes)
+        }
+    };
+    let binding = match binding {
+        Some(p) => file_source(p)?,
+        None => built_in(&serde_json::to_vec(&synth::default_face_with_binding().1)?),
+    };
+    Ok((mesh, binding))
 }
 
 /// Parses `argv` (after `facefactor sequence`) and runs it: the demo's way in.
@@ -147,10 +181,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     }
     let background = parse_background(&args.background).map_err(anyhow::Error::msg)?;
     let model = face::load_model(args.model.as_deref())?;
-    let model_source = match &args.model {
-        Some(p) => file_source(p)?,
-        None => built_in(&serde_json::to_vec(&model)?),
-    };
+    let model_source = model_source(args.model.as_deref(), &model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let track = Track::read(&args.track)?;
     let values_at = track.for_factors(&names)?;
@@ -188,18 +219,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let range = frame_range(args.frames, count)?;
 
     let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
-    let mesh_source = match &args.mesh {
-        Some(p) => file_source(p)?,
-        None => {
-            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
-            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
-            built_in(&bytes)
-        }
-    };
-    let binding_source = match &args.binding {
-        Some(p) => file_source(p)?,
-        None => built_in(&serde_json::to_vec(&synth::default_face_with_binding().1)?),
-    };
+    let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
     let manifest = Manifest {
         facefactor_version: env!("CARGO_PKG_VERSION").into(),
         fps,

@@ -52,6 +52,19 @@ pub struct Mesh {
     pub uvs: Vec<[f32; 2]>,
 }
 
+/// Area-weighted vertex normals (unit; zero where a vertex is in no triangle of non-zero area).
+pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<glam::Vec3> {
+    let mut normals = vec![glam::Vec3::ZERO; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|v| glam::Vec3::from(positions[v as usize]));
+        let area_normal = (b - a).cross(c - a);
+        for &v in t {
+            normals[v as usize] += area_normal;
+        }
+    }
+    normals.into_iter().map(|n| n.normalize_or_zero()).collect()
+}
+
 impl Mesh {
     /// A mesh of positions and triangles alone.
     pub fn new(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>, parts: Vec<Part>, units: Option<Units>) -> Mesh {

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 pub use binding::{Binding, BoundMarker, JawBinding, ResolvedBinding, ResolvedJaw, Still};
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
-pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions};
+pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions, vertex_normals};
 pub use register::{Similarity, umeyama};
 pub use skin::{SkinWeights, skin_weights};
 

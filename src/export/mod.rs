@@ -1,0 +1,524 @@
+//! glTF 2.0 export of the driven face. The model is linear (every vertex is `rest + Σ f_k B[v][k]`),
+//! so the face is exactly a glTF mesh with one morph target per factor, its weight the factor's
+//! value in σ, and a track is exactly a weights animation (see `animation`): every engine plays
+//! the face as facefactor deforms it, without facefactor.
+//!
+//! Layout: one node, one mesh, one primitive per drawn part with its own vertices (metres, +y up,
+//! +z forward), normals, the look's albedo as `COLOR_0` (linear), UVs where there is a texture, and
+//! one material per mesh material. Targets of a part that a factor leaves still hold no data (an
+//! accessor without a buffer view is zeros); targets that move few of a part's vertices are
+//! sparse when that is smaller.
+
+pub mod animation;
+mod glb;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use gltf::json::{self, validation::Checked::Valid, validation::USize64};
+use serde_json::json;
+
+use crate::appearance::Look;
+use crate::gpu::Blending;
+use crate::rig::{FaceBasis, Mesh, Units, vertex_normals};
+
+pub use animation::{Sampling, WeightsAnimation};
+pub use glb::write;
+
+/// Displacements below this (metres per σ) are no displacement: far from the mouth the skinning's
+/// weights fade to numerical noise. With |f| ≤ 5σ on five factors it moves a vertex < 0.3 µm.
+const STILL_M: f32 = 1e-8;
+/// Normal changes below this (per σ) are none.
+const STILL_NORMAL: f32 = 1e-6;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("{0}: the output must end in .glb or .gltf")]
+    Extension(PathBuf),
+    #[error("no part of the mesh is named {wanted} (it has {available})")]
+    NoPart { wanted: String, available: String },
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("encoding a texture: {0}")]
+    Texture(#[from] image::ImageError),
+}
+
+/// The driven face: the rig's mesh, its look and the model's basis on it.
+pub struct Face<'a> {
+    pub mesh: &'a Mesh,
+    pub look: &'a Look,
+    pub basis: &'a FaceBasis,
+    pub units: Units,
+    pub factor_names: &'a [String],
+}
+
+/// What to write.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Morph the normals too (central differences: `(n(+1σ) − n(−1σ)) / 2` per factor).
+    pub morph_normals: bool,
+    /// Sparse accessors for targets that move few of a part's vertices.
+    pub sparse: bool,
+    /// Only the parts whose part, material or tissue name is one of these (empty: every part).
+    pub parts: Vec<String>,
+    /// The pose shown when nothing plays (`mesh.weights`, σ per factor; empty: the rest pose).
+    pub pose: Vec<f32>,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { morph_normals: true, sparse: true, parts: Vec::new(), pose: Vec::new() }
+    }
+}
+
+/// A glTF document and its binary buffer.
+pub struct Document {
+    pub root: json::Root,
+    pub bin: Vec<u8>,
+}
+
+fn metres(units: Units) -> f32 {
+    match units {
+        Units::Mm => 0.001,
+        Units::Cm => 0.01,
+        Units::M => 1.0,
+    }
+}
+
+/// The document for `face`, with `animation` (if any) driving its weights and `extras` on the asset.
+pub fn build(
+    face: &Face,
+    animation: Option<&WeightsAnimation>,
+    extras: serde_json::Value,
+    options: &Options,
+) -> Result<Document, ExportError> {
+    let mesh = face.mesh;
+    let k = face.basis.factors;
+    let scale = metres(face.units);
+    let chosen = chosen_parts(face, &options.parts)?;
+
+    let rest_normals = vertex_normals(&mesh.positions, &mesh.triangles);
+    // Per factor, the normal's change per σ.
+    let normal_deltas: Vec<Vec<glam::Vec3>> = if options.morph_normals {
+        (0..k)
+            .map(|f| {
+                let mut unit = vec![0.0; k];
+                unit[f] = 1.0;
+                let plus = vertex_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles);
+                unit[f] = -1.0;
+                let minus = vertex_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles);
+                plus.iter().zip(&minus).map(|(p, m)| (*p - *m) / 2.0).collect()
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+
+    let mut w = Writer::default();
+    let mut materials: BTreeMap<String, json::Index<json::Material>> = BTreeMap::new();
+    let mut primitives = Vec::new();
+    for &p in &chosen {
+        let (part, draw) = (&mesh.parts[p], face.look.parts[p]);
+        let triangles = &mesh.triangles[part.first..part.first + part.count];
+        // The part's vertices, in order of first use.
+        let mut local = vec![u32::MAX; mesh.vertex_count()];
+        let mut vertices: Vec<u32> = Vec::new();
+        let indices: Vec<u32> = triangles
+            .iter()
+            .flatten()
+            .map(|&v| {
+                if local[v as usize] == u32::MAX {
+                    local[v as usize] = vertices.len() as u32;
+                    vertices.push(v);
+                }
+                local[v as usize]
+            })
+            .collect();
+        let at = |v: &u32| *v as usize;
+        let positions: Vec<[f32; 3]> = vertices.iter().map(|v| mesh.positions[at(v)].map(|c| c * scale)).collect();
+        let normals: Vec<[f32; 3]> = vertices
+            .iter()
+            .map(|v| {
+                let n = rest_normals[at(v)];
+                if n == glam::Vec3::ZERO { [0.0, 0.0, 1.0] } else { n.to_array() }
+            })
+            .collect();
+        let colors: Vec<[f32; 3]> = vertices.iter().map(|v| face.look.surface[at(v)].albedo).collect();
+
+        let mut attributes = BTreeMap::new();
+        let position = w.vec3(&positions, true, Some(json::buffer::Target::ArrayBuffer));
+        attributes.insert(Valid(json::mesh::Semantic::Positions), position);
+        attributes.insert(
+            Valid(json::mesh::Semantic::Normals),
+            w.vec3(&normals, false, Some(json::buffer::Target::ArrayBuffer)),
+        );
+        attributes.insert(
+            Valid(json::mesh::Semantic::Colors(0)),
+            w.vec3(&colors, false, Some(json::buffer::Target::ArrayBuffer)),
+        );
+        let material = &face.look.materials[draw.material];
+        if material.texture.is_some() && !mesh.uvs.is_empty() {
+            let uvs: Vec<[f32; 2]> = vertices.iter().map(|v| mesh.uvs[at(v)]).collect();
+            let view = w.view(bytemuck::cast_slice(&uvs), Some(json::buffer::Target::ArrayBuffer));
+            attributes.insert(
+                Valid(json::mesh::Semantic::TexCoords(0)),
+                w.accessor(view, uvs.len(), json::accessor::Type::Vec2, json::accessor::ComponentType::F32),
+            );
+        }
+        let index_accessor = w.indices(&indices, vertices.len());
+
+        let targets = (0..k)
+            .map(|f| {
+                let dp: Vec<[f32; 3]> = vertices
+                    .iter()
+                    .map(|v| {
+                        let d = face.basis.basis[at(v) * k + f].map(|c| c * scale);
+                        if d.iter().all(|c| c.abs() < STILL_M) { [0.0; 3] } else { d }
+                    })
+                    .collect();
+                let normals = options.morph_normals.then(|| {
+                    let dn: Vec<[f32; 3]> = vertices
+                        .iter()
+                        .map(|v| {
+                            let d = normal_deltas[f][at(v)];
+                            if d.abs().max_element() < STILL_NORMAL { [0.0; 3] } else { d.to_array() }
+                        })
+                        .collect();
+                    w.delta(&dn, false, options.sparse)
+                });
+                json::mesh::MorphTarget { positions: Some(w.delta(&dp, true, options.sparse)), normals, tangents: None }
+            })
+            .collect::<Vec<_>>();
+
+        let name = &part.material;
+        let material_index = match materials.get(name) {
+            Some(&i) => i,
+            None => {
+                let i = w.material(name, material, triangles, face.look)?;
+                materials.insert(name.clone(), i);
+                i
+            }
+        };
+        primitives.push(json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: None,
+            indices: Some(index_accessor),
+            material: Some(material_index),
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: (k > 0).then_some(targets),
+        });
+    }
+
+    let target_names = json!({ "targetNames": face.factor_names });
+    let mesh_index = w.root.push(json::Mesh {
+        extensions: None,
+        extras: Some(raw(&target_names)),
+        name: Some("face".into()),
+        primitives,
+        weights: (k > 0).then(|| (0..k).map(|f| options.pose.get(f).copied().unwrap_or(0.0)).collect()),
+    });
+    let node = w.root.push(json::Node { mesh: Some(mesh_index), name: Some("face".into()), ..Default::default() });
+    let scene =
+        w.root.push(json::Scene { extensions: None, extras: None, name: Some("facefactor".into()), nodes: vec![node] });
+    w.root.scene = Some(scene);
+    if let Some(a) = animation.filter(|_| k > 0) {
+        w.animation(a, node);
+    }
+    w.root.asset = json::Asset {
+        generator: Some(format!("facefactor {}", env!("CARGO_PKG_VERSION"))),
+        extras: Some(raw(&extras)),
+        ..Default::default()
+    };
+    w.root.buffers.push(json::Buffer {
+        byte_length: USize64::from(w.bin.len()),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: None,
+    });
+    Ok(Document { root: w.root, bin: w.bin })
+}
+
+/// Indices of the parts to write: drawn ones (not hidden), matching `wanted` if given.
+fn chosen_parts(face: &Face, wanted: &[String]) -> Result<Vec<usize>, ExportError> {
+    let drawn: Vec<usize> = (0..face.mesh.parts.len())
+        .filter(|&p| face.look.materials[face.look.parts[p].material].blending != Blending::Hidden)
+        .collect();
+    if wanted.is_empty() {
+        return Ok(drawn);
+    }
+    let names = |p: usize| {
+        let part = &face.mesh.parts[p];
+        let tissue = format!("{:?}", face.look.tissues[face.look.parts[p].material]).to_lowercase();
+        [part.name.to_lowercase(), part.material.to_lowercase(), tissue]
+    };
+    let mut chosen = Vec::new();
+    for want in wanted {
+        let w = want.to_lowercase();
+        let found: Vec<usize> = drawn.iter().copied().filter(|&p| names(p).contains(&w)).collect();
+        if found.is_empty() {
+            let mut available: Vec<String> = drawn.iter().flat_map(|&p| names(p)).collect();
+            available.sort();
+            available.dedup();
+            return Err(ExportError::NoPart { wanted: want.clone(), available: available.join(", ") });
+        }
+        chosen.extend(found);
+    }
+    chosen.sort();
+    chosen.dedup();
+    Ok(chosen)
+}
+
+fn raw(value: &serde_json::Value) -> Box<serde_json::value::RawValue> {
+    serde_json::value::to_raw_value(value).expect("a JSON value serialises")
+}
+
+/// Builds the JSON and the binary buffer together.
+#[derive(Default)]
+struct Writer {
+    root: json::Root,
+    bin: Vec<u8>,
+}
+
+impl Writer {
+    /// A buffer view of `bytes` (4-byte aligned, as every accessor here needs).
+    fn view(&mut self, bytes: &[u8], target: Option<json::buffer::Target>) -> json::Index<json::buffer::View> {
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        self.root.push(json::buffer::View {
+            buffer: json::Index::new(0),
+            byte_length: USize64::from(bytes.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            name: None,
+            target: target.map(Valid),
+            extensions: None,
+            extras: None,
+        })
+    }
+
+    fn accessor(
+        &mut self,
+        view: json::Index<json::buffer::View>,
+        count: usize,
+        type_: json::accessor::Type,
+        component: json::accessor::ComponentType,
+    ) -> json::Index<json::Accessor> {
+        let mut a = accessor(count, type_, component);
+        a.buffer_view = Some(view);
+        self.root.push(a)
+    }
+
+    /// A VEC3 float attribute; POSITION accessors must carry their bounds.
+    fn vec3(
+        &mut self,
+        data: &[[f32; 3]],
+        bounds: bool,
+        target: Option<json::buffer::Target>,
+    ) -> json::Index<json::Accessor> {
+        let view = self.view(bytemuck::cast_slice(data), target);
+        let mut a = accessor(data.len(), json::accessor::Type::Vec3, json::accessor::ComponentType::F32);
+        a.buffer_view = Some(view);
+        if bounds {
+            (a.min, a.max) = bounds_of(data);
+        }
+        self.root.push(a)
+    }
+
+    /// A morph target's deltas: nothing stored when all are zero, sparse when that is smaller.
+    fn delta(&mut self, data: &[[f32; 3]], bounds: bool, sparse: bool) -> json::Index<json::Accessor> {
+        let moved: Vec<u32> = (0..data.len() as u32).filter(|&i| data[i as usize] != [0.0; 3]).collect();
+        let wide = data.len() > usize::from(u16::MAX);
+        let index_bytes = if wide { 4 } else { 2 };
+        let mut a = accessor(data.len(), json::accessor::Type::Vec3, json::accessor::ComponentType::F32);
+        if bounds {
+            (a.min, a.max) = bounds_of(data);
+        }
+        if moved.is_empty() {
+            // No buffer view: the accessor is zeros.
+        } else if sparse && moved.len() * (index_bytes + 12) < data.len() * 12 {
+            let (indices, component) = if wide {
+                (self.view(bytemuck::cast_slice(&moved), None), json::accessor::ComponentType::U32)
+            } else {
+                let short: Vec<u16> = moved.iter().map(|&i| i as u16).collect();
+                (self.view(bytemuck::cast_slice(&short), None), json::accessor::ComponentType::U16)
+            };
+            let values: Vec<[f32; 3]> = moved.iter().map(|&i| data[i as usize]).collect();
+            let values = self.view(bytemuck::cast_slice(&values), None);
+            a.sparse = Some(json::accessor::sparse::Sparse {
+                count: USize64::from(moved.len()),
+                indices: json::accessor::sparse::Indices {
+                    buffer_view: indices,
+                    byte_offset: USize64(0),
+                    component_type: Valid(json::accessor::IndexComponentType(component)),
+                    extensions: None,
+                    extras: None,
+                },
+                values: json::accessor::sparse::Values {
+                    buffer_view: values,
+                    byte_offset: USize64(0),
+                    extensions: None,
+                    extras: None,
+                },
+                extensions: None,
+                extras: None,
+            });
+        } else {
+            a.buffer_view = Some(self.view(bytemuck::cast_slice(data), Some(json::buffer::Target::ArrayBuffer)));
+        }
+        self.root.push(a)
+    }
+
+    /// Triangle indices, 16-bit where the part is small enough.
+    fn indices(&mut self, indices: &[u32], vertices: usize) -> json::Index<json::Accessor> {
+        let target = Some(json::buffer::Target::ElementArrayBuffer);
+        let (view, component) = if vertices <= usize::from(u16::MAX) {
+            let short: Vec<u16> = indices.iter().map(|&i| i as u16).collect();
+            (self.view(bytemuck::cast_slice(&short), target), json::accessor::ComponentType::U16)
+        } else {
+            (self.view(bytemuck::cast_slice(indices), target), json::accessor::ComponentType::U32)
+        };
+        self.accessor(view, indices.len(), json::accessor::Type::Scalar, component)
+    }
+
+    /// The part's material: the vertex colours carry the albedo, the factor its opacity; the
+    /// roughness is the part's mean.
+    fn material(
+        &mut self,
+        name: &str,
+        material: &crate::gpu::MaterialDesc,
+        triangles: &[[u32; 3]],
+        look: &Look,
+    ) -> Result<json::Index<json::Material>, ExportError> {
+        let vertices = triangles.len() * 3;
+        let roughness =
+            triangles.iter().flatten().map(|&v| look.surface[v as usize].roughness).sum::<f32>() / vertices as f32;
+        let base_color_texture = match &material.texture {
+            Some(image) => {
+                let mut png = Vec::new();
+                image.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+                let view = self.view(&png, None);
+                let source = self.root.push(json::Image {
+                    buffer_view: Some(view),
+                    mime_type: Some(json::image::MimeType("image/png".into())),
+                    name: Some(name.into()),
+                    uri: None,
+                    extensions: None,
+                    extras: None,
+                });
+                let sampler = self.root.push(json::texture::Sampler {
+                    mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+                    min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+                    ..Default::default()
+                });
+                let texture = self.root.push(json::Texture {
+                    name: None,
+                    sampler: Some(sampler),
+                    source,
+                    extensions: None,
+                    extras: None,
+                });
+                Some(json::texture::Info { index: texture, tex_coord: 0, extensions: None, extras: None })
+            }
+            None => None,
+        };
+        let (alpha_mode, alpha_cutoff) = match material.blending {
+            Blending::Mask(cutoff) => (json::material::AlphaMode::Mask, Some(json::material::AlphaCutoff(cutoff))),
+            Blending::Blend => (json::material::AlphaMode::Blend, None),
+            Blending::Opaque | Blending::Hidden => (json::material::AlphaMode::Opaque, None),
+        };
+        Ok(self.root.push(json::Material {
+            name: Some(name.into()),
+            alpha_mode: Valid(alpha_mode),
+            alpha_cutoff,
+            double_sided: material.double_sided,
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_factor: json::material::PbrBaseColorFactor([1.0, 1.0, 1.0, material.opacity]),
+                base_color_texture,
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(roughness),
+                ..Default::default()
+            },
+            ..Default::default()
+        }))
+    }
+
+    /// One sampler driving the node's weights.
+    fn animation(&mut self, a: &WeightsAnimation, node: json::Index<json::Node>) {
+        let view = self.view(bytemuck::cast_slice(&a.times), None);
+        let mut input = accessor(a.times.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
+        input.buffer_view = Some(view);
+        let (lo, hi) = a.times.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &t| (lo.min(t), hi.max(t)));
+        (input.min, input.max) = (Some(json!([lo])), Some(json!([hi])));
+        let input = self.root.push(input);
+        let view = self.view(bytemuck::cast_slice(&a.outputs), None);
+        let output =
+            self.accessor(view, a.outputs.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
+        let interpolation = match a.sampling {
+            Sampling::Step => json::animation::Interpolation::Step,
+            Sampling::Linear => json::animation::Interpolation::Linear,
+            Sampling::CubicSpline => json::animation::Interpolation::CubicSpline,
+        };
+        let animation = json::Animation {
+            extensions: None,
+            extras: None,
+            channels: vec![json::animation::Channel {
+                sampler: json::Index::new(0),
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: None,
+                    node,
+                    path: Valid(json::animation::Property::MorphTargetWeights),
+                },
+                extensions: None,
+                extras: None,
+            }],
+            name: Some("track".into()),
+            samplers: vec![json::animation::Sampler {
+                extensions: None,
+                extras: None,
+                input,
+                interpolation: Valid(interpolation),
+                output,
+            }],
+        };
+        self.root.push(animation);
+    }
+}
+
+fn accessor(count: usize, type_: json::accessor::Type, component: json::accessor::ComponentType) -> json::Accessor {
+    json::Accessor {
+        buffer_view: None,
+        byte_offset: None,
+        count: USize64::from(count),
+        component_type: Valid(json::accessor::GenericComponentType(component)),
+        extensions: None,
+        extras: None,
+        type_: Valid(type_),
+        min: None,
+        max: None,
+        name: None,
+        normalized: false,
+        sparse: None,
+    }
+}
+
+fn bounds_of(data: &[[f32; 3]]) -> (Option<serde_json::Value>, Option<serde_json::Value>) {
+    let (lo, hi) = data.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(mut lo, mut hi), p| {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+        (lo, hi)
+    });
+    (Some(json!(lo)), Some(json!(hi)))
+}
+
+/// Where `write` puts the buffer of a `.gltf`: beside it, with the same stem.
+pub fn bin_path(gltf: &Path) -> PathBuf {
+    gltf.with_extension("bin")
+}
