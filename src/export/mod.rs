@@ -5,9 +5,8 @@
 //!
 //! Layout: one node, one mesh, one primitive per drawn part with its own vertices (metres, +y up,
 //! +z forward), normals, the look's albedo as `COLOR_0` (linear), UVs where there is a texture, and
-//! one material per mesh material. Targets of a part that a factor leaves still hold no data (an
-//! accessor without a buffer view is zeros); targets that move few of a part's vertices are
-//! sparse when that is smaller.
+//! one material per mesh material. Targets of a part that a factor leaves still hold no data (one
+//! sparse zero); targets that move few of a part's vertices are sparse when that is smaller.
 
 pub mod animation;
 mod glb;
@@ -338,9 +337,12 @@ impl Writer {
         if bounds {
             (a.min, a.max) = bounds_of(data);
         }
-        if moved.is_empty() {
-            // No buffer view: the accessor is zeros.
-        } else if sparse && moved.len() * (index_bytes + 12) < data.len() * 12 {
+        // All zeros is stored as one sparse zero: the specification allows an accessor without
+        // a buffer view, but some readers (the `gltf` crate, and so Bevy) refuse one unless sparse.
+        let moved = if moved.is_empty() { vec![0] } else { moved };
+        if moved.len() == 1 && data[moved[0] as usize] == [0.0; 3]
+            || sparse && moved.len() * (index_bytes + 12) < data.len() * 12
+        {
             let (indices, component) = if wide {
                 (self.view(bytemuck::cast_slice(&moved), None), json::accessor::ComponentType::U32)
             } else {

@@ -4,6 +4,7 @@
 
 mod anim;
 mod cli;
+mod export;
 mod face;
 mod figures;
 mod gpu;

@@ -1,0 +1,344 @@
+//! glTF export: read back with the `gltf` crate, the morph targets reproduce the compute shader's
+//! deformation, and the animation reproduces the manipulated track (its sampler evaluated here as
+//! the glTF specification defines it); Khronos glTF-Validator finds nothing to report.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use facefactor::anim::{Manipulation, Manipulations, Track};
+use facefactor::appearance;
+use facefactor::export::{self, Face, Options};
+use facefactor::gpu::{FaceBuffers, FaceRenderer};
+use facefactor::rig::{self, Binding, Rig, Units};
+use facefactor::synth;
+
+use crate::gpu::{gpu, speaker};
+use crate::util::{Lcg, hprc_dir, ict_dir, ok, tempdir};
+
+fn metres(units: Units) -> f32 {
+    match units {
+        Units::Mm => 0.001,
+        Units::Cm => 0.01,
+        Units::M => 1.0,
+    }
+}
+
+/// Exports `rig` driven by the speaker's model, reads the GLB back and compares base + Σ w_k ·
+/// target_k with the compute shader's deformation at 20 random factor vectors.
+fn positions_match_the_gpu(rig: Rig, sparse: bool) {
+    let gpu = gpu();
+    let model = speaker();
+    let basis = rig.drive(&model).unwrap();
+    let mesh = &rig.mesh;
+    let look = appearance::look(mesh, Some(&rig.binding), &[]);
+    let renderer = FaceRenderer::new(
+        &gpu,
+        &FaceBuffers {
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+            surface: &look.surface,
+            materials: &look.materials,
+            parts: &look.parts,
+            basis: &basis.basis,
+            factors: basis.factors,
+        },
+        1,
+    );
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let face = Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let options = Options { sparse, ..Options::default() };
+    let document = export::build(&face, None, serde_json::json!({}), &options).unwrap();
+    let dir = tempdir();
+    let path = dir.path().join("face.glb");
+    export::write(&document, &path).unwrap();
+    let (gltf, buffers, _) = gltf::import(&path).unwrap();
+
+    // Every written vertex is found among the mesh's by its rest position (exact bits in metres).
+    let scale = metres(rig.binding.units);
+    let mut by_position: HashMap<[u32; 3], Vec<usize>> = HashMap::new();
+    for (v, p) in mesh.positions.iter().enumerate() {
+        by_position.entry(p.map(|c| (c * scale).to_bits())).or_default().push(v);
+    }
+    struct Primitive {
+        rest: Vec<[f32; 3]>,
+        targets: Vec<Vec<[f32; 3]>>,
+        vertices: Vec<Vec<usize>>,
+    }
+    let mesh_json = gltf.meshes().next().expect("one mesh");
+    let extras: serde_json::Value = serde_json::from_str(mesh_json.extras().as_ref().unwrap().get()).unwrap();
+    assert_eq!(extras["targetNames"], serde_json::json!(names));
+    assert_eq!(mesh_json.weights(), Some(&[0.0f32; 5][..]));
+    let mut primitives = Vec::new();
+    let mut empty_targets = 0;
+    for p in mesh_json.primitives() {
+        let reader = p.reader(|b| Some(&buffers[b.index()]));
+        let rest: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let targets: Vec<Vec<[f32; 3]>> = reader
+            .read_morph_targets()
+            .map(|(positions, _, _)| positions.expect("a POSITION target").collect::<Vec<_>>())
+            .collect();
+        empty_targets += targets.iter().filter(|t| t.iter().all(|d| *d == [0.0; 3])).count();
+        assert_eq!(targets.len(), names.len(), "every primitive has one target per factor");
+        let vertices = rest
+            .iter()
+            .map(|q| by_position.get(&q.map(f32::to_bits)).cloned().expect("a vertex of the mesh"))
+            .collect();
+        primitives.push(Primitive { rest, targets, vertices });
+    }
+    assert!(primitives.len() >= 3, "skin, eyes and teeth are separate primitives");
+    assert!(empty_targets > 0, "a part no factor moves (the eyes) carries no target data");
+
+    let mut rng = Lcg(7);
+    let mut worst = 0.0f32;
+    for _ in 0..20 {
+        let values: Vec<f32> = (0..names.len()).map(|_| (rng.uniform() * 6.0 - 3.0) as f32).collect();
+        renderer.set_factors(&gpu, &values);
+        let (deformed, _) = renderer.read_deformed(&gpu).unwrap();
+        for p in &primitives {
+            for (i, candidates) in p.vertices.iter().enumerate() {
+                let mut q = p.rest[i];
+                for (k, w) in values.iter().enumerate() {
+                    for a in 0..3 {
+                        q[a] += w * p.targets[k][i][a];
+                    }
+                }
+                // Coincident vertices (seams) may move differently: the closest is the one.
+                let error = candidates
+                    .iter()
+                    .map(|&v| (0..3).map(|a| (deformed[v][a] * scale - q[a]).abs()).fold(0.0, f32::max))
+                    .fold(f32::MAX, f32::min);
+                worst = worst.max(error);
+            }
+        }
+    }
+    assert!(worst < 1e-6, "GLB morph targets vs the compute shader: {worst} m");
+}
+
+#[test]
+fn the_default_heads_morph_targets_equal_the_compute_shader() {
+    let (mesh, binding) = synth::default_face_with_binding();
+    positions_match_the_gpu(Rig::new(mesh, &binding, Path::new("default")).unwrap(), true);
+}
+
+#[test]
+fn the_ict_heads_morph_targets_equal_the_compute_shader() {
+    let Some(ict) = ict_dir() else { return };
+    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
+    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    positions_match_the_gpu(rig, false);
+}
+
+/// A glTF weights sampler evaluated as the specification defines it.
+fn sample(interpolation: gltf::animation::Interpolation, times: &[f32], outputs: &[f32], k: usize, t: f32) -> Vec<f32> {
+    use gltf::animation::Interpolation::*;
+    let cubic = interpolation == CubicSpline;
+    let value = |i: usize| -> &[f32] {
+        let at = if cubic { (3 * i + 1) * k } else { i * k };
+        &outputs[at..at + k]
+    };
+    let n = times.len();
+    if t <= times[0] {
+        return value(0).to_vec();
+    }
+    if t >= times[n - 1] {
+        return value(n - 1).to_vec();
+    }
+    let i = times.partition_point(|&x| x <= t) - 1;
+    let td = times[i + 1] - times[i];
+    let s = (t - times[i]) / td;
+    match interpolation {
+        Step => value(i).to_vec(),
+        Linear => (0..k).map(|f| value(i)[f] + s * (value(i + 1)[f] - value(i)[f])).collect(),
+        CubicSpline => {
+            let out_tangent = &outputs[(3 * i + 2) * k..(3 * i + 3) * k];
+            let in_tangent = &outputs[(3 * (i + 1)) * k..(3 * (i + 1) + 1) * k];
+            let (s2, s3) = (s * s, s * s * s);
+            (0..k)
+                .map(|f| {
+                    (2.0 * s3 - 3.0 * s2 + 1.0) * value(i)[f]
+                        + td * (s3 - 2.0 * s2 + s) * out_tangent[f]
+                        + (-2.0 * s3 + 3.0 * s2) * value(i + 1)[f]
+                        + td * (s3 - s2) * in_tangent[f]
+                })
+                .collect()
+        }
+    }
+}
+
+/// Exports `track` with `manipulations` and checks the animation at every frame time (and
+/// between) against the track as `sequence` plays it. Returns the sampler's interpolation.
+fn animation_matches_the_track(
+    track_path: &Path,
+    manipulations: &[Manipulation],
+    resample: bool,
+) -> (gltf::animation::Interpolation, usize) {
+    let model = speaker();
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let track = Track::read(track_path).unwrap().for_factors(&names).unwrap();
+    let manipulate = Manipulations::resolve(manipulations, &model).unwrap();
+    let fps = 30.0;
+    let animation = export::animation::weights(&track, &manipulate, names.len(), fps, resample);
+    let (mesh, binding) = synth::default_face_with_binding();
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive(&model).unwrap();
+    let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
+    let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let options = Options { morph_normals: false, parts: vec!["skin".into()], ..Options::default() };
+    let document = export::build(&face, Some(&animation), serde_json::json!({}), &options).unwrap();
+    let dir = tempdir();
+    let path = dir.path().join("face.gltf");
+    export::write(&document, &path).unwrap();
+    let (gltf, buffers, _) = gltf::import(&path).unwrap();
+
+    let clip = gltf.animations().next().expect("one animation");
+    let channel = clip.channels().next().expect("one channel");
+    assert_eq!(channel.target().property(), gltf::animation::Property::MorphTargetWeights);
+    assert!(channel.target().node().mesh().is_some(), "it drives the face's node");
+    let reader = channel.reader(|b| Some(&buffers[b.index()]));
+    let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+    let outputs: Vec<f32> = match reader.read_outputs().unwrap() {
+        gltf::animation::util::ReadOutputs::MorphTargetWeights(w) => w.into_f32().collect(),
+        _ => panic!("weights"),
+    };
+    let interpolation = channel.sampler().interpolation();
+    let end = times[times.len() - 1] as f64;
+    let frames = (end * fps + 1e-9).floor() as usize + 1;
+    let mut worst = 0.0f64;
+    for i in 0..frames {
+        // Frame times, and (for tracks kept exactly) times between them.
+        for t in [i as f64 / fps, (i as f64 + 0.37) / fps] {
+            if animation.resampled && t != i as f64 / fps || t > end {
+                continue;
+            }
+            let mut expected = track.values_at(t);
+            manipulate.apply(&mut expected);
+            let got = sample(interpolation, &times, &outputs, names.len(), t as f32);
+            for (e, g) in expected.iter().zip(&got) {
+                worst = worst.max((e - *g as f64).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-4, "{}: animation vs track: {worst} σ", track_path.display());
+    (interpolation, times.len())
+}
+
+fn write_keys(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn the_animation_equals_the_manipulated_track() {
+    use gltf::animation::Interpolation::*;
+    let dir = tempdir();
+    // Smooth and linear keys on different factors at different times: one exact cubic spline.
+    let mixed = write_keys(
+        dir.path(),
+        "mixed.json",
+        r#"{"keys":[
+            {"time":0,"values":{"f1":0,"f4":0.5},"interpolation":"smooth"},
+            {"time":0.4,"values":{"f1":-2.5},"interpolation":"smooth"},
+            {"time":0.75,"values":{"f4":-1.5,"f2":1},"interpolation":"linear"},
+            {"time":1.1,"values":{"f1":0.8,"f4":2},"interpolation":"smooth"},
+            {"time":1.6,"values":{"f1":-1,"f2":0,"f4":0}}]}"#,
+    );
+    let manipulations = [
+        Manipulation::Scale { factor: "f1".into(), by: 1.5 },
+        Manipulation::Offset { factor: "f4".into(), by: -0.5 },
+        Manipulation::Freeze { factors: vec!["f5".into()], value: 1.0 },
+    ];
+    assert_eq!(animation_matches_the_track(&mixed, &manipulations, false), (CubicSpline, 5));
+    // Linear and step tracks stay linear and step, at their own keys.
+    let linear = write_keys(
+        dir.path(),
+        "linear.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0},"interpolation":"linear"},
+            {"time":0.3,"values":{"f1":-2},"interpolation":"linear"},{"time":0.9,"values":{"f1":1}}]}"#,
+    );
+    assert_eq!(animation_matches_the_track(&linear, &[], false), (Linear, 3));
+    let step = write_keys(
+        dir.path(),
+        "step.json",
+        r#"{"keys":[{"time":0,"values":{"f4":1},"interpolation":"step"},
+            {"time":0.5,"values":{"f4":-1},"interpolation":"step"},{"time":1,"values":{"f4":0}}]}"#,
+    );
+    assert_eq!(animation_matches_the_track(&step, &manipulations, false), (Step, 3));
+    // Steps mixed with smooth keys cannot share one sampler: sampled at the frame rate.
+    let stepped = write_keys(
+        dir.path(),
+        "stepped.json",
+        r#"{"keys":[{"time":0,"values":{"f4":1,"f1":0},"interpolation":"step"},
+            {"time":0.5,"values":{"f1":-2},"interpolation":"smooth"},{"time":1,"values":{"f4":0,"f1":0}}]}"#,
+    );
+    assert_eq!(animation_matches_the_track(&stepped, &[], false), (Linear, 31));
+    assert_eq!(animation_matches_the_track(&mixed, &[], true), (Linear, 49));
+    // A scores CSV is keyed at its own rows.
+    let csv = write_keys(dir.path(), "scores.csv", "frame,time,f1,f4\n0,0.01,0.5,0\n1,0.02,-1,0.25\n2,0.035,1.5,-2\n");
+    assert_eq!(animation_matches_the_track(&csv, &manipulations, false), (Linear, 3));
+}
+
+/// Runs Khronos glTF-Validator (`tests/web`, installed by `npm ci --prefix tests/web`) on files.
+fn validate(files: &[PathBuf]) {
+    let web = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/web");
+    assert!(
+        web.join("node_modules/gltf-validator").is_dir(),
+        "glTF-Validator is not installed: run `npm ci --prefix tests/web` (.ci/run does)"
+    );
+    let out = std::process::Command::new("node")
+        .arg(web.join("validate.mjs"))
+        .args(files)
+        .output()
+        .expect("node runs (Debian's nodejs)");
+    let report = String::from_utf8_lossy(&out.stdout);
+    for line in report.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!((r["errors"].as_u64(), r["warnings"].as_u64()), (Some(0), Some(0)), "{line}");
+    }
+    assert_eq!(report.lines().count(), files.len(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success());
+}
+
+#[test]
+fn the_khronos_validator_passes_every_export() {
+    let dir = tempdir();
+    let d = |name: &str| dir.path().join(name);
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    let keys = write_keys(
+        dir.path(),
+        "keys.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0}},{"time":0.5,"values":{"f1":-2.5,"f4":1.5}},
+            {"time":1,"values":{"f1":0,"f4":0}}]}"#,
+    );
+    let mut files = vec![d("default.glb"), d("default.gltf")];
+    ok(&["export", "--track", &text(&keys), "-o", &text(&files[0])]);
+    ok(&["export", "--track", &text(&keys), "--sparse", "false", "--part", "skin", "-o", &text(&files[1])]);
+    if let Some(ict) = ict_dir() {
+        let binding = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+        let mesh = text(&ict.join("generic_neutral_mesh.obj"));
+        files.push(d("ict.glb"));
+        ok(&[
+            "export",
+            "--mesh",
+            &mesh,
+            "--binding",
+            &text(&binding),
+            "--track",
+            &text(&keys),
+            "-o",
+            &text(&d("ict.glb")),
+        ]);
+    }
+    if let Some(hprc) = hprc_dir() {
+        let take = text(&hprc.join("F01_B01_S01_R01_N.ema.csv"));
+        let (model, scores) = (text(&d("f01.json")), text(&d("f01-scores.csv")));
+        let fit = ["fit", &take, "--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW"];
+        ok(&[&fit[..], &["--markers", "UL,LL,ML,JAW,JAWL", "-o", &model]].concat());
+        ok(&["scores", &model, &take, "-o", &scores]);
+        let binding = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/default-face-hprc.json");
+        files.push(d("f01.glb"));
+        ok(&["export", &model, "--scores", &scores, "--binding", &text(&binding), "-o", &text(&d("f01.glb"))]);
+    }
+    validate(&files);
+}
