@@ -279,12 +279,12 @@ fn the_animation_equals_the_manipulated_track() {
     assert_eq!(animation_matches_the_track(&csv, &manipulations, false), (Linear, 3));
 }
 
-/// Runs Khronos glTF-Validator (`tests/web`, installed by `npm ci --prefix tests/web`) on files.
+/// Runs Khronos glTF-Validator on files: nothing to report.
 fn validate(files: &[PathBuf]) {
     let web = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/web");
     assert!(
         web.join("node_modules/gltf-validator").is_dir(),
-        "glTF-Validator is not installed: run `npm ci --prefix tests/web` (.ci/run does)"
+        "glTF-Validator is missing: run `npm ci --prefix tests/web` (.ci/run does)"
     );
     let out = std::process::Command::new("node")
         .arg(web.join("validate.mjs"))
@@ -295,6 +295,7 @@ fn validate(files: &[PathBuf]) {
     for line in report.lines() {
         let r: serde_json::Value = serde_json::from_str(line).unwrap();
         assert_eq!((r["errors"].as_u64(), r["warnings"].as_u64()), (Some(0), Some(0)), "{line}");
+        assert_eq!(r["infos"].as_u64(), Some(0), "{line}");
     }
     assert_eq!(report.lines().count(), files.len(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success());
@@ -341,4 +342,67 @@ fn the_khronos_validator_passes_every_export() {
         ok(&["export", &model, "--scores", &scores, "--binding", &text(&binding), "-o", &text(&d("f01.glb"))]);
     }
     validate(&files);
+}
+
+/// Runs a script of `tests/web` in node; the npm packages must be installed (`.ci/run` does).
+fn node(script: &str, args: &[&str]) -> serde_json::Value {
+    let web = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/web");
+    assert!(
+        web.join("node_modules/three").is_dir() && web.join("node_modules/gltf-validator").is_dir(),
+        "the export checks' npm packages are missing: run `npm ci --prefix tests/web` (.ci/run does)"
+    );
+    let out = std::process::Command::new("node").arg(web.join(script)).args(args).output().expect("node runs");
+    assert!(out.status.success(), "node {script}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{script}: {e}: {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+#[test]
+fn three_js_plays_the_exported_clip() {
+    assert!(
+        Path::new("/usr/lib/chromium/chromium").exists(),
+        "headless Chromium is missing: install Debian's chromium (.ci/run does)"
+    );
+    let dir = tempdir();
+    let keys = write_keys(
+        dir.path(),
+        "keys.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0}},{"time":0.5,"values":{"f1":-2.5,"f4":1.5}},
+            {"time":1,"values":{"f1":0.5,"f4":-1}, "interpolation":"linear"},{"time":1.4,"values":{"f1":0,"f4":0}}]}"#,
+    );
+    let glb = dir.path().join("face.glb");
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    ok(&["export", "--track", &text(&keys), "--scale", "f4=1.5", "--offset", "f5=0.5", "-o", &text(&glb)]);
+    let times = [0.3, 0.8, 1.2];
+    let report = node("three.mjs", &[&text(&glb), "0.3", "0.8", "1.2"]);
+    assert_eq!(report["targetNames"], serde_json::json!(["f1", "f2", "f3", "f4", "f5"]));
+    assert_eq!(
+        report["errors"].as_array().map(|e| e.iter().filter(|m| !m.to_string().contains("404")).count()),
+        Some(0)
+    );
+
+    let model = speaker();
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let track = Track::read(&keys).unwrap().for_factors(&names).unwrap();
+    let manipulate = Manipulations::resolve(
+        &[Manipulation::Scale { factor: "f4".into(), by: 1.5 }, Manipulation::Offset { factor: "f5".into(), by: 0.5 }],
+        &model,
+    )
+    .unwrap();
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), times.len());
+    for (frame, &t) in frames.iter().zip(&times) {
+        let mut expected = track.values_at(t);
+        manipulate.apply(&mut expected);
+        let meshes = frame["influences"].as_array().unwrap();
+        assert!(meshes.len() >= 3, "every part is a morphed mesh in three.js");
+        for influences in meshes {
+            let got: Vec<f64> = influences.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            for (g, e) in got.iter().zip(&expected) {
+                assert!((g - e).abs() < 1e-4, "three.js at {t} s: {got:?}, the track {expected:?}");
+            }
+        }
+    }
+    let differ = report["differ"].as_f64().unwrap();
+    assert!(differ > 0.01, "the renders at 0.3 s and 0.8 s differ ({:.1} % of pixels)", differ * 100.0);
 }

@@ -1,0 +1,113 @@
+// Loads a GLB in three.js (GLTFLoader) inside headless Chromium, plays its animation clip with an
+// AnimationMixer and renders it at the given times. Prints one JSON line: the target names three.js
+// read, the morph influences of every morphed mesh at each time, and the share of pixels that
+// differ between the first two renders. With OUT_DIR set, saves each render as a PNG there.
+//   node three.mjs face.glb T1 T2 [...]
+import http from 'node:http';
+import { readFile, writeFile } from 'node:fs/promises';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import puppeteer from 'puppeteer-core';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const [glb, ...timeArgs] = process.argv.slice(2);
+const times = timeArgs.map(Number);
+const outDir = process.env.OUT_DIR;
+
+const page = `<!doctype html><html><body style="margin:0">
+<script type="importmap">{"imports":{"three":"/three/build/three.module.js","three/addons/":"/three/examples/jsm/"}}</script>
+<script type="module">
+import * as THREE from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+window.run = async (times) => {
+  const gltf = await new GLTFLoader().loadAsync('/face.glb');
+  const scene = new THREE.Scene();
+  scene.background = new THREE.Color(0x202428);
+  scene.add(gltf.scene);
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 1.2));
+  const key = new THREE.DirectionalLight(0xffffff, 2.0);
+  key.position.set(0.5, 0.6, 1.0);
+  scene.add(key);
+  const box = new THREE.Box3().setFromObject(gltf.scene);
+  const centre = box.getCenter(new THREE.Vector3());
+  const size = box.getSize(new THREE.Vector3());
+  const camera = new THREE.PerspectiveCamera(30, 1, size.length() / 100, size.length() * 10);
+  camera.position.set(centre.x, centre.y, centre.z + 2.2 * Math.max(size.x, size.y));
+  camera.lookAt(centre);
+  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  renderer.setSize(400, 400);
+  document.body.appendChild(renderer.domElement);
+  const mixer = new THREE.AnimationMixer(gltf.scene);
+  mixer.clipAction(gltf.animations[0]).play();
+  const morphed = [];
+  gltf.scene.traverse((o) => { if (o.morphTargetInfluences) morphed.push(o); });
+  const gl = renderer.getContext();
+  const frames = [];
+  for (const t of times) {
+    mixer.setTime(t);
+    renderer.render(scene, camera);
+    const pixels = new Uint8Array(400 * 400 * 4);
+    gl.readPixels(0, 0, 400, 400, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
+    frames.push({ t, influences: morphed.map((m) => Array.from(m.morphTargetInfluences)), pixels, png: renderer.domElement.toDataURL('image/png') });
+  }
+  let differ = 0;
+  if (frames.length >= 2) {
+    const [a, b] = [frames[0].pixels, frames[1].pixels];
+    for (let i = 0; i < a.length; i += 4) {
+      if (Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]) > 12) differ++;
+    }
+  }
+  return {
+    clip: { name: gltf.animations[0].name, duration: gltf.animations[0].duration },
+    meshes: morphed.length,
+    targetNames: Object.keys(morphed[0].morphTargetDictionary),
+    frames: frames.map(({ t, influences, png }) => ({ t, influences, png })),
+    differ: differ / (400 * 400),
+  };
+};
+window.ready = true;
+</script></body></html>`;
+
+const types = { '.js': 'text/javascript', '.html': 'text/html', '.glb': 'model/gltf-binary' };
+const server = http.createServer(async (req, res) => {
+  try {
+    const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
+    let body;
+    if (url === '/favicon.ico') { res.writeHead(204); res.end(); return; }
+    if (url === '/') body = page;
+    else if (url === '/face.glb') body = await readFile(glb);
+    else if (url.startsWith('/three/')) body = await readFile(path.join(here, 'node_modules', url.slice(1)));
+    else throw new Error('not found');
+    res.writeHead(200, { 'content-type': types[path.extname(url)] ?? 'text/html' });
+    res.end(body);
+  } catch {
+    res.writeHead(404);
+    res.end();
+  }
+});
+await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+const browser = await puppeteer.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/lib/chromium/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu-sandbox',
+    '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
+});
+try {
+  const tab = await browser.newPage();
+  const errors = [];
+  tab.on('pageerror', (e) => errors.push(String(e)));
+  tab.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  await tab.goto(`http://127.0.0.1:${server.address().port}/`);
+  await tab.waitForFunction('window.ready === true', { timeout: 30000 });
+  const result = await tab.evaluate((t) => window.run(t), times);
+  if (outDir) {
+    for (const f of result.frames) {
+      await writeFile(path.join(outDir, `three-${f.t.toFixed(3)}.png`), Buffer.from(f.png.split(',')[1], 'base64'));
+    }
+  }
+  for (const f of result.frames) delete f.png;
+  console.log(JSON.stringify({ ...result, errors }));
+} finally {
+  await browser.close();
+  server.close();
+}
