@@ -406,3 +406,90 @@ fn three_js_plays_the_exported_clip() {
     let differ = report["differ"].as_f64().unwrap();
     assert!(differ > 0.01, "the renders at 0.3 s and 0.8 s differ ({:.1} % of pixels)", differ * 100.0);
 }
+
+#[test]
+fn blenders_importer_plays_the_factors_as_facefactor_does() {
+    assert!(
+        Path::new("/usr/bin/blender").exists(),
+        "Blender is missing: install Debian's blender and python3-numpy (.ci/run does)"
+    );
+    let model = speaker();
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let dir = tempdir();
+    let keys = write_keys(
+        dir.path(),
+        "keys.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0}},{"time":0.5,"values":{"f1":-2.5,"f4":1.8}},
+            {"time":1,"values":{"f1":0.5,"f4":-1.5,"f5":-2}, "interpolation":"linear"},{"time":1.4,"values":{"f1":0,"f4":0,"f5":0}}]}"#,
+    );
+    let track = Track::read(&keys).unwrap().for_factors(&names).unwrap();
+    let manipulate = Manipulations::default();
+    let animation = export::animation::weights(&track, &manipulate, names.len(), 30.0, false);
+    let (mesh, binding) = synth::default_face_with_binding();
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive(&model).unwrap();
+    let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
+    let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let document = export::build(&face, Some(&animation), serde_json::json!({}), &Options::default()).unwrap();
+    let glb = dir.path().join("face.glb");
+    export::write(&document, &glb).unwrap();
+
+    let out = dir.path().join("blender.json");
+    let times = [0.5, 0.8, 1.0];
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/blender/check.py");
+    // A clean environment, so that Blender's Python finds Debian's numpy and no pip one.
+    let run = std::process::Command::new("/usr/bin/blender")
+        .env_clear()
+        .env("HOME", std::env::var_os("HOME").unwrap_or_default())
+        .env("PATH", "/usr/bin:/bin")
+        .args(["-b", "--factory-startup", "--python"])
+        .arg(&script)
+        .arg("--")
+        .args([&glb, &out])
+        .args(["30", "0.5", "0.8", "1.0"])
+        .output()
+        .expect("blender runs");
+    assert!(out.exists(), "Blender wrote no report:\n{}", String::from_utf8_lossy(&run.stdout));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let objects = report["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 1, "one object with the factors' shape keys");
+    let object = &objects[0];
+    assert_eq!(object["shape_keys"], serde_json::json!(names), "one shape key per factor, named as the factors");
+
+    let scale = metres(rig.binding.units);
+    let mut by_position: HashMap<[u32; 3], usize> = HashMap::new();
+    for (v, p) in rig.mesh.positions.iter().enumerate() {
+        by_position.insert(p.map(|c| (c * scale).to_bits()), v);
+    }
+    // Blender is +z up: a glTF point (x, y, z) is (x, -z, y) there.
+    let to_gltf = |b: &serde_json::Value| {
+        let c: Vec<f32> = b.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+        [c[0], c[2], -c[1]]
+    };
+    let rest: Vec<[f32; 3]> = object["rest"].as_array().unwrap().iter().map(to_gltf).collect();
+    let vertex: Vec<Option<usize>> = rest.iter().map(|p| by_position.get(&p.map(f32::to_bits)).copied()).collect();
+    let found = vertex.iter().filter(|v| v.is_some()).count();
+    assert!(found as f64 > 0.99 * rest.len() as f64, "{found} of {} vertices found by position", rest.len());
+    for (i, &t) in times.iter().enumerate() {
+        let values = track.values_at(t);
+        for (k, name) in names.iter().enumerate() {
+            let curve = &object["curves"][format!("key_blocks[\"{name}\"].value")];
+            if let Some(v) = curve[i].as_f64() {
+                assert!((v - values[k]).abs() < 1e-3, "{name} at {t} s: Blender {v}, the track {}", values[k]);
+            } else {
+                assert_eq!(values[k], 0.0, "{name} has no curve in Blender");
+            }
+        }
+        let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+        let expected = basis.deform(&rig.mesh.positions, &values);
+        let evaluated = object["evaluated"][i].as_array().unwrap();
+        let mut worst = 0.0f32;
+        for (b, v) in evaluated.iter().zip(&vertex) {
+            let Some(v) = v else { continue };
+            let q = to_gltf(b);
+            worst = worst.max((0..3).map(|a| (q[a] - expected[*v][a] * scale).abs()).fold(0.0, f32::max));
+        }
+        eprintln!("Blender at {t} s: {worst:e} m");
+        assert!(worst < 1e-5, "Blender's evaluated mesh at {t} s is {worst} m from facefactor's");
+    }
+}
