@@ -3,13 +3,15 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::{ArgAction, Args};
 use serde_json::json;
 
 use facefactor::anim::{Manipulation, Manipulations, Track};
 use facefactor::appearance;
 use facefactor::export::{self, Face, Options, Sampling};
+use facefactor::fsutil::write_atomically;
+use facefactor::output;
 
 use super::face;
 use super::sequence::{ManipulationArgs, file_source, model_source, rig_sources};
@@ -49,15 +51,30 @@ pub struct ExportArgs {
     #[arg(long, value_name = "NAME")]
     pub part: Vec<String>,
     /// Output: `face.glb`, or `face.gltf` (with `face.bin` beside it).
-    #[arg(short, long)]
-    pub output: PathBuf,
+    #[arg(short, long, required_unless_present = "html")]
+    pub output: Option<PathBuf>,
+    /// Also write a web page that plays the face with its audio: DIR/index.html, DIR/face.glb and
+    /// DIR/audio.wav (serve the folder over HTTP; browsers do not load modules from file://).
+    #[arg(long, value_name = "DIR")]
+    pub html: Option<PathBuf>,
+    /// The recording's audio (WAV), for the web page (glTF has no audio).
+    #[arg(long, requires = "html")]
+    pub audio: Option<PathBuf>,
+    /// Where the page loads three.js from: a URL or a path ending in `/`, holding
+    /// `build/three.module.js` and `examples/jsm/` (npm's `three` package), e.g. `./three/` for an
+    /// offline lab.
+    #[arg(long, value_name = "URL", default_value = export::web::THREE_CDN, requires = "html")]
+    pub three: String,
 }
 
 pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> {
-    let ext = args.output.extension().map(|e| e.to_string_lossy().to_lowercase());
-    if !matches!(ext.as_deref(), Some("glb" | "gltf")) {
-        bail!("{}: the output must end in .glb or .gltf", args.output.display());
+    if let Some(output) = &args.output {
+        let ext = output.extension().map(|e| e.to_string_lossy().to_lowercase());
+        if !matches!(ext.as_deref(), Some("glb" | "gltf")) {
+            bail!("{}: the output must end in .glb or .gltf", output.display());
+        }
     }
+    let audio_duration = args.audio.as_deref().map(output::wav_duration).transpose()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: must be a positive number", args.fps);
     }
@@ -100,7 +117,17 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     };
     let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let document = export::build(&face, animation.as_ref(), extras, &options)?;
-    export::write(&document, &args.output)?;
+    let mut written: Vec<PathBuf> = args.output.iter().cloned().collect();
+    if let Some(dir) = &args.html {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        written.push(dir.join("face.glb"));
+    }
+    for path in &written {
+        export::write(&document, path)?;
+    }
+    if let Some(dir) = &args.html {
+        web_page(args, dir, animation.as_ref().map(|a| a.times.last().copied().unwrap_or(0.0) as f64), audio_duration)?;
+    }
 
     let primitives = document.root.meshes.first().map_or(0, |m| m.primitives.len());
     let vertices: u64 = document
@@ -110,14 +137,16 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         .flat_map(|m| &m.primitives)
         .filter_map(|p| p.attributes.iter().next().map(|(_, &a)| document.root.accessors[a.value()].count.0))
         .sum();
-    eprintln!(
-        "{}: {} parts, {vertices} vertices, {} morph targets ({}), {}",
-        args.output.display(),
-        primitives,
-        names.len(),
-        names.join(", "),
-        size_text(&args.output)
-    );
+    for path in &written {
+        eprintln!(
+            "{}: {} parts, {vertices} vertices, {} morph targets ({}), {}",
+            path.display(),
+            primitives,
+            names.len(),
+            names.join(", "),
+            size_text(path)
+        );
+    }
     if let Some(a) = &animation {
         let kind = match a.sampling {
             Sampling::Step => "step",
@@ -127,6 +156,40 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         let how = if a.resampled { format!("sampled at {} fps", args.fps) } else { "the track's own keys".into() };
         eprintln!("animation: {} keys, {kind} ({how}), {:.3} s", a.times.len(), a.times.last().copied().unwrap_or(0.0));
     }
+    Ok(())
+}
+
+/// The page and its audio beside the GLB.
+fn web_page(args: &ExportArgs, dir: &Path, track_end: Option<f64>, audio: Option<f64>) -> Result<()> {
+    if args.three.contains(['"', '<', '>', '\n']) {
+        bail!("--three `{}`: not a URL", args.three);
+    }
+    if let (Some(end), Some(duration)) = (track_end, audio)
+        && (end - duration).abs() > 1.0 / args.fps
+    {
+        eprintln!("warning: the track lasts {end:.3} s, the audio {duration:.3} s: the page plays the longer");
+    }
+    if let Some(wav) = &args.audio {
+        let bytes = std::fs::read(wav).with_context(|| format!("reading {}", wav.display()))?;
+        let target = dir.join("audio.wav");
+        write_atomically(&target, |w| w.write_all(&bytes)).with_context(|| format!("writing {}", target.display()))?;
+    }
+    let title = args
+        .track
+        .as_deref()
+        .and_then(Path::file_stem)
+        .map_or_else(|| "the face".to_string(), |s| s.to_string_lossy().into_owned());
+    let page = export::web::page(&args.three, args.audio.is_some(), &title);
+    let index = dir.join("index.html");
+    write_atomically(&index, |w| w.write_all(page.as_bytes()))
+        .with_context(|| format!("writing {}", index.display()))?;
+    eprintln!(
+        "{}: plays face.glb{} with three.js from {} (serve the folder, e.g. `python3 -m http.server -d {}`)",
+        index.display(),
+        if args.audio.is_some() { " and audio.wav" } else { "" },
+        args.three,
+        dir.display()
+    );
     Ok(())
 }
 

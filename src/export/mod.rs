@@ -10,6 +10,7 @@
 
 pub mod animation;
 mod glb;
+pub mod web;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -13,7 +13,7 @@ use facefactor::rig::{self, Binding, Rig, Units};
 use facefactor::synth;
 
 use crate::gpu::{gpu, speaker};
-use crate::util::{Lcg, hprc_dir, ict_dir, ok, tempdir};
+use crate::util::{Lcg, hprc_dir, ict_dir, ok, tempdir, write_wav};
 
 fn metres(units: Units) -> f32 {
     match units {
@@ -492,4 +492,43 @@ fn blenders_importer_plays_the_factors_as_facefactor_does() {
         eprintln!("Blender at {t} s: {worst:e} m");
         assert!(worst < 1e-5, "Blender's evaluated mesh at {t} s is {worst} m from facefactor's");
     }
+}
+
+#[test]
+fn the_web_page_plays_face_and_audio_from_one_clock() {
+    assert!(Path::new("/usr/lib/chromium/chromium").exists(), "headless Chromium is missing (.ci/run installs it)");
+    let dir = tempdir();
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    let keys = write_keys(
+        dir.path(),
+        "keys.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0}},{"time":0.6,"values":{"f1":-2.5}},{"time":1.2,"values":{"f1":0}}]}"#,
+    );
+    let wav = dir.path().join("tone.wav");
+    write_wav(&wav, 1.2);
+    let site = dir.path().join("site");
+    ok(&["export", "--track", &text(&keys), "--html", &text(&site), "--audio", &text(&wav), "--three", "/three/"]);
+    for name in ["index.html", "face.glb", "audio.wav"] {
+        assert!(site.join(name).is_file(), "{name} written");
+    }
+    let report = node("page.mjs", &[&text(&site)]);
+    assert_eq!(report["errors"], serde_json::json!([]), "the page loads three.js, the face and the audio");
+    let duration = report["duration"].as_f64().unwrap();
+    assert!((duration - 1.2).abs() < 1e-3, "the page plays the audio's 1.2 s ({duration})");
+    let frames: Vec<(f64, f64)> = report["run"]["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| (f["audio"].as_f64().unwrap(), f["animation"].as_f64().unwrap()))
+        .collect();
+    assert!(frames.len() >= 5, "{} frames", frames.len());
+    // Each frame shows the audio clock's time: by the next frame the face has caught up with the sound.
+    for w in frames.windows(2) {
+        let ((audio, animation), (next, _)) = (w[0], w[1]);
+        if (0.0..=duration).contains(&audio) {
+            assert!((audio - animation).abs() <= next - audio + 1e-6, "face {animation} s, audio {audio} s");
+        }
+        assert!(w[1].1 >= w[0].1, "the animation never runs backwards");
+    }
+    assert!((frames.last().unwrap().1 - duration).abs() < 1e-3, "it plays to the end");
 }

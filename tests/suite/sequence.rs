@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::util::{facefactor, hprc_dir, ok, tempdir};
+use crate::util::{facefactor, hprc_dir, ok, tempdir, write_wav};
 
 /// f1 (jaw) moves, f4 (lips) moves, over 0.5 s.
 const TRACK: &str = r#"{"keys": [
@@ -195,21 +195,6 @@ fn ffprobe(path: &Path) -> serde_json::Value {
 
 fn stream<'a>(probe: &'a serde_json::Value, kind: &str) -> &'a serde_json::Value {
     probe["streams"].as_array().unwrap().iter().find(|s| s["codec_type"] == kind).unwrap()
-}
-
-fn write_wav(path: &Path, seconds: f64) {
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: 16000,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut w = hound::WavWriter::create(path, spec).unwrap();
-    for i in 0..(seconds * 16000.0) as usize {
-        let t = i as f64 / 16000.0;
-        w.write_sample(((2.0 * std::f64::consts::PI * 220.0 * t).sin() * 8000.0) as i16).unwrap();
-    }
-    w.finalize().unwrap();
 }
 
 #[test]

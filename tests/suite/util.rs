@@ -1,6 +1,6 @@
 //! Shared helpers: a temporary folder, the shared data folder, small random recordings.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use facefactor::mocap::MarkerSet;
@@ -93,4 +93,20 @@ pub fn mixed_recording(frames: usize, markers: usize, seed: u64, noise_mm: f64) 
         }
     }
     set
+}
+
+/// A WAV of a 220 Hz tone, `seconds` long (16 kHz, 16-bit mono).
+pub fn write_wav(path: &Path, seconds: f64) {
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(path, spec).unwrap();
+    for i in 0..(seconds * 16000.0) as usize {
+        let t = i as f64 / 16000.0;
+        w.write_sample(((2.0 * std::f64::consts::PI * 220.0 * t).sin() * 8000.0) as i16).unwrap();
+    }
+    w.finalize().unwrap();
 }
