@@ -532,3 +532,47 @@ fn the_web_page_plays_face_and_audio_from_one_clock() {
     }
     assert!((frames.last().unwrap().1 - duration).abs() < 1e-3, "it plays to the end");
 }
+
+#[test]
+fn a_texture_travels_with_its_uvs() {
+    let dir = tempdir();
+    let source = dir.path().join("checker.glb");
+    std::fs::write(&source, crate::look::checker_glb(4)).unwrap();
+    let mesh = rig::read_mesh(&source).unwrap();
+    let look = appearance::look(&mesh, None, &[]);
+    let still = facefactor::rig::FaceBasis {
+        factors: 0,
+        basis: Vec::new(),
+        marker_rest: Vec::new(),
+        marker_motion: Vec::new(),
+        registration: facefactor::rig::Similarity {
+            scale: 1.0,
+            rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            from: [0.0; 3],
+            to: [0.0; 3],
+            rms_residual: 0.0,
+        },
+    };
+    let face = Face { mesh: &mesh, look: &look, basis: &still, units: Units::M, factor_names: &[] };
+    let document = export::build(&face, None, serde_json::json!({}), &Options::default()).unwrap();
+    let out = dir.path().join("out.glb");
+    export::write(&document, &out).unwrap();
+    let (gltf, buffers, images) = gltf::import(&out).unwrap();
+    let material = gltf.materials().next().unwrap();
+    let info = material.pbr_metallic_roughness().base_color_texture().expect("the base-colour texture");
+    assert_eq!(info.tex_coord(), 0);
+    let image = &images[info.texture().source().index()];
+    assert_eq!((image.width, image.height), (4, 4));
+    for (i, px) in image.pixels.chunks(4).enumerate() {
+        let white = (i % 4 + i / 4) % 2 == 0;
+        assert_eq!(px[0], if white { 255 } else { 0 }, "texel {i}");
+    }
+    let primitive = gltf.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+    let uvs: Vec<[f32; 2]> = reader.read_tex_coords(0).expect("TEXCOORD_0").into_f32().collect();
+    let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+    for (p, uv) in positions.iter().zip(&uvs) {
+        assert_eq!(*uv, [(p[0] + 1.0) / 2.0, (1.0 - p[1]) / 2.0], "each corner keeps its UV");
+    }
+    validate(&[out]);
+}

@@ -88,7 +88,7 @@ fn blended_parts_are_drawn_after_the_opaque_ones() {
 }
 
 /// A GLB with one square (2 m, facing +z) textured with an n × n black-and-white checker.
-fn checker_glb(n: u32) -> Vec<u8> {
+pub fn checker_glb(n: u32) -> Vec<u8> {
     let checker = image::RgbaImage::from_fn(n, n, |i, j| {
         if (i + j) % 2 == 0 { image::Rgba([255, 255, 255, 255]) } else { image::Rgba([0, 0, 0, 255]) }
     });
