@@ -39,6 +39,15 @@ impl OverlayKind {
     }
 }
 
+/// The poses the occlusion is baked over: at rest, and with the jaw open.
+pub fn occlusion_poses(rig: &Rig, basis: &FaceBasis) -> Vec<Vec<[f32; 3]>> {
+    let mut poses = vec![rig.mesh.positions.clone()];
+    if basis.factors > 0 {
+        poses.push(basis.deform(&rig.mesh.positions, &[OPEN_JAW_SD]));
+    }
+    poses
+}
+
 /// A rigged, model-driven face on the GPU.
 pub struct Scene {
     pub rig: Rig,
@@ -54,11 +63,7 @@ impl Scene {
     /// `samples`: 4 (4× MSAA) or 1.
     pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis, samples: u32) -> Scene {
         let mesh = &rig.mesh;
-        let mut poses = vec![mesh.positions.clone()];
-        if basis.factors > 0 {
-            poses.push(basis.deform(&mesh.positions, &[OPEN_JAW_SD]));
-        }
-        let look = appearance::look(mesh, Some(&rig.binding), &poses);
+        let look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
         let renderer = FaceRenderer::new(
             gpu,
             &FaceBuffers {

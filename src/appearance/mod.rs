@@ -105,7 +105,8 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
     let mut names: Vec<String> = Vec::new();
     let mut parts = Vec::new();
     let n = mesh.vertex_count();
-    let mut surface = vec![SurfaceVertex::default(); n];
+    // Open sky until a pose is baked.
+    let mut surface = vec![SurfaceVertex { occlusion: 1.0, ..SurfaceVertex::default() }; n];
     for (i, uv) in mesh.uvs.iter().enumerate() {
         surface[i].uv = *uv;
     }

@@ -12,6 +12,7 @@ use facefactor::appearance;
 use facefactor::export::{self, Face, Options, Sampling};
 use facefactor::fsutil::write_atomically;
 use facefactor::output;
+use facefactor::scene::occlusion_poses;
 
 use super::face;
 use super::sequence::{ManipulationArgs, file_source, model_source, rig_sources};
@@ -46,6 +47,10 @@ pub struct ExportArgs {
     /// Store a target that moves few of a part's vertices as a sparse accessor when that is smaller.
     #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
     pub sparse: bool,
+    /// Bake ambient occlusion into the vertex colours (as facefactor renders it: the mouth's inside,
+    /// the nostrils and the eye sockets dark), for engines without an occlusion pass of their own.
+    #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
+    pub occlusion: bool,
     /// Write only these parts, by part, material or tissue name (skin, lips, sclera, iris, hair,
     /// teeth, gums, mouth); repeatable. Default: every drawn part.
     #[arg(long, value_name = "NAME")]
@@ -86,7 +91,8 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
 
     let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
     let basis = rig.drive(&model)?;
-    let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
+    let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
+    let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);
     let animation =
         values_at.as_ref().map(|t| export::animation::weights(t, &manipulate, names.len(), args.fps, args.resample));
     // The pose shown when nothing plays: the rest pose as manipulated (a frozen factor's value).

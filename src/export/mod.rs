@@ -4,8 +4,9 @@
 //! the face as facefactor deforms it, without facefactor.
 //!
 //! Layout: one node, one mesh, one primitive per drawn part with its own vertices (metres, +y up,
-//! +z forward), normals, the look's albedo as `COLOR_0` (linear), UVs where there is a texture, and
-//! one material per mesh material. Targets of a part that a factor leaves still hold no data (one
+//! +z forward), normals, the look's albedo times its baked occlusion as `COLOR_0` (linear: glTF has
+//! no per-vertex occlusion, and without it an open mouth's inside is lit like the lips), UVs where
+//! there is a texture, and one material per mesh material. Targets of a part that a factor leaves still hold no data (one
 //! sparse zero); targets that move few of a part's vertices are sparse when that is smaller.
 
 pub mod animation;
@@ -143,7 +144,13 @@ pub fn build(
                 if n == glam::Vec3::ZERO { [0.0, 0.0, 1.0] } else { n.to_array() }
             })
             .collect();
-        let colors: Vec<[f32; 3]> = vertices.iter().map(|v| face.look.surface[at(v)].albedo).collect();
+        let colors: Vec<[f32; 3]> = vertices
+            .iter()
+            .map(|v| {
+                let s = &face.look.surface[at(v)];
+                s.albedo.map(|c| c * s.occlusion)
+            })
+            .collect();
 
         let mut attributes = BTreeMap::new();
         let position = w.vec3(&positions, true, Some(json::buffer::Target::ArrayBuffer));
