@@ -1,12 +1,14 @@
-//! The default face: a procedurally built mask of the synthetic speaker's face (mm, +y up, +z out
-//! of the face), on the same surface the marker layout sits on, with a mouth slit that opens,
-//! recessed eyes with eyeballs, teeth and a dark mouth cavity; and its binding to the layout.
-//!
-//! The skin is a height field over a fine grid cut to a face outline, so the features are sums of
-//! smooth bumps placed where a face has them (brow, eye sockets, nose, cheekbones, lips, chin).
+//! The default head: the synthetic speaker's face on a whole head, built procedurally (mm, +y up,
+//! +z out of the face), on the same surface the marker layout sits on; and its binding to the
+//! layout. The face is a height field whose features are sums of smooth bumps placed where a face
+//! has them (brow, eye sockets, nose and nostrils, cheekbones, lips, chin), closed into a cranium,
+//! back of the head and neck by `head`. Around it: eyeballs with irises under upper and lower lids,
+//! eyebrows, simplified ears, a mouth slit that opens onto a dark cavity, upper and lower teeth
+//! with gums, and a tongue that the jaw carries.
 
 use crate::rig::{Binding, BoundMarker, JawBinding, Mesh, Part, Still, Units};
 
+use super::head::{self, AXIS_Z};
 use super::layout::{self, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
 /// Grid spacing of the skin (mm): fine across the mouth's band, coarse elsewhere. lavapipe's time
@@ -21,6 +23,12 @@ const FOREHEAD_Y: f64 = 56.0;
 const LIP_GAP: f64 = 0.25;
 const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 const EYE_RADIUS: f64 = 11.5;
+/// The fine rows reach this far above the mouth's band, over the nostrils.
+const NOSE_BAND: f64 = 22.0;
+/// Where the neck's end is closed (the fan's centre, z).
+const NECK_END_Z: f64 = -30.0;
+/// The eyebrows' opacity over the skin.
+const BROW_OPACITY: f32 = 0.6;
 
 /// Grid lines from `from` to `to` (either direction): `fine` spacing between `band.0` and `band.1`,
 /// `coarse` outside, each stretch evenly divided so the band's edges are lines.
@@ -53,34 +61,37 @@ fn lip_taper(x: f64) -> f64 {
 fn skin_depth(x: f64, y: f64) -> f64 {
     let mut z = surface_depth(x, y);
     // The sides turn back like a head, the neck sits behind the chin.
-    z -= 0.03 * (x.abs() - 58.0).max(0.0).powi(2);
-    z -= 42.0 * smoothstep(-66.0, -84.0, y) * (1.0 - 0.3 * (x / 50.0).powi(2)).max(0.0);
+    // The sides turn back like a head's, gently round the forehead and temples.
+    let temple = smoothstep(20.0, 60.0, y);
+    z -= (0.03 - 0.005 * temple) * (x.abs() - 58.0 + 2.0 * temple).max(0.0).powi(2);
+    z -= 44.0 * smoothstep(-62.0, -92.0, y) * (1.0 - 0.3 * (x / 50.0).powi(2)).max(0.0);
+    // Below the jaw line (the layout's E markers) the skin turns under the jaw, more at the sides.
+    let jaw_line = -62.0 + 40.0 * (1.0 - (1.0 - (x.abs() / 66.0).min(1.0).powi(2)).sqrt());
+    z -= 0.02 * x * x * smoothstep(jaw_line - 2.0, jaw_line - 25.0, y);
+    // The forehead rounds into the vault more gently than the layout's surface.
+    z += 0.0015 * (y - 40.0).max(0.0).powi(2) * smoothstep(55.0, 80.0, y);
     // Brow ridge, eye sockets, cheekbones.
     z += 4.0 * bump(x.abs(), y, 30.0, 53.0, 16.0, 4.5);
-    z -= 13.0 * bump(x.abs(), y, EYE[0], EYE[1], 10.5, 7.5);
+    z -= 17.0 * bump(x.abs(), y, EYE[0], EYE[1], 12.0, 8.0);
     z += 5.0 * bump(x.abs(), y, 46.0, 19.0, 11.0, 9.0);
     // Nose: a ridge from the bridge to the tip, and the wings.
     let ridge = smoothstep(48.0, 16.0, y) * (1.0 - smoothstep(16.0, 7.0, y));
     let width = 4.5 + 5.0 * smoothstep(45.0, 16.0, y);
     z += 22.0 * ridge * (-(x / width).powi(2) / 2.0).exp() + 3.0 * bump(x, y, 0.0, 40.0, 7.0, 9.0);
     z += 6.0 * bump(x.abs(), y, 12.0, 11.0, 4.5, 4.0);
+    // Nostrils: pits under the tip, between the wings.
+    z -= 4.0 * bump(x.abs(), y, 6.0, 8.0, 2.4, 1.7);
     // Philtrum, lips (meeting in a crease at the slit), the groove below the lower lip, the chin.
     z -= 1.2 * bump(x, y, 0.0, -6.0, 2.5, 4.0);
-    let t = lip_taper(x);
-    z += 5.0 * t.sqrt() * bump(0.0, y, 0.0, MOUTH_Z + 4.0, 1.0, 3.2);
-    z += 4.5 * t.sqrt() * bump(0.0, y, 0.0, MOUTH_Z - 4.5, 1.0, 3.6);
+    // The lips' fullness fades smoothly (flat at its edge) a little beyond the corners, so their
+    // outline shows no crease.
+    let t = (1.0 - (x / (MOUTH_HALF_WIDTH + 4.0)).powi(2)).max(0.0).powf(1.5);
+    z += 5.0 * t * bump(0.0, y, 0.0, MOUTH_Z + 4.0, 1.0, 3.2);
+    z += 4.5 * t * bump(0.0, y, 0.0, MOUTH_Z - 4.5, 1.0, 3.6);
     z -= 3.0 * t * bump(0.0, y, 0.0, MOUTH_Z, 1.0, 1.0);
     z -= 2.5 * bump(x, y, 0.0, -36.0, 14.0, 3.0);
     z += 4.0 * bump(x, y, 0.0, -55.0, 14.0, 7.0);
     z
-}
-
-/// Half-width of the face outline at height y (the neck below the jaw).
-fn outline(y: f64) -> f64 {
-    let head = 76.0 * (1.0 - ((y - 2.0) / 98.0).powi(2)).max(0.0).sqrt();
-    let neck = 46.0;
-    let t = smoothstep(-62.0, -80.0, y);
-    head * (1.0 - t) + neck * t
 }
 
 /// A grid patch `nx × ny` over `[x0, x1] × [y0, y1]` placed by `place`, appended as one part.
@@ -105,90 +116,126 @@ fn patch(mesh: &mut Mesh, name: &str, n: [usize; 2], range: [[f64; 2]; 2], place
     mesh.parts.push(Part { name: name.into(), material: name.into(), first, count: mesh.triangles.len() - first });
 }
 
-/// A UV sphere (outward triangles) as one part.
-fn sphere(mesh: &mut Mesh, name: &str, centre: [f64; 3], radius: f64) {
-    let (rings, segments) = (16usize, 24usize);
+/// A UV sphere (`rings × segments`) as one part, each point mapped by `shape` from the unit
+/// sphere (x, y, z).
+fn ellipsoid(mesh: &mut Mesh, name: &str, [rings, segments]: [usize; 2], shape: impl Fn([f64; 3]) -> [f64; 3]) {
     patch(mesh, name, [segments, rings], [[0.0, std::f64::consts::TAU], [std::f64::consts::PI, 0.0]], |u, v| {
         let (s, c) = v.sin_cos();
-        [centre[0] + radius * s * u.sin(), centre[1] - radius * c, centre[2] + radius * s * u.cos()]
+        shape([s * u.sin(), -c, s * u.cos()])
     });
 }
 
-/// The default face and the vertex count of its still forehead (vertices `0..forehead` are still).
+fn sphere(mesh: &mut Mesh, name: &str, resolution: [usize; 2], centre: [f64; 3], radius: f64) {
+    ellipsoid(mesh, name, resolution, |p| [0, 1, 2].map(|a| centre[a] + radius * p[a]));
+}
+
+/// The default head, with the vertex ranges its binding needs.
 struct Built {
     mesh: Mesh,
-    forehead: usize,
-    /// Still vertices after the skin: eyes, mouth cavity, upper teeth.
-    still_parts: std::ops::Range<usize>,
+    /// The skin (crown first, the neck's end last).
     skin: std::ops::Range<usize>,
-    /// The lower teeth: carried by the jaw.
-    lower_teeth: std::ops::Range<usize>,
+    /// Skin vertices held still: the forehead and crown, the back of the head.
+    still_skin: Vec<u32>,
+    /// Parts after the skin that do not move: eyes, lids, brows, ears, mouth, upper teeth and gums.
+    still_parts: std::ops::Range<usize>,
+    /// What the jaw carries: the lower teeth and gums, the tongue.
+    jaw: std::ops::Range<usize>,
 }
+
+/// Skin spacing (mm) by height: fine around the mouth and nose, coarser on the face, coarsest on
+/// the crown and the neck.
+fn row_spacing(y: f64) -> f64 {
+    if (MOUTH_Z - FINE_BAND[1]..=MOUTH_Z + FINE_BAND[1] + NOSE_BAND).contains(&y) {
+        FINE[0]
+    } else if y > 98.0 || y < -86.0 {
+        3.2
+    } else {
+        COARSE[0]
+    }
+}
+
+/// Azimuths beyond which the back of the head is held still (behind the ears).
+const BACK_STILL: f64 = 1.9;
+/// Columns: 0.8 mm apart across the mouth's width, 1.6 mm over the cheeks, 4 mm behind the ears.
+const FRONT_U: f64 = 0.40;
+const SIDE_U: f64 = 1.75;
 
 fn build() -> Built {
     let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::Mm));
-    // Skin rows run from the top down, so the still forehead comes first. The slit's row is split
-    // into an upper and a lower copy so the lips part.
+    // Rows from the crown down, so the still forehead comes first. The slit's row is split into an
+    // upper and a lower copy so the lips part.
     let (y_top, y_bottom) = (98.0, -112.0);
-    let xs = grid_lines(-76.0, 76.0, (-FINE_BAND[0], FINE_BAND[0]), FINE[0], COARSE[0]);
-    let ys = grid_lines(y_top, y_bottom, (MOUTH_Z + FINE_BAND[1], MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
-    let (rows, cols) = (ys.len() - 1, xs.len() - 1);
-    let grid_y = |j: usize| ys[j];
-    let grid_x = |i: usize| xs[i];
-    let slit_row = (0..=rows).min_by(|&a, &b| (ys[a] - MOUTH_Z).abs().total_cmp(&(ys[b] - MOUTH_Z).abs())).unwrap_or(0);
-    let shift = MOUTH_Z - grid_y(slit_row);
-    let y_at = |j: usize| grid_y(j) + shift * (1.0 - ((j as f64 - slit_row as f64) / 12.0).abs()).max(0.0);
-    let inside = |i: usize, j: usize| i <= cols && grid_x(i).abs() <= outline(y_at(j)) + 0.5 * COARSE[0];
-    let in_slit = |i: usize, j: usize| j == slit_row && grid_x(i).abs() < MOUTH_HALF_WIDTH - 0.1;
-    // index[j][i] (upper copy), lower[i] for the slit row.
-    let mut upper = vec![vec![u32::MAX; cols + 1]; rows + 1];
-    let mut lower = vec![u32::MAX; cols + 1];
-    let mut forehead = 0;
-    for j in 0..=rows {
-        for i in 0..=cols {
-            if !inside(i, j) {
+    let mut ys = head::crown_rows(y_top, 3.2);
+    let face_rows =
+        grid_lines(y_top, y_bottom, (MOUTH_Z + FINE_BAND[1] + NOSE_BAND, MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
+    let slit_row = ys.len()
+        + (0..face_rows.len())
+            .min_by(|&a, &b| (face_rows[a] - MOUTH_Z).abs().total_cmp(&(face_rows[b] - MOUTH_Z).abs()))
+            .unwrap_or(0);
+    ys.extend(face_rows);
+    let shift = MOUTH_Z - ys[slit_row];
+    let y_at = |j: usize| ys[j] + shift * (1.0 - ((j as f64 - slit_row as f64) / 12.0).abs()).max(0.0);
+    let columns = head::columns(FRONT_U, SIDE_U, [FINE[0] / 90.0, COARSE[0] / 85.0, 4.0 / 85.0]);
+    let n = columns.len();
+
+    let mut upper: Vec<Vec<(usize, u32)>> = Vec::with_capacity(ys.len());
+    let mut lower_slit: Vec<(usize, u32)> = Vec::new();
+    let mut still_skin = Vec::new();
+    let apex = mesh.positions.len() as u32;
+    mesh.positions.push(head::apex().map(|c| c as f32));
+    still_skin.push(apex);
+    for j in 0..ys.len() {
+        let y = y_at(j);
+        let loop_radius = head::radius(std::f64::consts::FRAC_PI_2, y, &skin_depth).max(8.0);
+        let spacing = row_spacing(y);
+        let mut row = Vec::new();
+        for (c, column) in columns.iter().enumerate() {
+            if !head::keeps(column, loop_radius, spacing) {
                 continue;
             }
-            // The outermost vertices of a row sit on the outline, so the silhouette is smooth.
-            let edge = !inside(i.wrapping_sub(1), j) || i + 1 > cols || !inside(i + 1, j);
-            let x = if edge { grid_x(i).signum() * outline(y_at(j)) } else { grid_x(i) };
-            let y = y_at(j);
-            let lift = if in_slit(i, j) { LIP_GAP * lip_taper(x).sqrt() } else { 0.0 };
-            upper[j][i] = mesh.positions.len() as u32;
-            mesh.positions.push([x as f32, (y + lift) as f32, skin_depth(x, y + lift) as f32]);
-            if in_slit(i, j) {
-                lower[i] = mesh.positions.len() as u32;
-                mesh.positions.push([x as f32, (y - lift) as f32, skin_depth(x, y - lift) as f32]);
+            let u = column.u;
+            let r = head::radius(u, y, &skin_depth);
+            let x = r * u.sin();
+            let slit = j == slit_row && x.abs() < MOUTH_HALF_WIDTH - 0.1 && u.cos() > 0.0;
+            let lift = if slit { LIP_GAP * lip_taper(x).sqrt() } else { 0.0 };
+            let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
+            let v = mesh.positions.len() as u32;
+            mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });
+            if y > FOREHEAD_Y || u.abs() > BACK_STILL {
+                still_skin.push(v);
+            }
+            row.push((c, v));
+            if slit {
+                let w = mesh.positions.len() as u32;
+                mesh.positions.push(at(y - lift));
+                lower_slit.push((c, w));
+            } else if j == slit_row {
+                lower_slit.push((c, v));
             }
         }
-        if y_at(j) > FOREHEAD_Y {
-            forehead = mesh.positions.len();
-        }
+        upper.push(row);
     }
+    let bottom = mesh.positions.len() as u32;
+    mesh.positions.push([0.0, y_at(ys.len() - 1) as f32, NECK_END_Z as f32]);
+    still_skin.push(bottom);
     let skin_end = mesh.positions.len();
-    // Triangles: a cell below the slit row takes the row's lower copies. Lips first, then skin.
-    let mut lips = Vec::new();
-    let mut skin = Vec::new();
-    for j in 0..rows {
-        for i in 0..cols {
-            let top = |i: usize| if j == slit_row && lower[i] != u32::MAX { lower[i] } else { upper[j][i] };
-            // The cell's corners in winding order; at the outline a cell missing one corner is
-            // the triangle of the other three, so the silhouette runs diagonally, not in steps.
-            let corners = [top(i), upper[j + 1][i], upper[j + 1][i + 1], top(i + 1)];
-            let present: Vec<u32> = corners.into_iter().filter(|&v| v != u32::MAX).collect();
-            if present.len() < 3 {
-                continue;
-            }
-            let (x, y) = ((grid_x(i) + grid_x(i + 1)) / 2.0, (y_at(j) + y_at(j + 1)) / 2.0);
-            let on_lips = (y - MOUTH_Z).abs() < 9.0 * lip_taper(x).sqrt() && x.abs() < MOUTH_HALF_WIDTH;
-            let out = if on_lips { &mut lips } else { &mut skin };
-            out.push([present[0], present[1], present[2]]);
-            if present.len() == 4 {
-                out.push([present[0], present[2], present[3]]);
-            }
-        }
+
+    // Triangles: the crown's fan, the rows stitched pairwise (below the slit its lower copies),
+    // the neck's end. Lips first, then skin (both skin: the vermilion is painted from the contour).
+    let mut all = Vec::new();
+    head::fan(&upper[0], apex, true, &mut all);
+    for j in 0..ys.len() - 1 {
+        let top = if j == slit_row { &lower_slit } else { &upper[j] };
+        head::stitch(top, &upper[j + 1], n, &mut all);
     }
-    // Both are skin: the vermilion is painted from the lip contour, with a smooth border.
+    head::fan(&upper[ys.len() - 1], bottom, false, &mut all);
+    let (lips, skin): (Vec<[u32; 3]>, Vec<[u32; 3]>) = all.into_iter().partition(|t| {
+        let centre = t.map(|v| mesh.positions[v as usize]);
+        let (x, y, z) = (0..3).fold((0.0, 0.0, 0.0), |(x, y, z), k| {
+            (x + centre[k][0] as f64 / 3.0, y + centre[k][1] as f64 / 3.0, z + centre[k][2] as f64 / 3.0)
+        });
+        z > AXIS_Z && (y - MOUTH_Z).abs() < 9.0 * lip_taper(x).sqrt() && x.abs() < MOUTH_HALF_WIDTH
+    });
     for (name, tris) in [("lips", lips), ("skin", skin)] {
         let first = mesh.triangles.len();
         mesh.triangles.extend(tris);
@@ -199,12 +246,19 @@ fn build() -> Built {
             count: mesh.triangles.len() - first,
         });
     }
-    // Still parts: eyeballs with irises, the mouth cavity, the upper teeth.
+
     let still_start = mesh.positions.len();
     for side in [-1.0, 1.0] {
         let c = [side * EYE[0], EYE[1], EYE[2]];
-        sphere(&mut mesh, "eye", c, EYE_RADIUS);
-        sphere(&mut mesh, "iris", [c[0], c[1], c[2] + EYE_RADIUS - 3.2], 4.2);
+        sphere(&mut mesh, "eye", [20, 32], c, EYE_RADIUS);
+        sphere(&mut mesh, "iris", [28, 48], [c[0], c[1], c[2] + EYE_RADIUS - 3.2], 4.2);
+    }
+    for side in [-1.0, 1.0] {
+        eyelids(&mut mesh, [side * EYE[0], EYE[1], EYE[2]]);
+    }
+    brows(&mut mesh);
+    for side in [-1.0, 1.0] {
+        ear(&mut mesh, side);
     }
     let cavity = |x: f64, y: f64| [x, y, skin_depth(x, MOUTH_Z) - 16.0 - 0.004 * x * x];
     patch(
@@ -214,22 +268,111 @@ fn build() -> Built {
         [[-MOUTH_HALF_WIDTH - 6.0, MOUTH_HALF_WIDTH + 6.0], [MOUTH_Z - 24.0, MOUTH_Z + 12.0]],
         cavity,
     );
-    let teeth = |dy: f64, back: f64| {
+    let arch = |dy: f64, back: f64| {
         move |x: f64, y: f64| {
             [x, y + dy, skin_depth(x, MOUTH_Z) - back - 0.02 * x * x - 0.08 * (y.abs() - 2.0).max(0.0)]
         }
     };
-    patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [0.0, 5.0]], teeth(MOUTH_Z + 0.3, 7.0));
+    patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [0.0, 5.0]], arch(MOUTH_Z + 0.3, 7.0));
+    patch(&mut mesh, "gums", [28, 4], [[-18.5, 18.5], [4.2, 9.0]], arch(MOUTH_Z + 0.3, 6.4));
     let still_end = mesh.positions.len();
-    // The lower teeth ride on the jaw.
-    patch(&mut mesh, "teeth", [28, 6], [[-16.0, 16.0], [-5.0, 0.0]], teeth(MOUTH_Z - 0.3, 7.8));
-    let lower_teeth = still_end..mesh.positions.len();
-    Built { mesh, forehead, still_parts: still_start..still_end, skin: 0..skin_end, lower_teeth }
+    // The jaw carries the lower teeth and gums and the tongue.
+    patch(&mut mesh, "teeth", [28, 6], [[-16.0, 16.0], [-5.0, 0.0]], arch(MOUTH_Z - 0.3, 7.8));
+    patch(&mut mesh, "gums", [28, 4], [[-17.5, 17.5], [-9.0, -4.2]], arch(MOUTH_Z - 0.3, 7.2));
+    patch(&mut mesh, "tongue", [20, 10], [[-15.0, 15.0], [-9.0, 1.0]], |x, y| {
+        let dome = (1.0 - (x / 15.0).powi(2)).max(0.0) * (1.0 - ((y + 4.0) / 5.0).powi(2)).max(0.0);
+        [x, MOUTH_Z - 6.0 + y + 3.0 * dome, skin_depth(x, MOUTH_Z) - 14.0 + 5.0 * dome - 0.01 * x * x]
+    });
+    let jaw = still_end..mesh.positions.len();
+    mesh.materials.push(crate::rig::Material {
+        name: "brows".into(),
+        base_color: Some([0.09, 0.06, 0.045, BROW_OPACITY]),
+        texture: None,
+        alpha_mode: crate::rig::AlphaMode::Blend,
+        double_sided: Some(true),
+    });
+    Built { mesh, skin: 0..skin_end, still_skin, still_parts: still_start..still_end, jaw }
+}
+
+/// The skin's point at (x, y) in front: where the row at height y reaches x.
+fn skin_point(x: f64, y: f64) -> [f64; 3] {
+    let (mut lo, mut hi) = (0.0, std::f64::consts::FRAC_PI_2 * x.signum());
+    let x_at = |u: f64| head::radius(u, y, &skin_depth) * u.sin();
+    for _ in 0..40 {
+        let mid = (lo + hi) / 2.0;
+        if (x_at(mid) < x) == (x >= 0.0) { lo = mid } else { hi = mid }
+    }
+    let u = (lo + hi) / 2.0;
+    head::point(u, y, head::radius(u, y, &skin_depth))
+}
+
+/// Upper and lower lids over an eyeball at `c`: shells just outside it whose free edges arch over
+/// the iris (the upper one covering its top, as at rest) and meet at the corners; their far edges
+/// tuck under the skin of the socket.
+fn eyelids(mesh: &mut Mesh, c: [f64; 3]) {
+    let r = EYE_RADIUS + 0.6;
+    let on_shell = |phi: f64, theta: f64| {
+        [c[0] + r * theta.cos() * phi.sin(), c[1] + r * theta.sin(), c[2] + r * theta.cos() * phi.cos()]
+    };
+    let spread = 95f64.to_radians();
+    let corner = -4f64.to_radians();
+    let upper_edge = (2.6 / r).asin();
+    let lower_edge = -(4.4 / r).asin();
+    let edge = |phi: f64, middle: f64| middle + (corner - middle) * (phi / spread).powi(2).min(1.0);
+    patch(mesh, "eyelids", [32, 10], [[-spread, spread], [0.0, 1.0]], |phi, t| {
+        let from = edge(phi, upper_edge);
+        on_shell(phi, from + (75f64.to_radians() - from) * t)
+    });
+    patch(mesh, "eyelids", [32, 10], [[-spread, spread], [0.0, 1.0]], |phi, t| {
+        let from = edge(phi, lower_edge);
+        on_shell(phi, from + (-75f64.to_radians() - from) * t)
+    });
+    for part in mesh.parts.iter_mut().rev().take(2) {
+        part.material = "skin".into();
+    }
+}
+
+/// Eyebrows: a band along each brow ridge, a little above the skin, blended dark over it.
+fn brows(mesh: &mut Mesh) {
+    for side in [-1.0f64, 1.0] {
+        patch(mesh, "brows", [24, 4], [[0.0, 1.0], [-1.0, 1.0]], |s, t| {
+            let x = 14.0 + 36.0 * s;
+            let centre = 53.5 + 3.5 * (1.0 - ((s - 0.4) / 0.6).powi(2));
+            let half = 2.6 * (1.0 - 0.65 * s) + 0.4;
+            let p = skin_point(side * x, centre + half * t);
+            [p[0], p[1], p[2] + 0.45]
+        });
+    }
+}
+
+/// A simplified ear on the side `side` (+1 right): a flattened ellipsoid 60 mm long with a cupped
+/// outer face, its back edge standing out from the head and its top leaning back, its front edge
+/// in the skin.
+fn ear(mesh: &mut Mesh, side: f64) {
+    let y0 = 14.0;
+    let r = head::radius(side * std::f64::consts::FRAC_PI_2, y0, &skin_depth);
+    let (flare, tilt) = (22f64.to_radians(), 14f64.to_radians());
+    ellipsoid(mesh, "ears", [16, 28], |[a, b, c]| {
+        // The unit sphere in the ear's frame: thickness (out), length (up), width (forward).
+        let cup = if a > 0.0 { 1.0 - 0.75 * (-(b / 0.45).powi(2) - (c / 0.5).powi(2)).exp() } else { 1.0 };
+        let (t, l, w) = (3.2 * a * cup, 30.0 * b, 16.0 * c);
+        let (t, w) = (t * flare.cos() - w * flare.sin(), w * flare.cos() + t * flare.sin());
+        let (l, w) = (l * tilt.cos() + w * tilt.sin(), w * tilt.cos() - l * tilt.sin());
+        [side * (r + 2.0 + t), y0 + l, AXIS_Z - 10.0 + w]
+    });
+    let last = mesh.parts.len() - 1;
+    mesh.parts[last].material = "skin".into();
+}
+
+/// The head, built once per process (placing its skin takes a moment).
+fn built() -> &'static Built {
+    static BUILT: std::sync::OnceLock<Built> = std::sync::OnceLock::new();
+    BUILT.get_or_init(build)
 }
 
 /// The default face mesh.
 pub fn default_face() -> Mesh {
-    build().mesh
+    built().mesh.clone()
 }
 
 /// The layout's markers on the jaw bone (the chin), whose motion carries the lower teeth.
@@ -238,8 +381,8 @@ const JAW_ON_LAYOUT: [&str; 5] = ["E5", "E6", "E7", "E8", "E9"];
 /// The default face with its binding to the synthetic speaker's layout: each marker on the skin
 /// vertex nearest its rest position (layout x, y, z → mesh −x, z, y: a rotation, not a mirror).
 pub fn default_face_with_binding() -> (Mesh, Binding) {
-    let built = build();
-    let mesh = built.mesh;
+    let built = built();
+    let mesh = built.mesh.clone();
     let skin = &mesh.positions[built.skin.clone()];
     let markers = layout::layout()
         .into_iter()
@@ -254,14 +397,13 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
         description: "facefactor's default face, bound to the synthetic speaker's 65-marker layout".into(),
         mesh_units: Units::Mm,
         markers,
-        still: vec![
-            Still::Range([0, built.forehead.saturating_sub(1) as u32]),
-            Still::Range([built.still_parts.start as u32, built.still_parts.end as u32 - 1]),
-        ],
+        still: Still::runs(
+            built.still_skin.iter().copied().chain(built.still_parts.start as u32..built.still_parts.end as u32),
+        ),
         face: Some([0, built.skin.end as u32 - 1]),
         jaw: Some(JawBinding {
             markers: JAW_ON_LAYOUT.iter().map(|m| m.to_string()).collect(),
-            vertices: vec![Still::Range([built.lower_teeth.start as u32, built.lower_teeth.end as u32 - 1])],
+            vertices: vec![Still::Range([built.jaw.start as u32, built.jaw.end as u32 - 1])],
         }),
     };
     (mesh, binding)

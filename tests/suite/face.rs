@@ -253,7 +253,7 @@ fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
     let slit: Vec<usize> = (0..rig.binding.face.end)
         .filter(|&v| {
             let p = rig.mesh.positions[v];
-            p[0].abs() < 0.01 && (p[1] - synth::MOUTH_Z as f32).abs() < 0.5
+            p[0].abs() < 0.01 && p[2] > 0.0 && (p[1] - synth::MOUTH_Z as f32).abs() < 0.5
         })
         .collect();
     assert_eq!(slit.len(), 2, "{slit:?}");

@@ -157,6 +157,13 @@ fn image_row(scene: &Scene, size: (u32, u32), y_mm: f32) -> u32 {
     ((1.0 - clip.y / clip.w) * 0.5 * size.1 as f32) as u32
 }
 
+/// The image column of the point x mm across the front of the face, at the mouth's height.
+fn image_column(scene: &Scene, size: (u32, u32), x_mm: f32) -> u32 {
+    let camera = scene.camera(View::Front, size);
+    let clip = camera.view_proj(size.0 as f32 / size.1 as f32, 400.0) * glam::Vec4::new(x_mm, -20.0, 80.0, 1.0);
+    ((clip.x / clip.w + 1.0) * 0.5 * size.0 as f32) as u32
+}
+
 fn differs(a: &image::RgbaImage, b: &image::RgbaImage, rows: std::ops::Range<u32>) -> usize {
     rows.flat_map(|y| (0..a.width()).map(move |x| (x, y)))
         .filter(|&(x, y)| a.get_pixel(x, y) != b.get_pixel(x, y))
@@ -182,10 +189,11 @@ fn the_jaw_factor_moves_the_lower_face_only_and_renders_are_deterministic() {
     }
 }
 
-/// Columns of the image with lip-coloured pixels in rows `rows` (the lips are redder than skin).
-fn lip_width(image: &image::RgbaImage, rows: std::ops::Range<u32>) -> u32 {
+/// Columns of the image with lip-coloured pixels in rows `rows` and columns `columns` (the lips
+/// are redder than skin; the head's edges, where the light grazes, are left out).
+fn lip_width(image: &image::RgbaImage, rows: std::ops::Range<u32>, columns: std::ops::Range<u32>) -> u32 {
     let lip = |p: &image::Rgba<u8>| p.0[0] as f32 > 1.38 * p.0[1] as f32 && p.0[0] > 120;
-    let cols: Vec<u32> = (0..image.width()).filter(|&x| rows.clone().any(|y| lip(image.get_pixel(x, y)))).collect();
+    let cols: Vec<u32> = columns.filter(|&x| rows.clone().any(|y| lip(image.get_pixel(x, y)))).collect();
     match (cols.first(), cols.last()) {
         (Some(a), Some(b)) => b - a + 1,
         _ => 0,
@@ -199,9 +207,10 @@ fn the_rounding_factor_changes_the_mouth_width() {
     let mut scene = default_scene(&gpu, &model);
     let size = (400, 400);
     let rows = image_row(&scene, size, -8.0)..image_row(&scene, size, -32.0);
+    let columns = image_column(&scene, size, -50.0)..image_column(&scene, size, 50.0);
     let mut at = |f4: f32| scene.render(&gpu, &[0.0, 0.0, 0.0, f4, 0.0], View::Front, size, BACKGROUND, None).unwrap();
-    let (rest, plus, minus) =
-        (lip_width(&at(0.0), rows.clone()), lip_width(&at(2.0), rows.clone()), lip_width(&at(-2.0), rows));
+    let width = |image: image::RgbaImage| lip_width(&image, rows.clone(), columns.clone());
+    let (rest, plus, minus) = (width(at(0.0)), width(at(2.0)), width(at(-2.0)));
     assert!(rest > 40, "the lips are found ({rest} px)");
     // f4 is round/spread: one sign narrows the mouth, the other widens it.
     let (narrow, wide) = (plus.min(minus), plus.max(minus));

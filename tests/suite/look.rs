@@ -273,3 +273,29 @@ fn the_ict_head_shows_its_eyes_and_red_lips() {
     assert!(cheek > 0.8, "the cheek sees most of the sky: {cheek}");
     assert!(socket < 0.5 * cheek && tongue < 0.5 * cheek, "mouth socket {socket}, tongue {tongue}, cheek {cheek}");
 }
+
+/// The silhouette on a transparent background: its bounding box's width over height, and the
+/// share of that box it covers.
+fn silhouette(image: &image::RgbaImage) -> (f64, f64) {
+    let covered: Vec<(u32, u32)> =
+        image.enumerate_pixels().filter(|(_, _, p)| p.0[3] > 127).map(|(x, y, _)| (x, y)).collect();
+    let (x0, x1) = covered.iter().fold((u32::MAX, 0), |(a, b), &(x, _)| (a.min(x), b.max(x)));
+    let (y0, y1) = covered.iter().fold((u32::MAX, 0), |(a, b), &(_, y)| (a.min(y), b.max(y)));
+    let (w, h) = ((x1 - x0 + 1) as f64, (y1 - y0 + 1) as f64);
+    (w / h, covered.len() as f64 / (w * h))
+}
+
+#[test]
+fn the_default_head_is_a_head_in_profile() {
+    let gpu = gpu();
+    let model = speaker();
+    let mut scene = default_scene(&gpu, &model);
+    let zero = [0.0; 5];
+    let profile = scene.render(&gpu, &zero, View::Profile, (400, 400), Background::Transparent, None).unwrap();
+    let (aspect, fill) = silhouette(&profile);
+    eprintln!("default head in profile: aspect {aspect:.2}, fill {:.0} %", fill * 100.0);
+    assert!(aspect >= 0.6 && fill >= 0.55, "profile silhouette: aspect {aspect:.2}, fill {:.0} %", fill * 100.0);
+    // From behind it is a closed head too: no background shows through the middle.
+    let back = scene.render(&gpu, &zero, View::Back, (200, 200), Background::Transparent, None).unwrap();
+    assert!((60..140).all(|x| back.get_pixel(x, 100).0[3] == 255), "the back of the head is closed");
+}
