@@ -1,10 +1,24 @@
-//! Writes `assets/bindings/default-face-hprc.json`: the default face bound to the HPRC EMA sensors
-//! (see `synth::default_face_hprc_binding`).
+//! Writes the HPRC EMA sensor bindings (see `synth::hprc_binding`): the default face's, and with
+//! `ict` the ICT FaceKit head's, made from its layout binding.
 //!
 //! `cargo run --example hprc_binding > assets/bindings/default-face-hprc.json`
+//! `cargo run --example hprc_binding -- ict > assets/bindings/ict-facekit-hprc.json`
+
+use std::path::Path;
 
 fn main() -> anyhow::Result<()> {
-    let binding = facefactor::synth::default_face_hprc_binding();
-    println!("{}", serde_json::to_string_pretty(&binding)?);
+    let binding = match std::env::args().nth(1).as_deref() {
+        None => facefactor::synth::default_face_hprc_binding(),
+        Some("ict") => {
+            let layout = facefactor::rig::Binding::read(Path::new("assets/bindings/ict-facekit.json"))?;
+            facefactor::synth::hprc_binding(
+                &layout,
+                "ICT FaceKit generic_neutral_mesh.obj (MIT, USC ICT; not included), bound to the HPRC EMA sensors UL, LL, \
+                 ML, JAW, JAWL at its layout markers L4, L10, L1, D5, D3. Written by `cargo run --example hprc_binding -- ict`.",
+            )
+        }
+        Some(other) => anyhow::bail!("unknown head `{other}` (expected nothing or `ict`)"),
+    };
+    print!("{}", binding.to_json());
     Ok(())
 }

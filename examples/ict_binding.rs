@@ -149,6 +149,7 @@ fn main() -> Result<()> {
         still,
         face: Some(FACE),
         jaw: Some(jaw),
+        lip_contour: None,
     };
     print!("{}", binding.to_json());
     Ok(())

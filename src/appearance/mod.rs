@@ -82,8 +82,6 @@ const LIMBUS: f32 = 0.86;
 const VERMILION_EDGE_MM: f32 = 0.7;
 /// How far behind the lip contour the vermilion reaches (the inner lip), in millimetres.
 const VERMILION_DEPTH_MM: f32 = 9.0;
-/// The lip contour of the synthetic speaker's layout: corner, upper lip, corner, lower lip.
-pub const LIP_CONTOUR: [&str; 12] = ["L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8", "L9", "L10", "L11", "L12"];
 
 /// A mesh's look, ready for the renderer.
 pub struct Look {
@@ -229,13 +227,10 @@ fn signed_distance(polygon: &[Vec2], q: Vec2) -> f32 {
 /// Colours the skin inside the binding's lip contour (seen from the front) with vermilion, with a
 /// soft border; the inner lip behind the contour too, down to a few millimetres' depth.
 fn paint_vermilion(mesh: &Mesh, binding: &ResolvedBinding, tissue: &[Option<Tissue>], surface: &mut [SurfaceVertex]) {
-    let Some(contour) = LIP_CONTOUR
-        .iter()
-        .map(|name| binding.index_of(name).map(|m| Vec3::from(mesh.positions[binding.vertices[m] as usize])))
-        .collect::<Option<Vec<Vec3>>>()
-    else {
+    let Some(contour) = &binding.lip_contour else {
         return;
     };
+    let contour: Vec<Vec3> = contour.iter().map(|&v| Vec3::from(mesh.positions[v as usize])).collect();
     let outline = closed_spline(&contour.iter().map(|p| p.truncate()).collect::<Vec<_>>(), 8);
     let front = contour.iter().map(|p| p.z).fold(f32::MAX, f32::min);
     let unit = mm(binding);

@@ -78,6 +78,11 @@ pub struct Binding {
     /// What the jaw carries rigidly; without it those parts follow the nearest skin.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jaw: Option<JawBinding>,
+    /// The vermilion border as vertices in order round the lips (a corner, the upper lip, the
+    /// other corner, the lower lip), which a mesh without a lip material is painted inside.
+    /// Without it, the bound markers L1–L12 of the synthetic speaker's layout, if present.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lip_contour: Option<Vec<u32>>,
 }
 
 impl Binding {
@@ -168,9 +173,25 @@ impl Binding {
             Some([a, b]) => return Err(bad(format!("face range [{a}, {b}] is not within the mesh's {n} vertices"))),
             None => 0..n,
         };
-        Ok(ResolvedBinding { names, vertices, followers, still, face, units: self.mesh_units, jaw })
+        let lip_contour = match &self.lip_contour {
+            Some(contour) if contour.len() < 4 => {
+                return Err(bad(format!("lip_contour: {} vertices; a contour needs at least 4", contour.len())));
+            }
+            Some(contour) => match contour.iter().find(|&&v| v as usize >= n) {
+                Some(v) => return Err(bad(format!("lip_contour: vertex {v} is beyond the mesh's {n} vertices"))),
+                None => Some(contour.clone()),
+            },
+            None => LIP_CONTOUR
+                .iter()
+                .map(|m| names.iter().position(|n| n == m).map(|i| vertices[i]))
+                .collect::<Option<Vec<u32>>>(),
+        };
+        Ok(ResolvedBinding { names, vertices, followers, still, face, units: self.mesh_units, jaw, lip_contour })
     }
 }
+
+/// The lip contour of the synthetic speaker's layout: corner, upper lip, corner, lower lip.
+pub const LIP_CONTOUR: [&str; 12] = ["L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8", "L9", "L10", "L11", "L12"];
 
 fn nearest_vertex(mesh: &Mesh, p: [f64; 3]) -> u32 {
     let d2 = |q: &[f32; 3]| (0..3).map(|a| (q[a] as f64 - p[a]).powi(2)).sum::<f64>();
@@ -192,6 +213,8 @@ pub struct ResolvedBinding {
     pub face: std::ops::Range<usize>,
     pub units: Units,
     pub jaw: Option<ResolvedJaw>,
+    /// The vermilion border's vertices in order (see [`Binding::lip_contour`]).
+    pub lip_contour: Option<Vec<u32>>,
 }
 
 /// The jaw's markers (indices into the binding's) and the vertices it carries.

@@ -11,7 +11,7 @@ mod skin;
 
 use std::path::{Path, PathBuf};
 
-pub use binding::{Binding, BoundMarker, JawBinding, ResolvedBinding, ResolvedJaw, Still};
+pub use binding::{Binding, BoundMarker, JawBinding, LIP_CONTOUR, ResolvedBinding, ResolvedJaw, Still};
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
 pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions, vertex_normals};

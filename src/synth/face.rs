@@ -405,6 +405,7 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
             markers: JAW_ON_LAYOUT.iter().map(|m| m.to_string()).collect(),
             vertices: vec![Still::Range([built.jaw.start as u32, built.jaw.end as u32 - 1])],
         }),
+        lip_contour: None,
     };
     (mesh, binding)
 }
@@ -420,18 +421,20 @@ pub const HPRC_ON_LAYOUT: [(&str, &str); 5] =
 /// The default face bound to the HPRC sensors (what `assets/bindings/default-face-hprc.json` holds).
 pub fn default_face_hprc_binding() -> Binding {
     let (_, layout_binding) = default_face_with_binding();
-    let markers = HPRC_ON_LAYOUT
-        .iter()
-        .map(|&(sensor, on)| {
-            let at = layout_binding.markers.iter().find(|m| m.name == on).expect("a layout marker");
-            BoundMarker { name: sensor.into(), ..at.clone() }
-        })
-        .collect();
+    hprc_binding(&layout_binding, "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL")
+}
+
+/// A binding to the synthetic speaker's layout turned into one for the HPRC sensors: each sensor
+/// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw on JAW and JAWL, and the layout's
+/// lip contour kept for the vermilion (the five sensors do not outline the lips).
+pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
+    let on = |name: &str| layout_binding.markers.iter().find(|m| m.name == name).expect("a layout marker");
+    let markers =
+        HPRC_ON_LAYOUT.iter().map(|&(sensor, at)| BoundMarker { name: sensor.into(), ..on(at).clone() }).collect();
     let jaw = layout_binding.jaw.clone().map(|jaw| JawBinding { markers: vec!["JAW".into(), "JAWL".into()], ..jaw });
-    Binding {
-        description: "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL".into(),
-        markers,
-        jaw,
-        ..layout_binding
-    }
+    let lip_contour = layout_binding
+        .lip_contour
+        .clone()
+        .or_else(|| crate::rig::LIP_CONTOUR.iter().map(|name| on(name).vertex).collect::<Option<Vec<u32>>>());
+    Binding { description: description.into(), markers, jaw, lip_contour, ..layout_binding.clone() }
 }

@@ -137,6 +137,7 @@ fn bound(vertices: &[u32], still: Vec<Still>) -> Binding {
         still,
         face: None,
         jaw: None,
+        lip_contour: None,
     }
 }
 
