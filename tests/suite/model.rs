@@ -299,3 +299,43 @@ fn the_factor_scores_follow_the_generators_gestures() {
     assert!(r(3, &round) > 0.9);
     assert!(r(4, &lips) > 0.8);
 }
+
+#[test]
+fn hand_edited_models_are_refused_with_the_field_named() {
+    let (model, _) = crate::util::speaker_model(600, 3);
+    let good = serde_json::to_value(&model).unwrap();
+    let dir = crate::util::tempdir();
+    let recording = dir.path().join("take.csv");
+    let take = synth::generate(&SpeakerConfig { frames: 50, ..Default::default() });
+    facefactor::mocap::write(&recording, &take.observed).unwrap();
+    let edits: [(&str, fn(&mut serde_json::Value)); 6] = [
+        ("factor f2: loading", |m| {
+            m["factors"][1]["loading"].as_array_mut().unwrap().pop();
+        }),
+        ("factor f4: eigenvalue", |m| m["factors"][3]["eigenvalue"] = serde_json::Value::Null),
+        ("factor f1: guide_index", |m| m["factors"][0]["guide_index"] = serde_json::json!(100_000)),
+        ("factor f1: guide_variance", |m| m["factors"][0]["guide_variance"] = serde_json::json!(0.0)),
+        ("scale[3]", |m| m["scale"][3] = serde_json::json!(0.0)),
+        ("mean", |m| {
+            m["mean"].as_array_mut().unwrap().truncate(4);
+        }),
+    ];
+    for (field, edit) in edits {
+        let mut edited = good.clone();
+        edit(&mut edited);
+        let path = dir.path().join("edited.json");
+        std::fs::write(&path, serde_json::to_string(&edited).unwrap()).unwrap();
+        let error = model::FactorModel::load(&path).unwrap_err().to_string();
+        assert!(error.contains(field) && error.contains("edited.json"), "{field}: {error}");
+        // The command line says so too, and does not panic.
+        let out = crate::util::facefactor(&[
+            "scores",
+            path.to_str().unwrap(),
+            recording.to_str().unwrap(),
+            "-o",
+            dir.path().join("s.csv").to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(1), "{field}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(field));
+    }
+}
