@@ -235,6 +235,9 @@ impl Track {
             line_error(1, format!("no `time` column (the header is `{}`; expected time,f1,...)", header.trim()))
         })?;
         let factor_cols: Vec<usize> = (0..names.len()).filter(|&c| c != time_col && names[c] != "frame").collect();
+        if let Some(&c) = factor_cols.iter().find(|&&c| factor_cols.iter().any(|&d| d < c && names[d] == names[c])) {
+            return Err(line_error(1, format!("column `{}` appears twice", names[c])));
+        }
         if factor_cols.is_empty() {
             return Err(line_error(1, "no factor columns after time".into()));
         }
@@ -253,6 +256,9 @@ impl Track {
                     .ok_or_else(|| line_error(i + 1, format!("{} = `{}` is not a number", names[c], fields[c])))
             };
             let t = number(time_col)?;
+            if t < 0.0 {
+                return Err(line_error(i + 1, format!("time {t} s is negative (times are seconds from the start)")));
+            }
             if t <= previous {
                 return Err(line_error(i + 1, format!("time {t} s does not come after {previous} s")));
             }

@@ -172,6 +172,9 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
     if args.frames < 10 {
         bail!("--frames must be at least 10");
     }
+    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
+        bail!("--noise-mm {}: must be a number of millimetres ≥ 0", args.noise_mm);
+    }
     let config = synth::SpeakerConfig {
         frames: args.frames,
         seed: args.seed,

@@ -95,7 +95,12 @@ pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<Vec<f32>> 
             let names: Vec<&str> = model.factors.iter().map(|f| f.name.as_str()).collect();
             format!("the model has no factor `{}` (it has {})", name.trim(), names.join(", "))
         })?;
-        values[k] = value.trim().parse().with_context(|| format!("`{value}` in `{item}` is not a number"))?;
+        values[k] = value
+            .trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .with_context(|| format!("`{value}` in `{item}` is not a finite number"))?;
     }
     Ok(values)
 }
@@ -106,8 +111,22 @@ pub fn parse_overlay(text: &str, model: &FactorModel) -> Result<OverlayKind> {
     OverlayKind::parse(text, &names).map_err(|e| anyhow::anyhow!("--overlay: {e}"))
 }
 
+/// The renderer deforms with at most `MAX_FACTORS` factors; say so before any GPU work.
+pub fn check_renderable(model: &FactorModel) -> Result<()> {
+    let max = facefactor::gpu::MAX_FACTORS;
+    if model.factors.len() > max {
+        anyhow::bail!(
+            "the model has {} factors; the renderer takes at most {max} (refit with fewer, e.g. --pca {})",
+            model.factors.len(),
+            max.saturating_sub(model.factors.iter().filter(|f| f.kind == facefactor::model::FactorKind::Jaw).count())
+        );
+    }
+    Ok(())
+}
+
 /// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).
 pub fn scene(gpu: &Gpu, model: &FactorModel, rig: Rig, samples: u32) -> Result<Scene> {
+    check_renderable(model)?;
     let basis = rig.drive(model)?;
     let units = rig.binding.units.symbol();
     eprintln!(

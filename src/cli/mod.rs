@@ -350,6 +350,12 @@ impl FitArgs {
                 .map(|g| Variable::parse(g).with_context(|| format!("--guide '{g}' is not NAME.axis, e.g. E7.z")))
                 .collect::<Result<Vec<_>>>()?
         };
+        if let Some((i, g)) = guides.iter().enumerate().find(|(i, g)| guides[..*i].contains(g)) {
+            bail!("guide {} ({}) is given twice: each guide is one coordinate, used once", i + 1, g.label());
+        }
+        if let Some(jaw) = &self.jaw_order.iter().enumerate().find(|(i, a)| self.jaw_order[..*i].contains(a)) {
+            bail!("--jaw-order: axis {} is given twice", jaw.1);
+        }
         Ok(FitConfig {
             metric: match self.metric {
                 MetricArg::Correlation => Metric::Correlation,

@@ -193,7 +193,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let (count, audio) = match &args.audio {
         Some(path) => {
             let duration = output::wav_duration(path)?;
-            let count = ((duration * fps).round() as usize).max(1);
+            let count = frame_count(duration * fps, "the audio")?.max(1);
             let gap = duration - track_end;
             if gap > 1.0 / fps {
                 eprintln!(
@@ -213,7 +213,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
                 Some(d) => bail!("--duration {d}: must be a number of seconds ≥ 0"),
                 None => track_end,
             };
-            ((end * fps + 1e-9).floor() as usize + 1, None)
+            (frame_count((end * fps + 1e-9).floor() + 1.0, "the sequence")?, None)
         }
     };
     let range = frame_range(args.frames, count)?;
@@ -311,10 +311,24 @@ impl FrameSource for Frames<'_> {
     }
 }
 
+/// The most frames one sequence holds (a day at 100 frames/s): its manifest lists every frame time.
+const MAX_FRAMES: f64 = 8_640_000.0;
+
+/// `frames` rounded, refused beyond [`MAX_FRAMES`] (a key at 1e9 s would ask for billions).
+fn frame_count(frames: f64, what: &str) -> Result<usize> {
+    if !(frames.is_finite() && frames <= MAX_FRAMES) {
+        bail!(
+            "{what} would last {frames:.0} frames; a sequence holds at most {MAX_FRAMES} (check the track's last key, --duration and --fps)"
+        );
+    }
+    Ok(frames.round() as usize)
+}
+
 fn frame_range(frames: Option<(usize, Option<usize>)>, count: usize) -> Result<Range<usize>> {
     let (start, end) = frames.unwrap_or((0, None));
     if start >= count {
-        bail!("--frames {start}..: the sequence has {count} frames (0..{count})");
+        let asked = end.map_or(String::new(), |e| e.to_string());
+        bail!("--frames {start}..{asked}: the sequence has {count} frames (0..{count})");
     }
     Ok(start..end.unwrap_or(count).min(count))
 }

@@ -52,12 +52,13 @@ pub struct ViewArgs {
 pub fn run(args: &ViewArgs) -> Result<()> {
     use facefactor::viewer::{self, Script, Shot, Step};
 
-    use super::face::{load_model, load_or_default_rig};
+    use super::face::{check_renderable, load_model, load_or_default_rig};
 
     if !(args.fps.is_finite() && args.fps > 0.0) {
         anyhow::bail!("--fps {}: must be a positive number", args.fps);
     }
     let model = load_model(args.model.as_deref())?;
+    check_renderable(&model)?;
     let script = match (&args.script, &args.screenshot) {
         (Some(path), shot) => {
             let mut script = Script::read(path)?;

@@ -12,7 +12,8 @@ pub use blit::Blit;
 pub use camera::{Camera, View};
 pub use material::{Blending, MaterialDesc, PartDraw, SurfaceVertex};
 pub use renderer::{
-    Background, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, incident_triangles,
+    Background, DrawnFace, FaceBuffers, FaceRenderer, MAX_FACTORS, Overlay, PendingFrame, SAMPLE_COUNTS,
+    incident_triangles,
 };
 
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.

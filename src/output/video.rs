@@ -29,6 +29,9 @@ pub fn wav_duration(path: &Path) -> Result<f64, VideoError> {
     let reader = hound::WavReader::open(path)
         .map_err(|e| VideoError::Audio { path: path.into(), message: format!("{e} (the audio must be a WAV file)") })?;
     let spec = reader.spec();
+    if reader.duration() == 0 || spec.sample_rate == 0 {
+        return Err(VideoError::Audio { path: path.into(), message: "the WAV file holds no samples".into() });
+    }
     Ok(reader.duration() as f64 / spec.sample_rate as f64)
 }
 

@@ -239,3 +239,59 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
         assert!(rms > 0.0 && rms < 1.0 && max > 0.0, "{s}");
     }
 }
+
+/// Runs a command that must fail cleanly (exit 1, not a panic's 101 or an abort) with a message
+/// holding every one of `words`.
+fn refused(args: &[&str], words: &[&str]) {
+    let out = facefactor(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+    for w in words {
+        assert!(err.contains(w), "{args:?}: `{w}` not in: {err}");
+    }
+}
+
+#[test]
+fn hostile_inputs_are_refused_with_a_clear_error() {
+    let dir = tempdir();
+    let path = |name: &str| dir.path().join(name).display().to_string();
+    let write = |name: &str, text: &str| {
+        std::fs::write(dir.path().join(name), text).unwrap();
+        path(name)
+    };
+    refused(&["render", "--set", "f1=nan", "-o", &path("x.png")], &["nan", "finite"]);
+    refused(&["synth", "--noise-mm", "nan", "-o", &path("x.csv")], &["--noise-mm"]);
+    // Times so far away that the frame list would not fit in memory, or overflow.
+    let far = write("far.json", r#"{"keys":[{"time":0,"values":{"f1":0}},{"time":1e9,"values":{"f1":1}}]}"#);
+    refused(&["sequence", "--track", &far, "--frames", "0..2", "-o", &path("f")], &["at most", "frames"]);
+    let near = write("near.json", r#"{"keys":[{"time":0,"values":{"f1":0}},{"time":1,"values":{"f1":1}}]}"#);
+    refused(&["sequence", "--track", &near, "--duration", "1e20", "-o", &path("f")], &["at most"]);
+    refused(
+        &["sequence", "--track", &near, "--frames", "100..200", "-o", &path("f")],
+        &["--frames 100..200", "31 frames"],
+    );
+    // Track CSVs: what the JSON refuses, the CSV refuses too.
+    let negative = write("neg.csv", "time,f1\n-0.5,0\n0,1\n");
+    refused(&["sequence", "--track", &negative, "-o", &path("f")], &["neg.csv:2", "negative"]);
+    let twice = write("twice.csv", "time,f1,f1\n0,0,1\n");
+    refused(&["sequence", "--track", &twice, "-o", &path("f")], &["twice.csv:1", "`f1` appears twice"]);
+    // A WAV with no samples cannot set a sequence's length.
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16_000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    hound::WavWriter::create(dir.path().join("empty.wav"), spec).unwrap().finalize().unwrap();
+    refused(
+        &["sequence", "--track", &near, "--audio", &path("empty.wav"), "-o", &path("f")],
+        &["empty.wav", "no samples"],
+    );
+    // A guide given twice; a model with more factors than the renderer takes.
+    let input = synth_file(dir.path(), "s.csv", "300");
+    refused(&["fit", &input, "--guide", "E7.z,E7.z"], &["given twice", "E7.z"]);
+    let wide = path("wide.json");
+    ok(&["fit", &input, "--jaw", "E7", "--pca", "14", "-o", &wide]);
+    refused(&["render", &wide, "-o", &path("x.png")], &["17 factors", "at most 16"]);
+    assert!(!dir.path().join("x.png").exists() && !dir.path().join("f").exists(), "nothing written");
+}
