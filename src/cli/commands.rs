@@ -38,6 +38,21 @@ pub fn fit(args: &FitArgs) -> Result<()> {
     if args.reference.is_empty() && !args.no_align {
         eprintln!("note: no --reference markers given: head motion is not removed (use --no-align to say so)");
     }
+    // A model no command could open again (a constant coordinate under --metric covariance gives
+    // a guide of variance 0) is not written.
+    if let Err((field, message)) = model.check() {
+        bail!("{}: the fitted model is unusable ({field}: {message}); exclude constant markers", args.input.display());
+    }
+    for f in &model.factors {
+        if let Some(lambda) = f.eigenvalue
+            && lambda < 1e-9 * model.total_variance
+        {
+            eprintln!(
+                "warning: {} explains nothing (eigenvalue {lambda:.1e}): the {} used frames span fewer directions; use fewer --pca",
+                f.name, model.report.frames_used
+            );
+        }
+    }
     if let Some(out) = &args.output {
         model.save(out)?;
         eprintln!("model written to {}", out.display());

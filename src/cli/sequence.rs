@@ -229,6 +229,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         view: args.view,
         background: args.background.clone(),
         msaa: args.msaa,
+        overlay: args.overlay.clone(),
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,

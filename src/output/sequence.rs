@@ -38,6 +38,9 @@ pub struct Manifest {
     pub background: String,
     /// Samples per pixel (4: 4× MSAA).
     pub msaa: u32,
+    /// What is drawn over the face (`markers`, `vectors:f4`), if anything.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overlay: Option<String>,
     pub manipulations: Vec<Manipulation>,
     pub model: Source,
     pub mesh: Source,

@@ -106,11 +106,26 @@ pub enum PrepError {
     Cutoff { cutoff_hz: f64, rate_hz: f64 },
     #[error("no markers left to analyse after selection")]
     NoMarkers,
+    #[error("{flag}: marker {name} is given twice")]
+    Repeated { flag: &'static str, name: String },
+}
+
+/// The first name of `names` that comes again, as an error naming `flag`.
+fn once(names: &[String], flag: &'static str) -> Result<(), PrepError> {
+    match names.iter().enumerate().find(|(i, n)| names[..*i].contains(n)) {
+        Some((_, name)) => Err(PrepError::Repeated { flag, name: name.clone() }),
+        None => Ok(()),
+    }
 }
 
 impl PrepConfig {
     /// Resolves the settings against the recording they are fitted on.
     pub fn resolve(&self, set: &MarkerSet) -> Result<ResolvedPrep, PrepError> {
+        once(&self.reference, "--reference")?;
+        match &self.selection {
+            Selection::Only(names) => once(names, "--markers")?,
+            Selection::Exclude(names) => once(names, "--exclude")?,
+        }
         let refs = set.indices_of(&self.reference, "--reference")?;
         let frames = set.frames();
         let mut reference_positions = Vec::new();

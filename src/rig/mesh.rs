@@ -204,10 +204,12 @@ pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
         }
         let mut p = [0f32; 3];
         for c in &mut p {
-            *c = words.next().and_then(|w| w.parse().ok()).ok_or_else(|| RigError::Mesh {
-                path: path.into(),
-                line: Some(n + 1),
-                message: "`v` needs 3 numeric coordinates".into(),
+            *c = words.next().and_then(|w| w.parse::<f32>().ok()).filter(|c| c.is_finite()).ok_or_else(|| {
+                RigError::Mesh {
+                    path: path.into(),
+                    line: Some(n + 1),
+                    message: "`v` needs 3 finite coordinates".into(),
+                }
             })?;
         }
         out.push(p);

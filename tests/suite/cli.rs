@@ -293,5 +293,10 @@ fn hostile_inputs_are_refused_with_a_clear_error() {
     let wide = path("wide.json");
     ok(&["fit", &input, "--jaw", "E7", "--pca", "14", "-o", &wide]);
     refused(&["render", &wide, "-o", &path("x.png")], &["17 factors", "at most 16"]);
+    refused(&["fit", &input, "--jaw", "E7", "--markers", "E7,C5,C5"], &["--markers", "C5 is given twice"]);
+    // A shape with a coordinate that is not a number.
+    let shape = write("nan.obj", "v 0 0 0\nv nan 1 0\n");
+    let error = facefactor::rig::read_obj_positions(Path::new(&shape)).unwrap_err().to_string();
+    assert!(error.contains("nan.obj:2") && error.contains("finite"), "{error}");
     assert!(!dir.path().join("x.png").exists() && !dir.path().join("f").exists(), "nothing written");
 }

@@ -137,6 +137,22 @@ fn a_folder_holding_another_sequence_is_refused_unless_forced() {
     ok(&["sequence", "--track", &track, "--fps", "20", "--size", "96x64", "-o", &out_s, "--force"]);
     assert_eq!(frames(&out).len(), 11);
     assert_eq!(manifest(&out)["fps"], 20.0);
+    // The overlay is part of what a folder holds: frames with and without it never mix.
+    let overlaid = facefactor(&[
+        "sequence",
+        "--track",
+        &track,
+        "--fps",
+        "20",
+        "--size",
+        "96x64",
+        "--overlay",
+        "markers",
+        "-o",
+        &out_s,
+    ]);
+    let stderr = String::from_utf8_lossy(&overlaid.stderr);
+    assert!(!overlaid.status.success() && stderr.contains("overlay"), "{stderr}");
 }
 
 #[test]
