@@ -10,6 +10,10 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Re
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    if !dir.is_dir() {
+        // Not the temporary file's name, which the user never chose.
+        return Err(io::Error::new(io::ErrorKind::NotFound, format!("the folder {} does not exist", dir.display())));
+    }
     let tmp = tempfile::NamedTempFile::new_in(dir)?;
     {
         let mut w = BufWriter::new(tmp.as_file());

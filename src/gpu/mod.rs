@@ -80,7 +80,9 @@ impl Gpu {
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("facefactor"),
             required_features: wgpu::Features::empty(),
-            required_limits: wgpu::Limits::default(),
+            // The adapter's own limits: lavapipe and GPUs allow larger textures than the defaults
+            // (8192), and `--size` goes up to 16384.
+            required_limits: adapter.limits(),
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;

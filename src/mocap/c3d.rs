@@ -22,9 +22,14 @@ pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<
         |offset: usize, message: String| MocapError::Binary { path: path.into(), offset: offset as u64, message };
     check_layout(bytes).map_err(|(offset, message)| binary(offset, message))?;
     // c3dio indexes without bounds checks in places; a corrupt file must be an error, not a crash.
-    let parsed = std::panic::catch_unwind(|| c3dio::C3d::from_bytes(bytes))
+    // The default panic hook would print c3dio's message before our error: silence it meanwhile.
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let parsed = std::panic::catch_unwind(|| c3dio::C3d::from_bytes(bytes));
+    std::panic::set_hook(hook);
+    let parsed = parsed
         .map_err(|_| binary(BLOCK, "corrupt parameter or data section".into()))?
-        .map_err(|e| binary(BLOCK, format!("{e:?}")))?;
+        .map_err(|e| binary(BLOCK, parse_error(&e)))?;
     let points = &parsed.points;
     let units: String =
         points.units.iter().collect::<String>().trim_matches(|c: char| c == '\0' || c.is_whitespace()).to_string();
@@ -53,6 +58,16 @@ pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<
         }
     }
     Ok(Loaded { markers: set, warnings: Vec::new() })
+}
+
+/// c3dio's errors in words (its own Display prints the enum).
+fn parse_error(e: &c3dio::C3dParseError) -> String {
+    match e {
+        c3dio::C3dParseError::FrameRateMismatch(header, parameter) => {
+            format!("the header's frame rate {header} Hz and POINT:RATE {parameter} Hz disagree")
+        }
+        other => format!("{other:?}"),
+    }
 }
 
 /// The header facts `c3dio` relies on without checking them.

@@ -116,6 +116,9 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
         }
         positions.extend_from_slice(&row);
     }
+    if times.is_empty() && positions.is_empty() {
+        return Err(MocapError::File { path: path.into(), message: "no data rows after the header".into() });
+    }
     let rate_hz = match (options.rate_hz, time_col) {
         (Some(rate), _) => rate,
         (None, Some(_)) => rate_from_times(&times).ok_or_else(|| MocapError::File {

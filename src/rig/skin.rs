@@ -140,6 +140,13 @@ pub fn skin_weights(
         .iter()
         .map(|t| t.map(|v| node_of[v as usize]))
         .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        // A triangle of no area adds nothing to the Laplacian, so it must not join parts either:
+        // a vertex only it holds would be a free vertex with no equation.
+        .filter(|t| {
+            let p = t.map(|i| nodes[i]);
+            let c = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+            dot(c, c).sqrt() > 1e-30
+        })
         .collect();
     let (lap, mass) = cotangent_laplacian(&nodes, &tris);
     let comp = components(n, &tris);

@@ -300,3 +300,25 @@ fn hostile_inputs_are_refused_with_a_clear_error() {
     assert!(error.contains("nan.obj:2") && error.contains("finite"), "{error}");
     assert!(!dir.path().join("x.png").exists() && !dir.path().join("f").exists(), "nothing written");
 }
+
+#[test]
+fn readers_and_writers_say_what_is_wrong_in_words() {
+    let dir = tempdir();
+    let path = |name: &str| dir.path().join(name).display().to_string();
+    let input = synth_file(dir.path(), "s.csv", "300");
+    // A folder that does not exist is named, not the temporary file inside it.
+    refused(&["fit", &input, "--jaw", "E7", "-o", &path("no/such/m.json")], &["the folder", "does not exist"]);
+    let out = facefactor(&["fit", &input, "--jaw", "E7", "-o", &path("no/such/m.json")]);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("such/.tmp"));
+    // A CSV with a header and no rows.
+    std::fs::write(dir.path().join("header.csv"), "frame,time,A_x,A_y,A_z\n").unwrap();
+    refused(&["fit", &path("header.csv")], &["header.csv", "no data rows"]);
+    // A C3D whose header and POINT:RATE disagree.
+    let c3d = dir.path().join("rates.c3d");
+    let take = facefactor::mocap::read(Path::new(&input), &Default::default()).unwrap().markers;
+    facefactor::mocap::write_c3d(&c3d, &take, &Default::default()).unwrap();
+    let mut bytes = std::fs::read(&c3d).unwrap();
+    bytes[20..24].copy_from_slice(&50f32.to_le_bytes());
+    std::fs::write(&c3d, bytes).unwrap();
+    refused(&["fit", &path("rates.c3d")], &["frame rate 50 Hz", "POINT:RATE 120 Hz", "disagree"]);
+}

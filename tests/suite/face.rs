@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use facefactor::rig::{self, Binding, BoundMarker, Rig, Still, Units, eval};
+use facefactor::rig::{self, Binding, BoundMarker, Mesh, Part, Rig, Still, Units, eval};
 use facefactor::synth;
 
 use crate::util::{ict_dir, tempdir};
@@ -280,4 +280,30 @@ fn rig_eval_on_the_ict_shapes_beats_euclidean_interpolation() {
     // Independent check of the metric: the rest shape itself is reproduced with no error.
     let rest = eval::evaluate(&rig, "rest", &rig.mesh.positions.clone(), eval::Interpolation::Surface);
     assert!(rest.max_error == 0.0 && rest.relative_rms.is_nan());
+}
+
+#[test]
+fn a_zero_area_triangle_does_not_break_the_skinning() {
+    // A strip of squares with one collinear triangle hanging off it (its third vertex on an edge's line).
+    let mut positions = Vec::new();
+    for j in 0..4 {
+        for i in 0..8 {
+            positions.push([i as f32 * 10.0, j as f32 * 10.0, 0.0]);
+        }
+    }
+    let mut triangles = Vec::new();
+    for j in 0..3u32 {
+        for i in 0..7u32 {
+            let a = j * 8 + i;
+            triangles.push([a, a + 1, a + 9]);
+            triangles.push([a, a + 9, a + 8]);
+        }
+    }
+    positions.push([80.0, 0.0, 0.0]);
+    triangles.push([6, 7, 32]);
+    let parts = vec![Part { name: "skin".into(), material: "skin".into(), first: 0, count: triangles.len() }];
+    let mesh = Mesh::new(positions, triangles, parts, Some(Units::Mm));
+    let rig = Rig::new(mesh, &bound(&[0, 7, 24, 31], Vec::new()), Path::new("strip")).expect("skinned");
+    let moved = rig.weights.interpolate(&[[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3]]);
+    assert!(moved.iter().all(|d| d.iter().all(|c| c.is_finite())));
 }
