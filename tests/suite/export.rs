@@ -522,11 +522,15 @@ fn the_web_page_plays_face_and_audio_from_one_clock() {
         .map(|f| (f["audio"].as_f64().unwrap(), f["animation"].as_f64().unwrap()))
         .collect();
     assert!(frames.len() >= 5, "{} frames", frames.len());
-    // Each frame shows the audio clock's time: by the next frame the face has caught up with the sound.
+    // Each frame shows the audio clock's time when it began: when it is on screen the sound is at
+    // most one frame ahead (the page's own frame interval, or 1/30 s if it runs faster).
+    let mut intervals: Vec<f64> = frames.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    intervals.sort_by(f64::total_cmp);
+    let frame = intervals[intervals.len() / 2].max(1.0 / 30.0);
     for w in frames.windows(2) {
-        let ((audio, animation), (next, _)) = (w[0], w[1]);
+        let (audio, animation) = w[0];
         if (0.0..=duration).contains(&audio) {
-            assert!((audio - animation).abs() <= next - audio + 1e-6, "face {animation} s, audio {audio} s");
+            assert!((audio - animation).abs() <= frame, "face {animation} s, audio {audio} s (frame {frame} s)");
         }
         assert!(w[1].1 >= w[0].1, "the animation never runs backwards");
     }
