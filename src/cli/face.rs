@@ -152,6 +152,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
     let mut scene = scene(&gpu, &model, rig, args.msaa)?;
+    scene.renderer.set_fxaa(&gpu, args.fxaa);
     let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());

@@ -121,6 +121,10 @@ pub struct RenderArgs {
     /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1.
     #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
     pub msaa: u32,
+    /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 the fast smooth choice on
+    /// a CPU renderer.
+    #[arg(long)]
+    pub fxaa: bool,
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,

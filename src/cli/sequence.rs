@@ -50,6 +50,10 @@ pub struct SequenceArgs {
     /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 (about three times faster on lavapipe).
     #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
     pub msaa: u32,
+    /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 nearly as fast as no
+    /// anti-aliasing on lavapipe.
+    #[arg(long)]
+    pub fxaa: bool,
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND)]
     pub background: String,
@@ -230,6 +234,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         background: args.background.clone(),
         msaa: args.msaa,
         overlay: args.overlay.clone(),
+        fxaa: args.fxaa,
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
@@ -249,6 +254,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         let gpu = Gpu::new()?;
         eprintln!("GPU: {}", gpu.describe());
         let mut scene = face::scene(&gpu, &model, rig, args.msaa)?;
+        scene.renderer.set_fxaa(&gpu, args.fxaa);
         let bar = progress_bar(pending.len());
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
         let mut source = Frames {

@@ -4,6 +4,7 @@
 //! of markers or models.
 
 mod blit;
+mod fxaa;
 mod camera;
 mod material;
 mod renderer;
@@ -17,12 +18,13 @@ pub use renderer::{
 };
 
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.
-pub const SHADERS: [(&str, &str); 5] = [
+pub const SHADERS: [(&str, &str); 6] = [
     ("deform.wgsl", include_str!("../../shaders/deform.wgsl")),
     ("normals.wgsl", include_str!("../../shaders/normals.wgsl")),
     ("face.wgsl", include_str!("../../shaders/face.wgsl")),
     ("overlay.wgsl", include_str!("../../shaders/overlay.wgsl")),
     ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
+    ("fxaa.wgsl", include_str!("../../shaders/fxaa.wgsl")),
 ];
 
 fn shader(name: &str) -> &'static str {

@@ -103,6 +103,9 @@ struct Target {
     resolve_view: wgpu::TextureView,
     /// The resolved image as plain `Rgba8Unorm`: its sRGB-encoded bytes as they are.
     encoded_view: wgpu::TextureView,
+    /// With FXAA: the face drawn (or resolved) here, sRGB and encoded views; the pass filters it
+    /// into `resolve`.
+    scene: Option<(wgpu::TextureView, wgpu::TextureView)>,
     readback: [wgpu::Buffer; READBACK_SLOTS],
     padded_row: u32,
 }
@@ -151,6 +154,8 @@ pub struct FaceRenderer {
     /// Diagonal of the rest mesh's bounds: the depth range around the camera's target.
     extent: f32,
     samples: u32,
+    /// The post-process anti-aliasing pass, when on.
+    fxaa: Option<super::fxaa::Fxaa>,
     target: Option<Target>,
     next_slot: usize,
 }
@@ -472,6 +477,7 @@ impl FaceRenderer {
             camera_group,
             extent,
             samples,
+            fxaa: None,
             next_slot: 0,
             target: None,
         };
@@ -480,6 +486,15 @@ impl FaceRenderer {
     }
 
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.
+    /// Turns the post-process anti-aliasing pass on or off (see `gpu::fxaa`); with one sample per
+    /// pixel it is the fast smooth option on a CPU renderer.
+    pub fn set_fxaa(&mut self, gpu: &Gpu, on: bool) {
+        if on != self.fxaa.is_some() {
+            self.fxaa = on.then(|| super::fxaa::Fxaa::new(gpu, ENCODED_FORMAT));
+            self.target = None;
+        }
+    }
+
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
         let mut params = DeformParams {
             vertex_count: self.vertex_count,
@@ -570,6 +585,12 @@ impl FaceRenderer {
                 })
             });
             let resolve_view = resolve.create_view(&Default::default());
+            let scene = self.fxaa.is_some().then(|| {
+                let texture = texture("fxaa source", COLOR_FORMAT, 1, attach | wgpu::TextureUsages::TEXTURE_BINDING);
+                let encoded = texture
+                    .create_view(&wgpu::TextureViewDescriptor { format: Some(ENCODED_FORMAT), ..Default::default() });
+                (texture.create_view(&Default::default()), encoded)
+            });
             let encoded_view = resolve
                 .create_view(&wgpu::TextureViewDescriptor { format: Some(ENCODED_FORMAT), ..Default::default() });
             self.target = Some(Target {
@@ -579,6 +600,7 @@ impl FaceRenderer {
                 resolve,
                 resolve_view,
                 encoded_view,
+                scene,
                 readback,
                 padded_row,
             });
@@ -690,12 +712,14 @@ impl FaceRenderer {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.encode_deform(&mut encoder);
         {
+            // The face's image: the frame itself, or FXAA's source.
+            let image = target.scene.as_ref().map_or(&target.resolve_view, |s| &s.0);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("face"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: target.msaa.as_ref().unwrap_or(&target.resolve_view),
+                    view: target.msaa.as_ref().unwrap_or(image),
                     depth_slice: None,
-                    resolve_target: target.msaa.as_ref().map(|_| &target.resolve_view),
+                    resolve_target: target.msaa.as_ref().map(|_| image),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(clear),
                         store: if target.msaa.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
@@ -736,6 +760,9 @@ impl FaceRenderer {
                 pass.set_vertex_buffer(0, dots.slice(..));
                 pass.draw(0..6, 0..overlay.dots.len() as u32);
             }
+        }
+        if let (Some(fxaa), Some((_, source))) = (&self.fxaa, &target.scene) {
+            fxaa.encode(gpu, &mut encoder, source, &target.encoded_view);
         }
         Ok(encoder)
     }

@@ -41,6 +41,9 @@ pub struct Manifest {
     /// What is drawn over the face (`markers`, `vectors:f4`), if anything.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub overlay: Option<String>,
+    /// Edges smoothed by the FXAA pass.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fxaa: bool,
     pub manipulations: Vec<Manipulation>,
     pub model: Source,
     pub mesh: Source,

@@ -299,3 +299,23 @@ fn the_default_head_is_a_head_in_profile() {
     let back = scene.render(&gpu, &zero, View::Back, (200, 200), Background::Transparent, None).unwrap();
     assert!((60..140).all(|x| back.get_pixel(x, 100).0[3] == 255), "the back of the head is closed");
 }
+
+#[test]
+fn fxaa_softens_the_silhouette_as_multisampling_does() {
+    let gpu = gpu();
+    let model = speaker();
+    let zero = [0.0; 5];
+    // Pixels of partial coverage on a transparent background: the silhouette's anti-aliasing.
+    let soft = |image: &image::RgbaImage| image.pixels().filter(|p| p.0[3] > 8 && p.0[3] < 247).count();
+    let mut one = default_scene(&gpu, &model);
+    let mut render = |scene: &mut Scene| {
+        scene.render(&gpu, &zero, View::Profile, (240, 240), Background::Transparent, None).unwrap()
+    };
+    let mut single = Scene::new(&gpu, one.rig.clone(), one.basis.clone(), 1);
+    let (msaa, hard) = (render(&mut one), render(&mut single));
+    single.renderer.set_fxaa(&gpu, true);
+    let fxaa = render(&mut single);
+    let (msaa, hard, fxaa) = (soft(&msaa), soft(&hard), soft(&fxaa));
+    assert_eq!(hard, 0, "one sample: every pixel is in or out");
+    assert!(fxaa > 100 && msaa > 100, "partial pixels: 4× MSAA {msaa}, FXAA {fxaa}");
+}
