@@ -39,6 +39,8 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
     let header: Vec<&str> = header.split(delim).map(|h| h.trim().trim_matches('"')).collect();
 
     let mut names: Vec<String> = Vec::new();
+    // Marker name → index: a header of 80,000 markers is read in linear time.
+    let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     let mut has_axis: Vec<[bool; 3]> = Vec::new();
     let mut ignored = Vec::new();
     let mut columns = Vec::with_capacity(header.len());
@@ -49,14 +51,11 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
         } else if lower == "frame" || lower == "frame#" {
             Column::Frame
         } else if let Some((stem, axis)) = split_marker_column(h) {
-            let marker = match names.iter().position(|n| n == stem) {
-                Some(m) => m,
-                None => {
-                    names.push(stem.to_string());
-                    has_axis.push([false; 3]);
-                    names.len() - 1
-                }
-            };
+            let marker = *index.entry(stem).or_insert_with(|| {
+                names.push(stem.to_string());
+                has_axis.push([false; 3]);
+                names.len() - 1
+            });
             if has_axis[marker][axis] {
                 return Err(line_err(1, format!("column '{h}' repeats marker {stem}'s {} axis", AXIS_NAMES[axis])));
             }

@@ -225,3 +225,27 @@ proptest! {
         let _ = mocap::read(&path, &ReadOptions::default());
     }
 }
+
+#[test]
+fn a_header_of_80000_markers_is_read() {
+    // The marker names are matched by hash, not by a search of those seen so far (which took 49 s).
+    let markers = 80_000;
+    let mut text = String::from("frame,time");
+    for m in 0..markers {
+        text.push_str(&format!(",M{m}_x,M{m}_y,M{m}_z"));
+    }
+    text.push('\n');
+    for f in 0..2 {
+        text.push_str(&format!("{f},{}", f as f64 / 100.0));
+        for m in 0..markers {
+            text.push_str(&format!(",{m},1,2"));
+        }
+        text.push('\n');
+    }
+    let dir = crate::util::tempdir();
+    let path = dir.path().join("wide.csv");
+    std::fs::write(&path, text).unwrap();
+    let set = facefactor::mocap::read(&path, &Default::default()).unwrap().markers;
+    assert_eq!((set.names.len(), set.frames()), (markers, 2));
+    assert_eq!(set.names[79_999], "M79999");
+}
