@@ -4,8 +4,8 @@
 //! of markers or models.
 
 mod blit;
-mod fxaa;
 mod camera;
+mod fxaa;
 mod material;
 mod renderer;
 

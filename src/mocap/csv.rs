@@ -132,6 +132,48 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
         }
     };
     let mut warnings = Vec::new();
+    let mut start_s = 0.0;
+    // With the rate from the time column, rows sit at their times: the first row's time is the
+    // start, and rows missing in the middle are missing frames.
+    if options.rate_hz.is_none() && !times.is_empty() {
+        let t0 = times[0];
+        let mut frame_of = Vec::with_capacity(times.len());
+        for (row, &t) in times.iter().enumerate() {
+            let exact = (t - t0) * rate_hz;
+            let frame = exact.round();
+            if (exact - frame).abs() > 0.4 || frame_of.last().is_some_and(|&f: &usize| frame as usize <= f) {
+                return Err(MocapError::File {
+                    path: path.into(),
+                    message: format!(
+                        "row {}: time {t} s is not on the {rate_hz} Hz frame grid after the rows before it; give --rate",
+                        row + 1
+                    ),
+                });
+            }
+            frame_of.push(frame as usize);
+        }
+        let frames = frame_of.last().map_or(0, |f| f + 1);
+        if frames > 100 * times.len() + 1000 {
+            return Err(MocapError::File {
+                path: path.into(),
+                message: format!("the time column spans {frames} frames for {} rows; give --rate", times.len()),
+            });
+        }
+        if frames > times.len() {
+            warnings.push(format!(
+                "{}: the time column skips {} frames (at {rate_hz} Hz); they are missing samples",
+                path.display(),
+                frames - times.len()
+            ));
+            let width = m * 3;
+            let mut gridded = vec![f64::NAN; frames * width];
+            for (row, &f) in frame_of.iter().enumerate() {
+                gridded[f * width..(f + 1) * width].copy_from_slice(&positions[row * width..(row + 1) * width]);
+            }
+            positions = gridded;
+        }
+        start_s = t0;
+    }
     if !ignored.is_empty() {
         warnings.push(format!(
             "{}: ignored {} column(s) that are not marker coordinates: {}",
@@ -140,7 +182,7 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
             ignored.join(", ")
         ));
     }
-    Ok(Loaded { markers: MarkerSet { names, rate_hz, axes_present, positions }, warnings })
+    Ok(Loaded { markers: MarkerSet { names, rate_hz, axes_present, positions, start_s }, warnings })
 }
 
 /// The rate from a time column: the inverse of the median step, which must be positive.

@@ -24,13 +24,15 @@ pub struct MarkerSet {
     pub axes_present: [bool; 3],
     /// Millimetres; `NaN` = missing (never 0: a zero is a real coordinate); an absent axis is `NaN`.
     pub positions: Vec<f64>,
+    /// The time of frame 0 in seconds (a recording need not start at 0).
+    pub start_s: f64,
 }
 
 impl MarkerSet {
     /// A recording of `frames` frames with every sample missing.
     pub fn new_missing(names: Vec<String>, rate_hz: f64, axes_present: [bool; 3], frames: usize) -> Self {
         let positions = vec![f64::NAN; frames * names.len() * 3];
-        MarkerSet { names, rate_hz, axes_present, positions }
+        MarkerSet { names, rate_hz, axes_present, positions, start_s: 0.0 }
     }
 
     pub fn frames(&self) -> usize {
@@ -81,7 +83,7 @@ impl MarkerSet {
     }
 
     pub fn time_s(&self, frame: usize) -> f64 {
-        frame as f64 / self.rate_hz
+        self.start_s + frame as f64 / self.rate_hz
     }
 
     pub fn marker_index(&self, name: &str) -> Option<usize> {
@@ -115,6 +117,7 @@ impl MarkerSet {
                 out.set_point(f, j, self.point(f, i));
             }
         }
+        out.start_s = self.start_s;
         out
     }
 

@@ -92,7 +92,10 @@ pub(super) fn parse(path: &Path, text: &str, options: &ReadOptions) -> Result<Lo
         }
         positions.extend_from_slice(&row);
     }
-    Ok(Loaded { markers: MarkerSet { names, rate_hz, axes_present: [true; 3], positions }, warnings: Vec::new() })
+    Ok(Loaded {
+        markers: MarkerSet { names, rate_hz, axes_present: [true; 3], positions, start_s: 0.0 },
+        warnings: Vec::new(),
+    })
 }
 
 pub(super) fn write(w: &mut dyn Write, set: &MarkerSet) -> io::Result<()> {

@@ -249,3 +249,18 @@ fn a_header_of_80000_markers_is_read() {
     assert_eq!((set.names.len(), set.frames()), (markers, 2));
     assert_eq!(set.names[79_999], "M79999");
 }
+
+#[test]
+fn a_csv_keeps_its_times_a_late_start_and_a_gap() {
+    let dir = crate::util::tempdir();
+    let path = dir.path().join("late.csv");
+    let rows: Vec<String> =
+        [0, 1, 2, 4, 5].iter().map(|&f| format!("{f},{:.2},{},2,3", 12.0 + f as f64 / 100.0, f)).collect();
+    std::fs::write(&path, format!("frame,time,A_x,A_y,A_z\n{}\n", rows.join("\n"))).unwrap();
+    let loaded = facefactor::mocap::read(&path, &Default::default()).unwrap();
+    let set = loaded.markers;
+    assert_eq!(set.frames(), 6, "the missing row is a missing frame");
+    assert!((set.time_s(0) - 12.0).abs() < 1e-12 && (set.time_s(5) - 12.05).abs() < 1e-9);
+    assert!(set.point(3, 0).iter().all(|c| c.is_nan()) && set.point(4, 0)[0] == 4.0);
+    assert!(loaded.warnings.iter().any(|w| w.contains("skips 1 frames")), "{:?}", loaded.warnings);
+}

@@ -308,7 +308,7 @@ fn fxaa_softens_the_silhouette_as_multisampling_does() {
     // Pixels of partial coverage on a transparent background: the silhouette's anti-aliasing.
     let soft = |image: &image::RgbaImage| image.pixels().filter(|p| p.0[3] > 8 && p.0[3] < 247).count();
     let mut one = default_scene(&gpu, &model);
-    let mut render = |scene: &mut Scene| {
+    let render = |scene: &mut Scene| {
         scene.render(&gpu, &zero, View::Profile, (240, 240), Background::Transparent, None).unwrap()
     };
     let mut single = Scene::new(&gpu, one.rig.clone(), one.basis.clone(), 1);
