@@ -32,6 +32,14 @@ pub fn fit(args: &FitArgs) -> Result<()> {
     let config = args.fit_config(set.axes_present)?;
     let context = || format!("preparing {}", args.input.display());
     let resolved = args.prep_config().resolve(&set).with_context(context)?;
+    if let Some(spread) = resolved.reference_spread()
+        && spread < 0.05
+    {
+        eprintln!(
+            "warning: the reference markers {} lie nearly on a line (spread {spread:.3}): the head's rotation about it is poorly determined; add a marker off the line",
+            resolved.reference.join(", ")
+        );
+    }
     let prepared = prep::prepare(set, &resolved).with_context(context)?;
     let model = model::fit(&prepared, &resolved, axis_map, &config)
         .with_context(|| format!("fitting {}", args.input.display()))?;

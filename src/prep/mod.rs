@@ -64,6 +64,52 @@ pub struct ResolvedPrep {
     pub max_missing: usize,
 }
 
+impl ResolvedPrep {
+    /// How far the reference markers are from lying on a line, at the reference frame: the
+    /// ratio of their spread's second axis to its first (0 = collinear; the alignment's rotation
+    /// about that line is then undetermined). `None` without three visible reference markers.
+    pub fn reference_spread(&self) -> Option<f64> {
+        let points: Vec<[f64; 3]> = self
+            .reference_positions
+            .iter()
+            .filter_map(|p| match p {
+                [Some(x), Some(y), Some(z)] => Some([*x, *y, *z]),
+                _ => None,
+            })
+            .collect();
+        if points.len() < 3 {
+            return None;
+        }
+        let n = points.len() as f64;
+        let mean: [f64; 3] = std::array::from_fn(|a| points.iter().map(|p| p[a]).sum::<f64>() / n);
+        let c: [[f64; 3]; 3] = std::array::from_fn(|a| {
+            std::array::from_fn(|b| points.iter().map(|p| (p[a] - mean[a]) * (p[b] - mean[b])).sum::<f64>() / n)
+        });
+        let [l1, l2, _] = symmetric_eigenvalues(c);
+        (l1 > 0.0).then(|| (l2.max(0.0) / l1).sqrt())
+    }
+}
+
+/// Eigenvalues of a symmetric 3 × 3 matrix, largest first (the trigonometric closed form).
+fn symmetric_eigenvalues(a: [[f64; 3]; 3]) -> [f64; 3] {
+    let off = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
+    if off == 0.0 {
+        let mut d = [a[0][0], a[1][1], a[2][2]];
+        d.sort_by(|x, y| y.total_cmp(x));
+        return d;
+    }
+    let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+    let p = (((a[0][0] - q).powi(2) + (a[1][1] - q).powi(2) + (a[2][2] - q).powi(2) + 2.0 * off) / 6.0).sqrt();
+    let b: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| (a[i][j] - if i == j { q } else { 0.0 }) / p));
+    let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1]) - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
+        + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let l1 = q + 2.0 * p * phi.cos();
+    let l3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    [l1, 3.0 * q - l1 - l3, l3]
+}
+
 /// Why a frame is not used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FrameStatus {

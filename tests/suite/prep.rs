@@ -220,3 +220,24 @@ fn frame_major_filtering_equals_filtering_each_series() {
         }
     }
 }
+
+#[test]
+fn the_reference_markers_spread_is_measured() {
+    let at = |points: &[[f64; 3]]| prep::ResolvedPrep {
+        reference: (0..points.len()).map(|i| format!("R{i}")).collect(),
+        reference_positions: points.iter().map(|p| p.map(Some)).collect(),
+        max_gap_frames: 0,
+        lowpass_hz: None,
+        analysed: Vec::new(),
+        max_missing: 0,
+    };
+    // A right isosceles triangle: covariance eigenvalues 100/3 and 100/9 (worked by hand), ratio 1/√3.
+    let triangle = at(&[[0.0, 0.0, 5.0], [10.0, 0.0, 5.0], [0.0, 10.0, 5.0]]).reference_spread().unwrap();
+    assert!((triangle - (1.0f64 / 3.0).sqrt()).abs() < 1e-9, "{triangle}");
+    // Three on a line, and one a hair off it.
+    let line = at(&[[0.0, 0.0, 0.0], [10.0, 10.0, 10.0], [20.0, 20.0, 20.0]]).reference_spread().unwrap();
+    assert!(line < 1e-6, "{line}");
+    let almost = at(&[[0.0, 0.0, 0.0], [10.0, 0.05, 0.0], [20.0, 0.0, 0.0]]).reference_spread().unwrap();
+    assert!(almost > 1e-4 && almost < 0.05, "{almost}");
+    assert_eq!(at(&[[0.0; 3], [1.0; 3]]).reference_spread(), None);
+}
