@@ -30,8 +30,22 @@ fn ensure_runtime_dir() {
     }
 }
 
+/// Ctrl-C or a kill (SIGINT, SIGTERM) removes the temporary files being written, so an interrupted
+/// run leaves only whole files under their final names, and exits with 130.
+fn remove_temporaries_on_interrupt() {
+    let installed = ctrlc::set_handler(|| {
+        facefactor::fsutil::remove_temporaries();
+        eprintln!("\ninterrupted: temporary files removed");
+        std::process::exit(130);
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: cannot watch for Ctrl-C ({e}); an interrupted run may leave temporary files");
+    }
+}
+
 fn main() -> ExitCode {
     ensure_runtime_dir();
+    remove_temporaries_on_interrupt();
     let matches = Cli::command().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match &cli.command {

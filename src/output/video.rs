@@ -59,7 +59,7 @@ pub fn encode_video(
         let path = path.to_path_buf();
         move |error| VideoError::Io { path, error }
     };
-    let tmp = tempfile::Builder::new().prefix(".facefactor-").suffix(".mp4").tempfile_in(parent).map_err(io(parent))?;
+    let tmp = crate::fsutil::temporary_in(parent, ".facefactor-", ".mp4").map_err(io(parent))?;
     let mut cmd = Command::new("ffmpeg");
     cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-framerate", &fps.to_string(), "-start_number", "0"]);
     cmd.arg("-i").arg(dir.join(FRAME_PATTERN));

@@ -350,3 +350,35 @@ fn an_hprc_utterance_is_resynthesised_on_the_default_face_with_its_audio() {
     distinct.dedup();
     assert!(distinct.len() > 60, "{} distinct frames of {}", distinct.len(), all.len());
 }
+
+#[test]
+fn ctrl_c_leaves_no_temporary_files() {
+    let dir = tempdir();
+    let track = write_track(dir.path());
+    let mut frames_seen = 0;
+    for (trial, delay_ms) in [600u64, 3000, 6000].into_iter().enumerate() {
+        let out = dir.path().join(format!("frames{trial}"));
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_facefactor"))
+            .args(["sequence", "--track", &track, "--duration", "60", "--fps", "60", "--size", "320x240", "-o"])
+            .arg(&out)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        // 3,600 frames cannot be done yet: it was interrupted, in setup or amid frames.
+        assert_eq!(status.code(), Some(130), "trial {trial}: {status:?}");
+        let Ok(entries) = std::fs::read_dir(&out) else { continue };
+        for e in entries {
+            let name = e.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(!name.starts_with('.'), "trial {trial}: {name} left behind");
+            if name.ends_with(".png") {
+                image::open(out.join(&name)).unwrap_or_else(|e| panic!("{name} is whole: {e}"));
+                frames_seen += 1;
+            }
+        }
+    }
+    assert!(frames_seen > 0, "the later signals came amid the frames");
+}
