@@ -8,7 +8,7 @@ use crate::appearance::{self, Look};
 use crate::gpu::{
     Background, Camera, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View,
 };
-use crate::rig::{FaceBasis, Rig};
+use crate::rig::{FaceBasis, Mesh, Rig};
 
 /// The jaw opening the occlusion is also baked at (σ of the first factor; negative opens), so
 /// the teeth and the mouth's walls are lit as they are when the mouth is open.
@@ -39,6 +39,19 @@ impl OverlayKind {
     }
 }
 
+/// A mesh, its look and its basis (`factors` per vertex; empty for none) as the renderer takes them.
+pub fn face_buffers<'a>(mesh: &'a Mesh, look: &'a Look, basis: &'a [[f32; 3]], factors: usize) -> FaceBuffers<'a> {
+    FaceBuffers {
+        positions: &mesh.positions,
+        triangles: &mesh.triangles,
+        surface: &look.surface,
+        materials: &look.materials,
+        parts: &look.parts,
+        basis,
+        factors,
+    }
+}
+
 /// The poses the occlusion is baked over: at rest, and with the jaw open.
 pub fn occlusion_poses(rig: &Rig, basis: &FaceBasis) -> Vec<Vec<[f32; 3]>> {
     let mut poses = vec![rig.mesh.positions.clone()];
@@ -64,19 +77,7 @@ impl Scene {
     pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis, samples: u32) -> Scene {
         let mesh = &rig.mesh;
         let look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
-        let renderer = FaceRenderer::new(
-            gpu,
-            &FaceBuffers {
-                positions: &mesh.positions,
-                triangles: &mesh.triangles,
-                surface: &look.surface,
-                materials: &look.materials,
-                parts: &look.parts,
-                basis: &basis.basis,
-                factors: basis.factors,
-            },
-            samples,
-        );
+        let renderer = FaceRenderer::new(gpu, &face_buffers(mesh, &look, &basis.basis, basis.factors), samples);
         let face = &mesh.positions[rig.binding.face.clone()];
         let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
             let p = Vec3::from(*p);

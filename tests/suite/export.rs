@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 use facefactor::anim::{Manipulation, Manipulations, Track};
 use facefactor::appearance;
 use facefactor::export::{self, Face, Options};
-use facefactor::gpu::{FaceBuffers, FaceRenderer};
+use facefactor::gpu::FaceRenderer;
 use facefactor::rig::{self, Binding, Rig, Units};
+use facefactor::scene;
 use facefactor::synth;
 
 use crate::gpu::{gpu, speaker};
@@ -31,19 +32,7 @@ fn positions_match_the_gpu(rig: Rig, sparse: bool) {
     let basis = rig.drive(&model).unwrap();
     let mesh = &rig.mesh;
     let look = appearance::look(mesh, Some(&rig.binding), &[]);
-    let renderer = FaceRenderer::new(
-        &gpu,
-        &FaceBuffers {
-            positions: &mesh.positions,
-            triangles: &mesh.triangles,
-            surface: &look.surface,
-            materials: &look.materials,
-            parts: &look.parts,
-            basis: &basis.basis,
-            factors: basis.factors,
-        },
-        1,
-    );
+    let renderer = FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, basis.factors), 1);
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let face = Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let options = Options { sparse, ..Options::default() };

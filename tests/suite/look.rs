@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use facefactor::appearance::{self, Tissue};
-use facefactor::gpu::{Background, Camera, FaceBuffers, FaceRenderer, Gpu, Overlay, View};
+use facefactor::gpu::{Background, Camera, FaceRenderer, Gpu, Overlay, View};
 use facefactor::rig::{self, AlphaMode, Binding, Rig};
-use facefactor::scene::Scene;
+use facefactor::scene::{self, Scene};
 
 use crate::gpu::{default_scene, gpu, speaker};
 use crate::util::{ict_dir, tempdir};
@@ -25,19 +25,7 @@ fn project(camera: &Camera, size: (u32, u32), p: glam::Vec3) -> (u32, u32) {
 /// Renders a mesh without factors, seen from the front, framed on a sphere of `radius` at the origin.
 fn render_plain(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32)) -> (image::RgbaImage, Camera) {
     let look = appearance::look(mesh, None, &[mesh.positions.clone()]);
-    let mut renderer = FaceRenderer::new(
-        gpu,
-        &FaceBuffers {
-            positions: &mesh.positions,
-            triangles: &mesh.triangles,
-            surface: &look.surface,
-            materials: &look.materials,
-            parts: &look.parts,
-            basis: &[],
-            factors: 0,
-        },
-        1,
-    );
+    let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], 0), 1);
     let camera = Camera::framing(View::Front, glam::Vec3::ZERO, radius, size.0 as f32 / size.1 as f32);
     (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)
 }

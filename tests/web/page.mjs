@@ -3,37 +3,12 @@
 // JSON line: the page's duration and its run (the onset on the audio clock, per frame the audio
 // clock and the animation time shown). With OUT_DIR set, saves a screenshot mid-run there.
 //   node page.mjs DIR
-import http from 'node:http';
-import { readFile } from 'node:fs/promises';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import puppeteer from 'puppeteer-core';
+import { launchChromium, serve } from './browser.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
 const dir = process.argv[2];
-const types = { '.js': 'text/javascript', '.html': 'text/html', '.glb': 'model/gltf-binary', '.wav': 'audio/wav' };
-const server = http.createServer(async (req, res) => {
-  try {
-    let url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-    if (url === '/') url = '/index.html';
-    const file = url.startsWith('/three/')
-      ? path.join(here, 'node_modules', url.slice(1))
-      : path.join(dir, path.normalize(url).replace(/^([/\\])+/, ''));
-    const body = await readFile(file);
-    res.writeHead(200, { 'content-type': types[path.extname(file)] ?? 'application/octet-stream' });
-    res.end(body);
-  } catch {
-    res.writeHead(404);
-    res.end();
-  }
-});
-await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-const browser = await puppeteer.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/lib/chromium/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--autoplay-policy=no-user-gesture-required',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
-});
+const server = await serve((url) => path.join(dir, path.normalize(url === '/' ? '/index.html' : url).replace(/^([/\\])+/, '')));
+const browser = await launchChromium(['--autoplay-policy=no-user-gesture-required']);
 try {
   const tab = await browser.newPage();
   await tab.setViewport({ width: 640, height: 520 });

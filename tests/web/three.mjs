@@ -3,13 +3,10 @@
 // read, the morph influences of every morphed mesh at each time, and the share of pixels that
 // differ between the first two renders. With OUT_DIR set, saves each render as a PNG there.
 //   node three.mjs face.glb T1 T2 [...]
-import http from 'node:http';
-import { readFile, writeFile } from 'node:fs/promises';
+import { writeFile } from 'node:fs/promises';
 import path from 'node:path';
-import { fileURLToPath } from 'node:url';
-import puppeteer from 'puppeteer-core';
+import { launchChromium, serve } from './browser.mjs';
 
-const here = path.dirname(fileURLToPath(import.meta.url));
 const [glb, ...timeArgs] = process.argv.slice(2);
 const times = timeArgs.map(Number);
 const outDir = process.env.OUT_DIR;
@@ -68,30 +65,12 @@ window.run = async (times) => {
 window.ready = true;
 </script></body></html>`;
 
-const types = { '.js': 'text/javascript', '.html': 'text/html', '.glb': 'model/gltf-binary' };
-const server = http.createServer(async (req, res) => {
-  try {
-    const url = decodeURIComponent(new URL(req.url, 'http://x').pathname);
-    let body;
-    if (url === '/favicon.ico') { res.writeHead(204); res.end(); return; }
-    if (url === '/') body = page;
-    else if (url === '/face.glb') body = await readFile(glb);
-    else if (url.startsWith('/three/')) body = await readFile(path.join(here, 'node_modules', url.slice(1)));
-    else throw new Error('not found');
-    res.writeHead(200, { 'content-type': types[path.extname(url)] ?? 'text/html' });
-    res.end(body);
-  } catch {
-    res.writeHead(404);
-    res.end();
-  }
+const server = await serve((url) => {
+  if (url === '/') return { page };
+  if (url === '/face.glb') return glb;
+  throw new Error('not found');
 });
-await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-const browser = await puppeteer.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/lib/chromium/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--disable-gpu-sandbox',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
-});
+const browser = await launchChromium(['--disable-gpu-sandbox']);
 try {
   const tab = await browser.newPage();
   const errors = [];
