@@ -44,3 +44,49 @@ pub fn speaker_model(config: &SpeakerConfig) -> Result<(FactorModel, Prepared), 
     let model = model::fit(&prepared, &resolved, None, &speaker_fit_config())?;
     Ok((model, prepared))
 }
+
+/// Random phone strings the built-in speech model learns from (besides all sentences but the
+/// first, which the demo says unheard).
+pub const SPEECH_TAKES: u64 = 40;
+
+/// The synthetic speaker's labelled takes the built-in speech model is learned from: random
+/// strings (seeds 1…) and every sentence of [`synth::SENTENCES`] but the first.
+pub fn speech_takes() -> Vec<synth::SpeechTake> {
+    let config = |seed| SpeakerConfig { seed, ..SpeakerConfig::default() };
+    let mut takes: Vec<synth::SpeechTake> = (1..=SPEECH_TAKES).map(|s| synth::speech_take(&config(s), None)).collect();
+    for (i, (_, phones)) in synth::SENTENCES.iter().enumerate().skip(1) {
+        let phones: Vec<String> = phones.split_whitespace().map(str::to_string).collect();
+        takes.push(synth::speech_take(&config(100 + i as u64), Some(&phones)));
+    }
+    takes
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BuiltinSpeechError {
+    #[error("the synthetic speaker's takes: {0}")]
+    Take(#[from] crate::speech::SpeechError),
+    #[error("learning the synthetic speaker's speech: {0}")]
+    Learn(#[from] crate::speech::learn::LearnError),
+}
+
+/// The built-in speech model: `model` (the built-in face model) scoring [`speech_takes`], learned.
+pub fn speech_model(model: &FactorModel) -> Result<crate::speech::SpeechModel, BuiltinSpeechError> {
+    let takes = speech_takes();
+    let reference = crate::speech::orient::signature(model);
+    let scored = takes
+        .iter()
+        .map(|t| {
+            let (_, labels) = crate::speech::phoneset::map_labels(&t.labels, crate::speech::PhoneSet::Arpabet)
+                .map_err(|error| crate::speech::SpeechError::Phone { path: "synthetic take".into(), error })?;
+            crate::speech::score_take(model, &reference, &t.recording.observed, &labels)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let learned = crate::speech::learn(&scored)?;
+    let face = crate::speech::FaceModelRef {
+        path: None,
+        sha256: crate::output::sha256_hex(&serde_json::to_vec(model).expect("a model serialises")),
+        takes: scored.len(),
+    };
+    let names = model.factors.iter().map(|f| f.name.clone()).collect();
+    Ok(crate::speech::SpeechModel::from_learned(&learned, names, vec![face], reference, scored.len()))
+}

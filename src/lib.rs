@@ -37,6 +37,7 @@ pub mod phones;
 pub mod prep;
 pub mod rig;
 pub mod scene;
+pub mod speech;
 pub mod synth;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -247,3 +247,35 @@ fn textgrid(path: &Path, text: &str, tier: Option<&str>) -> Result<Vec<Interval>
     // Empty intervals are pauses between labels, not phones.
     Ok(intervals.into_iter().filter(|i| !i.label.trim().is_empty()).collect())
 }
+
+/// A Praat TextGrid (long text format) with one interval tier `tier` holding `intervals` (in
+/// time order, gaps written as empty intervals) from 0 to `end_s`.
+pub fn to_textgrid(intervals: &[Interval], tier: &str, end_s: f64) -> String {
+    let mut cells: Vec<(f64, f64, &str)> = Vec::new();
+    let mut at = 0.0;
+    for iv in intervals {
+        if iv.start_s > at + 1e-9 {
+            cells.push((at, iv.start_s, ""));
+        }
+        cells.push((iv.start_s.max(at), iv.end_s, &iv.label));
+        at = iv.end_s;
+    }
+    let end = end_s.max(at);
+    if end > at + 1e-9 {
+        cells.push((at, end, ""));
+    }
+    let quote = |s: &str| s.replace('"', "\"\"");
+    let mut out = format!(
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = {end}\ntiers? <exists>\nsize = 1\nitem []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"{}\"\n        xmin = 0\n        xmax = {end}\n        intervals: size = {}\n",
+        quote(tier),
+        cells.len()
+    );
+    for (i, (a, b, label)) in cells.iter().enumerate() {
+        out.push_str(&format!(
+            "        intervals [{}]:\n            xmin = {a}\n            xmax = {b}\n            text = \"{}\"\n",
+            i + 1,
+            quote(label)
+        ));
+    }
+    out
+}

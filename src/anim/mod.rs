@@ -5,6 +5,6 @@ mod labels;
 mod manipulate;
 mod track;
 
-pub use labels::{Interval, LabelError, read_labels};
+pub use labels::{Interval, LabelError, read_labels, to_textgrid};
 pub use manipulate::{FactorGroup, Manipulation, ManipulationError, Manipulations};
 pub use track::{Curve, FactorTrack, Interpolation, Keyframe, Track, TrackError, TrackFile};

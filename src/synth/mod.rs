@@ -8,6 +8,7 @@ mod face;
 mod head;
 mod layout;
 mod motion;
+mod speech;
 
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -17,6 +18,7 @@ use crate::mocap::MarkerSet;
 pub use face::{HPRC_ON_LAYOUT, default_face, default_face_hprc_binding, default_face_with_binding, hprc_binding};
 pub use layout::{CHIN, JAW_MARKER, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
 pub use motion::{Gestures, HeadPose};
+pub use speech::SENTENCES;
 
 /// Rotation axis of the jaw: lateral, through the condyles (mm, head frame).
 pub const CONDYLE: [f64; 3] = [0.0, -5.0, 8.0];
@@ -68,12 +70,39 @@ pub fn pose(specs: &[MarkerSpec], g: &Gestures) -> Vec<[f64; 3]> {
 }
 
 pub fn generate(config: &SpeakerConfig) -> Recording {
-    let specs = layout();
-    let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed);
     let gestures = motion::gesture_tracks(&mut rng, config.frames, config.rate_hz);
+    record(&mut rng, config, gestures)
+}
+
+/// One phone-labelled take of the speaker: its labels and its recording.
+#[derive(Clone, Debug)]
+pub struct SpeechTake {
+    pub labels: Vec<crate::anim::Interval>,
+    pub recording: Recording,
+}
+
+/// The speaker saying `phones` (ARPAbet, `sp` for a pause; None: a random phone string), with
+/// 0.3 s of silence before and after, recorded as `config` says (its `frames` are ignored: the
+/// take lasts as long as the labels).
+pub fn speech_take(config: &SpeakerConfig, phones: Option<&[String]>) -> SpeechTake {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eec_4000_0000_0000);
+    let phones = phones.map_or_else(|| speech::random_utterance(&mut rng), <[String]>::to_vec);
+    let labels = speech::timed(&mut rng, &phones, 0.3);
+    let end = labels.last().map_or(0.0, |l| l.end_s);
+    let frames = (end * config.rate_hz).floor() as usize + 1;
+    let gestures = speech::gestures(&mut rng, &labels, config.rate_hz, frames);
+    let config = SpeakerConfig { frames, ..config.clone() };
+    SpeechTake { labels, recording: record(&mut rng, &config, gestures) }
+}
+
+/// The recording of `gestures`: the head's motion, the capture's noise and faults (as `config`
+/// says), and the truth.
+fn record(rng: &mut rand_chacha::ChaCha8Rng, config: &SpeakerConfig, gestures: Vec<Gestures>) -> Recording {
+    let specs = layout();
+    let names: Vec<String> = specs.iter().map(|s| s.name.clone()).collect();
     let head = if config.capture_artifacts {
-        motion::head_track(&mut rng, config.frames, config.rate_hz)
+        motion::head_track(rng, config.frames, config.rate_hz)
     } else {
         vec![HeadPose::identity(); config.frames]
     };
@@ -84,12 +113,12 @@ pub fn generate(config: &SpeakerConfig) -> Recording {
         for (m, p) in pose(&specs, &gestures[f]).into_iter().enumerate() {
             head_fixed.set_point(f, m, p);
             let q = head[f].apply(p);
-            let noisy = q.map(|v| v + config.noise_mm * motion::normal(&mut rng));
+            let noisy = q.map(|v| v + config.noise_mm * motion::normal(rng));
             observed.set_point(f, m, noisy);
         }
     }
     if config.capture_artifacts {
-        motion::add_spikes_and_dropouts(&mut rng, &mut observed);
+        motion::add_spikes_and_dropouts(rng, &mut observed);
     }
     let rest = Gestures::rest();
     let rest_mm = pose(&specs, &rest);

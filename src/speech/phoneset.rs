@@ -1,0 +1,217 @@
+//! Phone sets: ARPAbet (with or without stress digits), IPA as aligners write it, and MOCHA's
+//! labels, mapped onto one inventory by the table in `assets/speech/phones.csv`, with each phone's
+//! phonological features (for predicting targets of phones no take showed).
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+/// The table: the inventory and the other sets' spellings of each phone.
+const TABLE: &str = include_str!("../../assets/speech/phones.csv");
+
+/// The inventory's symbol for rest (silences, pauses, breaths, noise, empty labels).
+pub const SILENCE: &str = "sil";
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PhoneSet {
+    /// Chosen from the labels: the set that recognises most of them.
+    Auto,
+    /// CMU/HPRC ARPAbet, any case, stress digits allowed (`AH0`, `iy`).
+    Arpabet,
+    /// IPA as the Montreal Forced Aligner or WebMAUS writes it (`ɪ`, `tʃ`, `aj`, `tʰ`, `iː`).
+    Ipa,
+    /// MOCHA-TIMIT's labels (`@`, `ii`, `uh`, `dh`…).
+    Mocha,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Vowel,
+    Consonant,
+    Silence,
+}
+
+/// One phone of the inventory and its features.
+#[derive(Clone, Debug)]
+pub struct Phone {
+    pub symbol: String,
+    pub kind: Kind,
+    /// Vowel height (0 low … 1 high), backness (0 front … 1 back), rounding (0 … 1).
+    pub vowel: [f64; 3],
+    pub place: Option<String>,
+    pub manner: Option<String>,
+    /// A consonant that is also made with the lips.
+    pub labial: bool,
+}
+
+pub struct Inventory {
+    pub phones: Vec<Phone>,
+    /// Spelling (normalised per set) → index into `phones`.
+    spellings: HashMap<(PhoneSet, String), usize>,
+    silences: Vec<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PhoneError {
+    #[error("label '{label}' at {start_s:.3}–{end_s:.3} s is not a phone of the {set:?} set (see assets/speech/phones.csv)")]
+    Unknown { label: String, start_s: f64, end_s: f64, set: PhoneSet },
+}
+
+const PLACES: [&str; 8] = ["bilabial", "labiodental", "dental", "alveolar", "postalveolar", "palatal", "velar", "glottal"];
+const MANNERS: [&str; 6] = ["stop", "fricative", "affricate", "nasal", "approximant", "lateral"];
+
+/// The inventory, parsed once. The table is part of the program, so a malformed row is a bug.
+pub fn inventory() -> &'static Inventory {
+    static INVENTORY: OnceLock<Inventory> = OnceLock::new();
+    INVENTORY.get_or_init(|| parse(TABLE).expect("assets/speech/phones.csv is well formed"))
+}
+
+fn parse(text: &str) -> Result<Inventory, String> {
+    let mut rows = text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header: Vec<&str> = rows.next().ok_or("no header")?.split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("no column {name}"));
+    let [phone, arpabet, ipa, mocha, kind, height, backness, round, place, manner, labial] =
+        ["phone", "arpabet", "ipa", "mocha", "kind", "height", "backness", "round", "place", "manner", "labial"]
+            .map(col);
+    let (phone, arpabet, ipa, mocha, kind) = (phone?, arpabet?, ipa?, mocha?, kind?);
+    let (height, backness, round, place, manner, labial) = (height?, backness?, round?, place?, manner?, labial?);
+    let mut inv = Inventory { phones: Vec::new(), spellings: HashMap::new(), silences: Vec::new() };
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        if f.len() != header.len() {
+            return Err(format!("row `{row}` has {} fields", f.len()));
+        }
+        let number = |c: usize| f[c].parse::<f64>().unwrap_or(0.0);
+        let words = |c: usize| f[c].split_whitespace().map(str::to_string).collect::<Vec<_>>();
+        let kind = match f[kind] {
+            "vowel" => Kind::Vowel,
+            "consonant" => Kind::Consonant,
+            "silence" => Kind::Silence,
+            other => return Err(format!("kind `{other}`")),
+        };
+        let known = |list: &[&str], c: usize| -> Result<Option<String>, String> {
+            match f[c] {
+                "" => Ok(None),
+                v if list.contains(&v) => Ok(Some(v.to_string())),
+                v => Err(format!("`{v}` in row `{row}`")),
+            }
+        };
+        let i = inv.phones.len();
+        let symbol = f[phone].to_string();
+        // Silences are spelled alike in every set.
+        let sets: &[PhoneSet] = if kind == Kind::Silence {
+            inv.silences.extend(std::iter::once(symbol.clone()).chain(words(arpabet)).chain(words(mocha)));
+            &[]
+        } else {
+            &[PhoneSet::Arpabet, PhoneSet::Ipa, PhoneSet::Mocha]
+        };
+        for &set in sets {
+            let own: Vec<String> = match set {
+                PhoneSet::Arpabet => std::iter::once(symbol.clone()).chain(words(arpabet)).collect(),
+                PhoneSet::Ipa => words(ipa),
+                _ => words(mocha),
+            };
+            for s in own {
+                if inv.spellings.insert((set, normalise(set, &s)), i).is_some() {
+                    return Err(format!("{set:?} spelling `{s}` is given twice"));
+                }
+            }
+        }
+        inv.phones.push(Phone {
+            symbol,
+            kind,
+            vowel: [number(height), number(backness), number(round)],
+            place: known(&PLACES, place)?,
+            manner: known(&MANNERS, manner)?,
+            labial: f[labial] == "1",
+        });
+    }
+    Ok(inv)
+}
+
+/// A label as its set compares it: ARPAbet upper-cased without stress digits; IPA without the
+/// marks of length, aspiration, secondary articulation, syllabicity and dentality; MOCHA as is.
+fn normalise(set: PhoneSet, label: &str) -> String {
+    let label = label.trim();
+    match set {
+        PhoneSet::Arpabet => label.trim_end_matches(|c: char| c.is_ascii_digit()).to_ascii_uppercase(),
+        PhoneSet::Ipa => label
+            .chars()
+            .filter(|c| !matches!(c, 'ː' | 'ˑ' | 'ʰ' | 'ʷ' | 'ʲ' | 'ˠ' | 'ˤ' | '\u{0329}' | '\u{032A}' | '\u{0303}' | '\u{0361}' | '\u{035C}' | 'ˈ' | 'ˌ'))
+            .collect(),
+        _ => label.to_string(),
+    }
+}
+
+impl Inventory {
+    pub fn index(&self, symbol: &str) -> Option<usize> {
+        self.phones.iter().position(|p| p.symbol == symbol)
+    }
+
+    pub fn silence(&self) -> usize {
+        self.index(SILENCE).expect("the table has sil")
+    }
+
+    pub fn is_silence(&self, label: &str) -> bool {
+        let l = label.trim();
+        l.is_empty() || self.silences.iter().any(|s| s.eq_ignore_ascii_case(l))
+    }
+
+    /// The inventory index of `label` in `set` (silences in every set), if it is one.
+    pub fn lookup(&self, set: PhoneSet, label: &str) -> Option<usize> {
+        if self.is_silence(label) {
+            return Some(self.silence());
+        }
+        self.spellings.get(&(set, normalise(set, label))).copied()
+    }
+
+    /// The set that recognises most of `labels` (ARPAbet on a tie, then IPA).
+    pub fn detect<'a>(&self, labels: impl IntoIterator<Item = &'a str> + Clone) -> PhoneSet {
+        let mut best = (PhoneSet::Arpabet, 0);
+        for set in [PhoneSet::Arpabet, PhoneSet::Ipa, PhoneSet::Mocha] {
+            let known = labels.clone().into_iter().filter(|l| self.lookup(set, l).is_some()).count();
+            if known > best.1 {
+                best = (set, known);
+            }
+        }
+        best.0
+    }
+
+    /// The phonological features of phone `i`, for a linear prediction of what a phone does:
+    /// a constant, vowel, consonant and silence indicators, vowel height, backness and rounding,
+    /// one indicator per place and per manner, and lip involvement.
+    pub fn features(&self, i: usize) -> Vec<f64> {
+        let p = &self.phones[i];
+        let mut x = vec![1.0];
+        x.extend([Kind::Vowel, Kind::Consonant, Kind::Silence].map(|k| f64::from(u8::from(p.kind == k))));
+        x.extend(p.vowel);
+        x.extend(PLACES.map(|pl| f64::from(u8::from(p.place.as_deref() == Some(pl)))));
+        x.extend(MANNERS.map(|m| f64::from(u8::from(p.manner.as_deref() == Some(m)))));
+        x.push(f64::from(u8::from(p.labial)));
+        x
+    }
+}
+
+/// Labels mapped to the inventory: `(start, end, phone index)`, in time order. `set` Auto picks
+/// the set that recognises most labels.
+pub fn map_labels(
+    intervals: &[crate::anim::Interval],
+    set: PhoneSet,
+) -> Result<(PhoneSet, Vec<(f64, f64, usize)>), PhoneError> {
+    let inv = inventory();
+    let set = if set == PhoneSet::Auto { inv.detect(intervals.iter().map(|i| i.label.as_str())) } else { set };
+    let mut out = Vec::with_capacity(intervals.len());
+    for iv in intervals {
+        let phone = inv.lookup(set, &iv.label).ok_or_else(|| PhoneError::Unknown {
+            label: iv.label.clone(),
+            start_s: iv.start_s,
+            end_s: iv.end_s,
+            set,
+        })?;
+        out.push((iv.start_s, iv.end_s, phone));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((set, out))
+}
