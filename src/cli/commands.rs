@@ -14,7 +14,7 @@ use facefactor::{anim, figures, phones as phonetics};
 
 use super::{FitArgs, PhonesArgs, SynthArgs};
 
-fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
+pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
     let loaded = mocap::read(path, options)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
@@ -191,7 +191,42 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
     Ok(())
 }
 
+/// `synth --speech N`: labelled takes, random strings first, then the sentences.
+fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
+    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
+        bail!("--noise-mm {}: must be a number of millimetres ≥ 0", args.noise_mm);
+    }
+    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    // The first sentence is kept back: the demo says it unheard.
+    let sentences = &synth::SENTENCES[1..];
+    let random = takes.saturating_sub(sentences.len()).max(takes.min(1));
+    for i in 0..takes {
+        let config = synth::SpeakerConfig {
+            seed: args.seed + i as u64,
+            noise_mm: args.noise_mm,
+            capture_artifacts: !args.clean,
+            ..Default::default()
+        };
+        let sentence = (i >= random).then(|| sentences[(i - random) % sentences.len()]);
+        let phones: Option<Vec<String>> = sentence.map(|s| s.1.split_whitespace().map(str::to_string).collect());
+        let take = synth::speech_take(&config, phones.as_deref());
+        let stem = args.output.join(format!("take{:02}", i + 1));
+        let (recording, labels) = (stem.with_extension("c3d"), stem.with_extension("TextGrid"));
+        mocap::write(&recording, &take.recording.observed).with_context(|| format!("writing {}", recording.display()))?;
+        let end = take.labels.last().map_or(0.0, |l| l.end_s);
+        let grid = anim::to_textgrid(&take.labels, "phones", end);
+        write_atomically(&labels, |w| w.write_all(grid.as_bytes()))
+            .with_context(|| format!("writing {}", labels.display()))?;
+        let said = sentence.map_or_else(|| "random phones".to_string(), |s| format!("\"{}\"", s.0));
+        eprintln!("{}: {} phones, {end:.2} s ({said})", recording.display(), take.labels.len());
+    }
+    Ok(())
+}
+
 pub fn synth(args: &SynthArgs) -> Result<()> {
+    if let Some(takes) = args.speech {
+        return synth_speech(args, takes);
+    }
     if args.frames < 10 {
         bail!("--frames must be at least 10");
     }
@@ -239,6 +274,7 @@ pub fn demo(dir: &Path) -> Result<()> {
     let model_path = dir.join("model.json");
     synth(&SynthArgs {
         output: recording.clone(),
+        speech: None,
         frames: 9000,
         seed: 1,
         truth: Some(truth),
@@ -267,7 +303,75 @@ pub fn demo(dir: &Path) -> Result<()> {
     skip_without_gpu("stills", super::face::factor_stills(&model_path, &stills))?;
     let scores_path = dir.join("scores.csv");
     scores(&model_path, &recording, &scores_path, None)?;
-    skip_without_gpu("resynthesis", resynthesis(dir, &model_path, &scores_path))
+    skip_without_gpu("resynthesis", resynthesis(dir, &model_path, &scores_path))?;
+    speech_demo(dir, &model_path)
+}
+
+/// The demo's speech: labelled takes of the speaker, a speech model learned from them, and a
+/// sentence none of them holds said by the default head.
+fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
+    let takes_dir = dir.join("takes");
+    let count = 24;
+    eprintln!("facefactor synth --speech {count} -o {}", takes_dir.display());
+    synth(&SynthArgs {
+        output: takes_dir.clone(),
+        speech: Some(count),
+        frames: 9000,
+        seed: 1,
+        truth: None,
+        noise_mm: 0.15,
+        clean: false,
+    })?;
+    let speech_path = dir.join("speech.json");
+    let takes: Vec<String> = (1..=count)
+        .map(|i| {
+            let stem = takes_dir.join(format!("take{i:02}"));
+            format!("{},{},{}", model.display(), stem.with_extension("c3d").display(), stem.with_extension("TextGrid").display())
+        })
+        .collect();
+    eprintln!("facefactor learn-speech --take {} … ({count} takes) -o {}", takes[0], speech_path.display());
+    super::speech::learn_speech(&super::speech::LearnSpeechArgs {
+        takes,
+        tier: None,
+        phoneset: facefactor::speech::PhoneSet::Auto,
+        rate: None,
+        output: speech_path.clone(),
+    })?;
+    // "The birch canoe slid on the smooth planks", timed as the speaker would say it.
+    let (sentence, phones) = synth::SENTENCES[0];
+    let phones: Vec<String> = phones.split_whitespace().map(str::to_string).collect();
+    let unheard = synth::speech_take(&synth::SpeakerConfig { seed: 100, ..Default::default() }, Some(&phones));
+    let labels = dir.join("unheard.TextGrid");
+    let end = unheard.labels.last().map_or(0.0, |l| l.end_s);
+    write_atomically(&labels, |w| w.write_all(anim::to_textgrid(&unheard.labels, "phones", end).as_bytes()))
+        .with_context(|| format!("writing {}", labels.display()))?;
+    let track = dir.join("unheard-track.csv");
+    eprintln!("facefactor speak {} --labels {} -o {}   # \"{sentence}\"", speech_path.display(), labels.display(), track.display());
+    super::speech::speak(&super::speech::SpeakArgs {
+        speech: Some(speech_path),
+        labels,
+        voice: super::speech::VoiceArgs {
+            tier: None,
+            phoneset: facefactor::speech::PhoneSet::Auto,
+            exaggerate: Vec::new(),
+            av_offset: 0.0,
+            rate: 1.0,
+        },
+        audio: None,
+        fps: 100.0,
+        model: None,
+        markers: None,
+        output: track.clone(),
+    })?;
+    let frames = dir.join("unheard");
+    let mut argv: Vec<String> = vec![model.display().to_string(), "--track".into(), track.display().to_string()];
+    argv.extend(["--size", "640x360", "-o"].map(String::from));
+    argv.push(frames.display().to_string());
+    if facefactor::output::ffmpeg_available() {
+        argv.extend(["--video".into(), dir.join("unheard.mp4").display().to_string()]);
+    }
+    eprintln!("facefactor sequence {}", argv.join(" "));
+    skip_without_gpu("the said sentence", super::sequence::run_argv(&argv))
 }
 
 /// The demo's stimuli: three seconds of the speaker resynthesised from its scores, as recorded and

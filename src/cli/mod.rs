@@ -5,6 +5,7 @@ pub mod commands;
 pub mod export;
 pub mod face;
 pub mod sequence;
+pub mod speech;
 pub mod view;
 
 use std::path::PathBuf;
@@ -67,7 +68,14 @@ pub enum Command {
     },
     /// Per-phone factor statistics (CSV and charts) from recordings and their phone labels.
     Phones(PhonesArgs),
-    /// Write the built-in synthetic speaker's recording (and its ground truth).
+    /// Learn a speech model from phone-labelled takes: per phone and factor a target and how
+    /// strongly the phone holds it (Cohen & Massaro's dominance functions), for `speak`.
+    LearnSpeech(speech::LearnSpeechArgs),
+    /// Say an utterance from its phone labels: the factor track (for `sequence`, `view`, `export`),
+    /// and optionally the model's markers as said.
+    Speak(speech::SpeakArgs),
+    /// Write the built-in synthetic speaker's recording (and its ground truth), or with --speech
+    /// a folder of phone-labelled takes.
     Synth(SynthArgs),
     /// Measure the rig's skinning on artist-made shapes: interpolate each shape's displacement at the
     /// bound vertices to the face and compare with the shape.
@@ -210,9 +218,14 @@ pub struct PhonesArgs {
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {
-    /// Output recording; the extension picks the format (.c3d, .trc, .csv).
+    /// Output recording; the extension picks the format (.c3d, .trc, .csv). With --speech, a folder.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Write this many phone-labelled takes into the folder OUTPUT instead (take01.c3d with
+    /// take01.TextGrid, …): random phone strings with seeds SEED, SEED+1, …, then the built-in
+    /// sentences (all but "The birch canoe slid on the smooth planks", which the demo says unheard); `--frames` does not apply (a take lasts as long as its phones).
+    #[arg(long, value_name = "TAKES", conflicts_with = "frames")]
+    pub speech: Option<usize>,
     /// Number of frames at 120 Hz.
     #[arg(long, default_value_t = 9000)]
     pub frames: usize,

@@ -23,9 +23,19 @@ pub struct SequenceArgs {
     /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
     pub model: Option<PathBuf>,
     /// The track: keyframes (`.json`: times in s, values in σ, step/linear/smooth per key), or a CSV
-    /// of `time,f1,...` such as `facefactor scores` writes (a recording resynthesised).
-    #[arg(long)]
-    pub track: PathBuf,
+    /// of `time,f1,...` such as `facefactor scores` or `speak` writes.
+    #[arg(long, required_unless_present = "labels", conflicts_with = "labels")]
+    pub track: Option<PathBuf>,
+    /// Say these phone labels instead of playing a track (.TextGrid, .lab, .csv): `speak` and
+    /// `sequence` in one.
+    #[arg(long, help_heading = "Speech")]
+    pub labels: Option<PathBuf>,
+    /// The speech model that says --labels [default: the built-in speaker's]. Without MODEL, the
+    /// face is the first face model it was learned with.
+    #[arg(long, value_name = "SPEECH.json", requires = "labels", help_heading = "Speech")]
+    pub speech: Option<PathBuf>,
+    #[command(flatten)]
+    pub voice: super::speech::VoiceArgs,
     /// Frames per second; frame i shows the track at i / fps.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
@@ -179,15 +189,38 @@ pub fn run_argv(argv: &[String]) -> Result<()> {
     run(&SequenceArgs::from_arg_matches(sub)?, &manipulations(sub)?)
 }
 
-pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()> {
-    if !(args.fps.is_finite() && args.fps > 0.0) {
-        bail!("--fps {}: must be a positive number", args.fps);
+fn fps_checked(fps: f64) -> Result<f64> {
+    if !(fps.is_finite() && fps > 0.0) {
+        bail!("--fps {fps}: must be a positive number");
     }
+    Ok(fps)
+}
+
+pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()> {
+    fps_checked(args.fps)?;
     let background = parse_background(&args.background).map_err(anyhow::Error::msg)?;
-    let model = face::load_model(args.model.as_deref())?;
-    let model_source = model_source(args.model.as_deref(), &model)?;
+    let (model, model_path, track, track_source, speech_source) = match (&args.track, &args.labels) {
+        (Some(path), _) => {
+            let model = face::load_model(args.model.as_deref())?;
+            (model, args.model.clone(), Track::read(path)?, file_source(path)?, None)
+        }
+        (None, Some(labels)) => {
+            let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.model.as_deref())?;
+            let (said, voice, times) =
+                super::speech::say(&speech, &model, labels, &args.voice, args.audio.as_deref(), |end| {
+                    super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
+                })?;
+            let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+            let csv = super::speech::track_csv(&names, &times, &said.values);
+            let track = Track::from_csv(labels, &csv)?;
+            let source = Source { path: None, sha256: sha256_hex(csv.as_bytes()) };
+            let spoken = super::speech::speech_source(args.speech.as_deref(), &speech, labels, said.phoneset, voice)?;
+            (model, model_path, track, source, Some(spoken))
+        }
+        (None, None) => bail!("give --track or --labels"),
+    };
+    let model_source = model_source(model_path.as_deref(), &model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
-    let track = Track::read(&args.track)?;
     let values_at = track.for_factors(&names)?;
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let overlay = args.overlay.as_deref().map(|o| face::parse_overlay(o, &model)).transpose()?;
@@ -239,7 +272,8 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         model: model_source,
         mesh: mesh_source,
         binding: binding_source,
-        track: file_source(&args.track)?,
+        track: track_source,
+        speech: speech_source,
         audio: audio.as_ref().map(|a| a.2.clone()),
         times_s: (0..count).map(|i| i as f64 / fps).collect(),
     };

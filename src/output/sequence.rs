@@ -24,6 +24,16 @@ pub struct Source {
     pub sha256: String,
 }
 
+/// A track said from labels: the speech model, the labels, the phone set read, and the voice
+/// (exaggeration, rate, and the face's lag behind the audio).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpeechSource {
+    pub model: Source,
+    pub labels: Source,
+    pub phoneset: crate::speech::PhoneSet,
+    pub voice: crate::speech::Voice,
+}
+
 /// What a sequence folder holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -49,6 +59,9 @@ pub struct Manifest {
     pub mesh: Source,
     pub binding: Source,
     pub track: Source,
+    /// Set when the track was said from phone labels (`--labels`): what said it, and how.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speech: Option<SpeechSource>,
     /// Set when the sequence's length was taken from an audio file.
     pub audio: Option<Source>,
     /// Frame i is shown at i / fps.

@@ -51,12 +51,6 @@ pub struct Segment {
     pub phone: usize,
 }
 
-impl Segment {
-    fn centre(&self) -> f64 {
-        0.5 * (self.start_s + self.end_s)
-    }
-}
-
 /// Segments covering `[0, end_s]`: the labels in order, with silence in every gap, before the first
 /// and after the last (so that a pause rests the face), overlaps cut at the later label's start.
 pub fn segments(labels: &[(f64, f64, usize)], silence: usize, end_s: f64) -> Vec<Segment> {
@@ -109,25 +103,34 @@ impl<'a> Window<'a> {
     }
 
     /// The segments in reach at `t` (not before the previous call's `t`), as (index, τ, side).
+    /// The first and the last segment rest on: the utterance's edges hold their pose.
     pub fn at(&mut self, t: f64, out: &mut Vec<(usize, f64, usize)>) {
         out.clear();
         let reach = self.shape.reach_s;
-        while self.first < self.segments.len() && self.segments[self.first].end_s + reach <= t {
+        let last = self.segments.len().saturating_sub(1);
+        while self.first < last && self.segments[self.first].end_s + reach <= t {
             self.first += 1;
         }
         for (i, s) in self.segments.iter().enumerate().skip(self.first) {
-            if s.start_s - reach >= t {
+            if i > 0 && s.start_s - reach >= t {
                 break;
             }
-            let half = 0.5 * (s.end_s - s.start_s);
-            let plateau = (half - self.shape.plateau_after_s).max(0.0);
-            let d = t - s.centre();
-            let tau = (d.abs() - plateau).max(0.0);
+            let (from, to) = plateau(s, &self.shape);
+            let (from, to) = (if i == 0 { f64::NEG_INFINITY } else { from }, if i == last { f64::INFINITY } else { to });
+            let tau = (from - t).max(t - to).max(0.0);
             if tau < reach {
-                out.push((i, tau, usize::from(d >= 0.0)));
+                out.push((i, tau, usize::from(t > to)));
             }
         }
     }
+}
+
+/// Where a segment's dominance is at its peak: its centre, or for a segment longer than
+/// `2 · plateau_after_s` the stretch that leaves that much at each end.
+fn plateau(s: &Segment, shape: &Shape) -> (f64, f64) {
+    let half = 0.5 * (s.end_s - s.start_s);
+    let inset = half.min(shape.plateau_after_s);
+    (s.start_s + inset, s.end_s - inset)
 }
 
 /// The pulls of the segments in reach for one factor; `params[phone]` is that phone's dominance.

@@ -59,11 +59,11 @@ pub enum LearnError {
 const LEARN_RATE_HZ: f64 = 50.0;
 /// Prior weights, in frames' worth of squared error.
 const PRIOR_TARGET: f64 = 1.0;
-const PRIOR_MAGNITUDE: f64 = 2.0;
-const PRIOR_RATE: f64 = 2.0;
+const PRIOR_MAGNITUDE: f64 = 0.5;
+const PRIOR_RATE: f64 = 1.0;
 /// The fall-off time the rates are drawn toward.
 const FALL_OFF_S: f64 = 0.06;
-const ITERATIONS: usize = 40;
+const ITERATIONS: usize = 50;
 
 /// The functional forms tried; the one with the smaller error on the takes is kept.
 pub fn candidate_shapes() -> Vec<Shape> {
@@ -124,7 +124,8 @@ fn fit_factor(
 ) -> (Vec<Dominance>, f64) {
     let n = start.len() * 4;
     let b0 = rate_prior(shape);
-    let (a_lim, b_lim) = ((-6.0, 6.0), (b0 - 4.0, b0 + 4.0));
+    // Fall-offs stay between 30 ms and 1.2 s (for c = 1): faster would be a jump.
+    let (a_lim, b_lim) = ((-6.0, 6.0), (b0 - 3.0, b0 + 0.7));
     let prior = |p: &[Dominance]| -> f64 {
         p.iter()
             .zip(anchor)
@@ -220,7 +221,7 @@ fn fit_factor(
                 p = trial;
                 loss = trial_loss;
                 mu = (mu / 3.0).max(1e-9);
-                improved = relative > 1e-7;
+                improved = relative > 1e-6;
                 break;
             }
             mu *= 4.0;

@@ -246,7 +246,7 @@ impl SpeechModel {
             .map(|f| voice.exaggerate * voice.factor_gain.iter().filter(|g| &g.0 == f).map(|g| g.1).product::<f64>())
             .collect();
         let scaled: Vec<(f64, f64, usize)> = labels.iter().map(|&(a, b, p)| (a / voice.rate, b / voice.rate, p)).collect();
-        let segments = coarticulation::segments(&scaled, inv.silence(), end_s.max(0.0) + voice.av_offset_s.abs());
+        let segments = coarticulation::segments(&scaled, inv.silence(), end_s.max(0.0));
         let shifted: Vec<f64> = times.iter().map(|t| t - voice.av_offset_s).collect();
         let mut values = coarticulation::evaluate(&segments, &self.coarticulation.shape, &params, &shifted);
         let signs = orient::signs(&orient::signature(face), &self.reference);

@@ -15,6 +15,7 @@ mod model;
 mod phones;
 mod prep;
 mod sequence;
+mod speech;
 mod synth;
 mod util;
 #[cfg(feature = "viewer")]

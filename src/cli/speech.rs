@@ -1,0 +1,372 @@
+//! `facefactor learn-speech` and `facefactor speak`: a speaker's speech model from labelled takes,
+//! and any labelled utterance said with it as a track (and as marker positions).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use facefactor::builtin;
+use facefactor::fsutil::write_atomically;
+use facefactor::model::FactorModel;
+use facefactor::output::{self, SpeechSource, sha256_hex};
+use facefactor::speech::{self, FaceModelRef, PhoneSet, SpeechModel, Voice, inventory, orient};
+
+use super::commands::read_recording;
+use super::face;
+use super::sequence::file_source;
+
+#[derive(Args, Debug)]
+pub struct LearnSpeechArgs {
+    /// A take: its face model (from `fit`), its recording and its phone labels. Repeat for more
+    /// takes, of one speaker or several (each scored with its own model, pooled in σ units).
+    #[arg(long = "take", required = true, value_name = "MODEL,RECORDING,LABELS")]
+    pub takes: Vec<String>,
+    /// The TextGrid interval tier with the phones [default: "phones" or "phone", else the first].
+    #[arg(long, value_name = "NAME")]
+    pub tier: Option<String>,
+    /// How the labels spell phones.
+    #[arg(long, value_enum, default_value_t = PhoneSet::Auto)]
+    pub phoneset: PhoneSet,
+    /// Frame rate in Hz, for recordings in CSV without a time column.
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    /// The speech model (JSON).
+    #[arg(short, long, value_name = "SPEECH.json")]
+    pub output: PathBuf,
+}
+
+/// How to say labels: shared by `speak` and `sequence --labels`.
+#[derive(Args, Debug, Clone)]
+pub struct VoiceArgs {
+    /// The TextGrid interval tier with the phones [default: "phones" or "phone", else the first].
+    #[arg(long, value_name = "NAME")]
+    pub tier: Option<String>,
+    /// How the labels spell phones.
+    #[arg(long, value_enum, default_value_t = PhoneSet::Auto)]
+    pub phoneset: PhoneSet,
+    /// Exaggerate the motion around the rest pose: `1.3` (every factor), `f4=1.5` (one factor),
+    /// `UW=1.5` (one phone's targets); comma-separated or repeated, gains multiply.
+    #[arg(long, value_name = "GAIN|NAME=GAIN,...")]
+    pub exaggerate: Vec<String>,
+    /// The face lags the audio by this many milliseconds (negative: it leads). Frame times stay
+    /// i / fps; the motion moves.
+    #[arg(long, value_name = "MS", default_value_t = 0.0, allow_hyphen_values = true)]
+    pub av_offset: f64,
+    /// Speaking rate: 0.8 says the labels 25 % slower (times divided by it); not with --audio.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct SpeakArgs {
+    /// The speech model (from `learn-speech`); without one, the built-in synthetic speaker's.
+    pub speech: Option<PathBuf>,
+    /// The phone labels to say: .TextGrid, .lab or .csv (start,end,label).
+    #[arg(long, required = true)]
+    pub labels: PathBuf,
+    #[command(flatten)]
+    pub voice: VoiceArgs,
+    /// A WAV recording of the utterance: the track lasts as long as it.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// Frames per second of the track.
+    #[arg(long, default_value_t = 100.0)]
+    pub fps: f64,
+    /// The face model the track drives [default: the first the speech model was learned with].
+    #[arg(long, value_name = "MODEL.json")]
+    pub model: Option<PathBuf>,
+    /// Also write the model's markers as said: wide CSV (frame,time,NAME_x,…; model axes, mm).
+    #[arg(long, value_name = "markers.csv")]
+    pub markers: Option<PathBuf>,
+    /// The track: CSV of frame,time,f1,… (as `scores` writes; `sequence`, `view` and `export` read it).
+    #[arg(short, long, value_name = "track.csv")]
+    pub output: PathBuf,
+}
+
+/// `MODEL,RECORDING,LABELS`.
+fn parse_take(text: &str) -> Result<[PathBuf; 3]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    match parts.as_slice() {
+        [m, r, l] if !m.is_empty() && !r.is_empty() && !l.is_empty() => Ok([m.into(), r.into(), l.into()]),
+        _ => bail!("--take '{text}': expected MODEL,RECORDING,LABELS (three paths, comma-separated)"),
+    }
+}
+
+pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
+    let takes: Vec<[PathBuf; 3]> = args.takes.iter().map(|t| parse_take(t)).collect::<Result<_>>()?;
+    let mut models: Vec<(PathBuf, FactorModel, usize)> = Vec::new();
+    let mut scored = Vec::new();
+    let mut reference = None;
+    for [model_path, recording, labels] in &takes {
+        let at = match models.iter().position(|m| &m.0 == model_path) {
+            Some(i) => i,
+            None => {
+                let model = FactorModel::load(model_path)?;
+                if let Some((_, first, _)) = models.first()
+                    && first.factors.len() != model.factors.len()
+                {
+                    bail!(
+                        "{} has {} factors, {} has {}: a speech model pools takes of face models with the same number",
+                        model_path.display(),
+                        model.factors.len(),
+                        models[0].0.display(),
+                        first.factors.len()
+                    );
+                }
+                models.push((model_path.clone(), model, 0));
+                models.len() - 1
+            }
+        };
+        let model = &models[at].1;
+        let reference = reference.get_or_insert_with(|| orient::signature(model));
+        let set = read_recording(recording, &facefactor::mocap::ReadOptions { rate_hz: args.rate })?;
+        let (set_used, phones) = speech::read_phones(labels, args.tier.as_deref(), args.phoneset)?;
+        let take = speech::score_take(model, reference, &set, &phones)
+            .with_context(|| format!("scoring {} with {}", recording.display(), model_path.display()))?;
+        let end = take.times.last().copied().unwrap_or(0.0);
+        let label_end = phones.iter().map(|p| p.1).fold(0.0, f64::max);
+        if label_end > end + 0.05 {
+            eprintln!(
+                "warning: {} runs to {label_end:.3} s, {} to {end:.3} s: labels past the recording are not learned from",
+                labels.display(),
+                recording.display()
+            );
+        }
+        eprintln!(
+            "{}: {} phones ({set_used:?}), {} scored frames",
+            recording.display(),
+            phones.len(),
+            take.times.len()
+        );
+        models[at].2 += 1;
+        scored.push(take);
+    }
+    let learned = speech::learn(&scored).context("learning the speech model")?;
+    let face_models = models
+        .iter()
+        .map(|(path, _, n)| {
+            let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            Ok(FaceModelRef { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes), takes: *n })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let first = &models[0].1;
+    let names = first.factors.iter().map(|f| f.name.clone()).collect();
+    let reference = reference.expect("at least one take");
+    let model = SpeechModel::from_learned(&learned, names, face_models, reference, scored.len());
+    model.save(&args.output)?;
+    print_summary(&model);
+    eprintln!("speech model written to {}", args.output.display());
+    Ok(())
+}
+
+fn print_summary(model: &SpeechModel) {
+    let learned = model.phones.iter().filter(|p| p.origin == speech::Origin::Learned).count();
+    println!(
+        "{} takes, {} frames; {learned} of {} phones learned, the others predicted from their features; coarticulation exponent c = {}",
+        model.fit.takes,
+        model.fit.frames,
+        model.phones.len(),
+        model.coarticulation.shape.exponent
+    );
+    println!("| factor | r on the takes | RMS (σ) |\n|---|---|---|");
+    for (k, name) in model.factors.iter().enumerate() {
+        println!("| {name} | {:.3} | {:.3} |", model.fit.r[k], model.fit.rms[k]);
+    }
+}
+
+/// The speech model and the face model it says things for: the files given, or the built-ins.
+pub fn load(speech_path: Option<&Path>, face_path: Option<&Path>) -> Result<(SpeechModel, FactorModel, Option<PathBuf>)> {
+    match speech_path {
+        Some(p) => {
+            let speech = SpeechModel::load(p)?;
+            let face_path = match face_path {
+                Some(f) => Some(f.to_path_buf()),
+                None => speech.face_models.first().and_then(|f| f.path.as_ref()).map(PathBuf::from),
+            };
+            let face = face::load_model(face_path.as_deref()).with_context(|| {
+                format!("loading the face model {} learned with (give another with --model)", p.display())
+            })?;
+            Ok((speech, face, face_path))
+        }
+        None => {
+            let builtin_face = face::load_model(None)?;
+            let speech = builtin::speech_model(&builtin_face)?;
+            let face = match face_path {
+                Some(f) => FactorModel::load(f)?,
+                None => builtin_face,
+            };
+            Ok((speech, face, face_path.map(Path::to_path_buf)))
+        }
+    }
+}
+
+impl VoiceArgs {
+    /// The voice, its gains checked against the speech model's factors and the inventory.
+    pub fn voice(&self, speech: &SpeechModel) -> Result<Voice> {
+        if !(self.rate.is_finite() && self.rate > 0.0) {
+            bail!("--rate {}: must be a positive number (1 = as labelled, 0.8 = slower)", self.rate);
+        }
+        if !self.av_offset.is_finite() {
+            bail!("--av-offset {}: must be a number of milliseconds", self.av_offset);
+        }
+        let mut voice = Voice { rate: self.rate, av_offset_s: self.av_offset / 1000.0, ..Voice::default() };
+        for item in self.exaggerate.iter().flat_map(|e| e.split(',')).map(str::trim).filter(|e| !e.is_empty()) {
+            let number = |v: &str| -> Result<f64> {
+                v.trim().parse::<f64>().ok().filter(|g| g.is_finite()).with_context(|| {
+                    format!("--exaggerate '{item}': '{v}' is not a gain (e.g. 1.3)")
+                })
+            };
+            match item.split_once('=') {
+                None => voice.exaggerate *= number(item)?,
+                Some((name, gain)) => {
+                    let (name, gain) = (name.trim(), number(gain)?);
+                    if speech.factors.iter().any(|f| f == name) {
+                        voice.factor_gain.push((name.to_string(), gain));
+                    } else if let Some(p) = inventory().phones.iter().find(|p| p.symbol.eq_ignore_ascii_case(name)) {
+                        voice.phone_gain.push((p.symbol.clone(), gain));
+                    } else {
+                        bail!(
+                            "--exaggerate '{item}': '{name}' is neither a factor ({}) nor a phone of the inventory (ARPAbet, e.g. UW)",
+                            speech.factors.join(", ")
+                        );
+                    }
+                }
+            }
+        }
+        Ok(voice)
+    }
+}
+
+/// An utterance said: the phone set read, the labels' source, and the factors at `times`.
+pub struct Said {
+    pub phoneset: PhoneSet,
+    pub end_s: f64,
+    pub values: Vec<Vec<f64>>,
+}
+
+/// Says `labels`: `times(end)` gives the instants for the utterance's length `end` (the labels'
+/// at the voice's rate, or the audio's).
+pub fn say(
+    speech: &SpeechModel,
+    face: &FactorModel,
+    labels: &Path,
+    voice_args: &VoiceArgs,
+    audio: Option<&Path>,
+    times: impl FnOnce(f64) -> Result<Vec<f64>>,
+) -> Result<(Said, Voice, Vec<f64>)> {
+    let voice = voice_args.voice(speech)?;
+    if audio.is_some() && voice.rate != 1.0 {
+        bail!("--rate changes the labels' timing, so the audio would no longer match them: leave out --audio or --rate");
+    }
+    if face.factors.len() != speech.factors.len() {
+        bail!(
+            "the face model has {} factors, the speech model {}: say with a face model like those it was learned with",
+            face.factors.len(),
+            speech.factors.len()
+        );
+    }
+    let (phoneset, phones) = speech::read_phones(labels, voice_args.tier.as_deref(), voice_args.phoneset)?;
+    let label_end = SpeechModel::duration(&phones, voice.rate);
+    let end_s = match audio {
+        Some(a) => {
+            let d = output::wav_duration(a)?;
+            if label_end > d + 0.05 {
+                eprintln!(
+                    "warning: the labels run to {label_end:.3} s, the audio {} to {d:.3} s: the track is cut at the audio's end",
+                    a.display()
+                );
+            }
+            d
+        }
+        None => label_end,
+    };
+    let times = times(end_s)?;
+    let values = speech.say(face, &phones, &voice, end_s, &times);
+    Ok((Said { phoneset, end_s, values }, voice, times))
+}
+
+/// The track as CSV (`frame,time,f1,…`).
+pub fn track_csv(names: &[String], times: &[f64], values: &[Vec<f64>]) -> String {
+    let mut out = format!("frame,time,{}\n", names.join(","));
+    for (i, (t, v)) in times.iter().zip(values).enumerate() {
+        out.push_str(&format!("{i},{t:.6}"));
+        for x in v {
+            out.push_str(&format!(",{x:.6}"));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Instants i / fps from 0 to `end` inclusive.
+pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
+    if !(fps.is_finite() && fps > 0.0) {
+        bail!("--fps {fps}: must be a positive number");
+    }
+    let count = (end * fps + 1e-9).floor() + 1.0;
+    if !(count.is_finite() && count <= 1e8) {
+        bail!("{end} s at {fps} frames/s is too long a track");
+    }
+    Ok((0..count as usize).map(|i| i as f64 / fps).collect())
+}
+
+pub fn speak(args: &SpeakArgs) -> Result<()> {
+    let (speech, face, face_path) = load(args.speech.as_deref(), args.model.as_deref())?;
+    let (said, voice, times) =
+        say(&speech, &face, &args.labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
+    let names: Vec<String> = face.factors.iter().map(|f| f.name.clone()).collect();
+    let csv = track_csv(&names, &times, &said.values);
+    write_atomically(&args.output, |w| w.write_all(csv.as_bytes()))
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    if let Some(path) = &args.markers {
+        write_atomically(path, |w| write_markers(w, &face, &times, &said.values))
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("markers of {} written to {}", face_path.map_or("the built-in model".into(), |p| p.display().to_string()), path.display());
+    }
+    let mut notes = Vec::new();
+    if voice.av_offset_s != 0.0 {
+        notes.push(format!("the face {} the audio by {:.0} ms", if voice.av_offset_s > 0.0 { "lags" } else { "leads" }, voice.av_offset_s.abs() * 1000.0));
+    }
+    if voice.rate != 1.0 {
+        notes.push(format!("rate {}", voice.rate));
+    }
+    eprintln!(
+        "{} frames ({:.2} s at {} frames/s, phones read as {:?}{}) written to {}",
+        times.len(),
+        said.end_s,
+        args.fps,
+        said.phoneset,
+        notes.iter().map(|n| format!("; {n}")).collect::<String>(),
+        args.output.display()
+    );
+    Ok(())
+}
+
+/// Wide CSV of the model's markers: `frame,time,NAME_x,NAME_y,NAME_z,…` (the axes the model has).
+fn write_markers(w: &mut dyn Write, face: &FactorModel, times: &[f64], values: &[Vec<f64>]) -> std::io::Result<()> {
+    let axis = ["x", "y", "z"];
+    write!(w, "frame,time")?;
+    for v in &face.variables {
+        write!(w, ",{}_{}", v.marker, axis[v.axis])?;
+    }
+    writeln!(w)?;
+    for (i, (t, v)) in times.iter().zip(values).enumerate() {
+        write!(w, "{i},{t:.6}")?;
+        for x in face.synthesize(v) {
+            write!(w, ",{x:.4}")?;
+        }
+        writeln!(w)?;
+    }
+    Ok(())
+}
+
+/// What the manifest records of a said track.
+pub fn speech_source(speech_path: Option<&Path>, speech: &SpeechModel, labels: &Path, phoneset: PhoneSet, voice: Voice) -> Result<SpeechSource> {
+    let model = match speech_path {
+        Some(p) => file_source(p)?,
+        None => output::Source { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },
+    };
+    Ok(SpeechSource { model, labels: file_source(labels)?, phoneset, voice })
+}
