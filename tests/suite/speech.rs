@@ -425,3 +425,29 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
     let e = SpeechModel::load(&speech_path).unwrap_err().to_string();
     assert!(e.contains("version 9"), "{e}");
 }
+
+#[test]
+fn sequence_says_labels_and_its_manifest_records_how() {
+    let dir = tempdir();
+    let labels = dir.path().join("l.csv");
+    std::fs::write(&labels, "start,end,label\n0,0.1,sil\n0.1,0.2,M\n0.2,0.45,AA1\n0.45,0.5,sp\n").unwrap();
+    let frames = dir.path().join("frames");
+    ok(&[
+        "sequence", "--labels", labels.to_str().unwrap(), "--av-offset", "-40", "--exaggerate", "1.2", "--fps", "10",
+        "--size", "64x48", "-o", frames.to_str().unwrap(),
+    ]);
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(frames.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["frame_count"], 6, "0.5 s of labels at 10 frames/s");
+    let speech = &manifest["speech"];
+    assert_eq!(speech["voice"]["av_offset_s"], -0.04);
+    assert_eq!(speech["voice"]["exaggerate"], 1.2);
+    assert_eq!(speech["phoneset"], "arpabet");
+    assert_eq!(speech["labels"]["path"], labels.to_str().unwrap());
+    assert!(manifest["track"]["path"].is_null(), "the said track is no file");
+    for i in 0..6 {
+        assert!(frames.join(format!("frame_{i:06}.png")).exists());
+    }
+    // The same folder with another offset is another sequence.
+    let out = facefactor(&["sequence", "--labels", labels.to_str().unwrap(), "--fps", "10", "--size", "64x48", "-o", frames.to_str().unwrap()]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("speech"));
+}
