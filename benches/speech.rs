@@ -14,8 +14,8 @@ use facefactor::mocap::{self, AxisMap, MarkerSet, ReadOptions};
 use facefactor::model::{self, EigenMethod, FactorModel, FitConfig, Metric, Variable};
 use facefactor::prep::{self, PrepConfig, Selection};
 use facefactor::speech::Segment;
-use facefactor::speech::orient::{self, Signature};
 use facefactor::speech::measure::Measure;
+use facefactor::speech::orient::{self, Signature};
 use facefactor::speech::{self, PhoneSet, SpeechModel, Take, Voice, inventory, pearson};
 use facefactor::{builtin, synth};
 
@@ -94,7 +94,13 @@ fn utterance(model: &FactorModel, reference: &Signature, set: &MarkerSet, labels
 }
 
 /// Pools each measure (said by the speech model and by the baseline) against the recording.
-fn judge(speech_model: &SpeechModel, base: &[Option<Vec<f64>>], u: &Utterance, measures: &[Measure], out: [&mut Pooled; 2]) {
+fn judge(
+    speech_model: &SpeechModel,
+    base: &[Option<Vec<f64>>],
+    u: &Utterance,
+    measures: &[Measure],
+    out: [&mut Pooled; 2],
+) {
     let factors = u.model.factors.len();
     let end = SpeechModel::duration(&u.labels, 1.0);
     let frames: Vec<usize> = (0..u.prepared.frames()).filter(|&f| u.prepared.time_s(f) <= end).collect();
@@ -168,8 +174,11 @@ fn synthetic() {
 fn hprc_model(path: &Path) -> (FactorModel, MarkerSet) {
     let raw = mocap::read(path, &ReadOptions::default()).expect("reads").markers;
     let set = AxisMap::parse("x=-y,y=x,z=z").expect("a map").apply(&raw).expect("maps");
-    let markers: Vec<String> =
-        ["UL", "LL", "ML", "JAW", "JAWL"].iter().filter(|m| set.marker_index(m).is_some()).map(|m| m.to_string()).collect();
+    let markers: Vec<String> = ["UL", "LL", "ML", "JAW", "JAWL"]
+        .iter()
+        .filter(|m| set.marker_index(m).is_some())
+        .map(|m| m.to_string())
+        .collect();
     let config = PrepConfig { reference: Vec::new(), selection: Selection::Only(markers), ..Default::default() };
     let resolved = config.resolve(&set).expect("resolves");
     let prepared = prep::prepare(set.clone(), &resolved).expect("prepares");
@@ -194,9 +203,12 @@ fn hprc() {
     let speakers = ["F01_B01_S01_R01_N", "M01_B01_S01_R01_N", "M04_B02_S44_R01_N"];
     let fitted: Vec<(FactorModel, MarkerSet)> =
         speakers.iter().map(|id| hprc_model(&dir.join(format!("{id}.ema.csv")))).collect();
-    let labels = |id: &str| speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto).expect("labels").1;
+    let labels =
+        |id: &str| speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto).expect("labels").1;
     let measures = [Measure::jaw_height("JAW"), Measure::lip_aperture("UL", "LL")];
-    println!("| held out | jaw r | jaw RMS (mm) | aperture r | aperture RMS (mm) | baseline jaw r | baseline aperture r | f1…f5 r |");
+    println!(
+        "| held out | jaw r | jaw RMS (mm) | aperture r | aperture RMS (mm) | baseline jaw r | baseline aperture r | f1…f5 r |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for (h, id) in speakers.iter().enumerate() {
         let training: Vec<usize> = (0..3).filter(|&i| i != h).collect();
@@ -216,7 +228,13 @@ fn hprc() {
         let u = utterance(&fitted[h].0, &own, &fitted[h].1, labels(id));
         judge(&speech_model, &base, &u, &measures, [&mut ours, &mut naive]);
         let u = &u;
-        let said = speech_model.say(&u.model, &u.labels, &Voice::default(), SpeechModel::duration(&u.labels, 1.0), &u.take.times);
+        let said = speech_model.say(
+            &u.model,
+            &u.labels,
+            &Voice::default(),
+            SpeechModel::duration(&u.labels, 1.0),
+            &u.take.times,
+        );
         let factor_r: Vec<String> = (0..u.model.factors.len())
             .map(|k| {
                 let a: Vec<f64> = said.iter().map(|v| v[k]).collect();
@@ -259,7 +277,11 @@ fn speed() {
             start.elapsed().as_secs_f64()
         })
         .collect();
-    println!("say: 10 min ({} phones) at 100 frames/s: {:.3} s (best of 5)", labels.len(), runs.iter().cloned().fold(f64::MAX, f64::min));
+    println!(
+        "say: 10 min ({} phones) at 100 frames/s: {:.3} s (best of 5)",
+        labels.len(),
+        runs.iter().cloned().fold(f64::MAX, f64::min)
+    );
     let takes: Vec<Take> = (1..=100)
         .map(|seed| {
             let t = synth::speech_take(&synth::SpeakerConfig { seed, ..Default::default() }, None);

@@ -212,7 +212,8 @@ fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
         let take = synth::speech_take(&config, phones.as_deref());
         let stem = args.output.join(format!("take{:02}", i + 1));
         let (recording, labels) = (stem.with_extension("c3d"), stem.with_extension("TextGrid"));
-        mocap::write(&recording, &take.recording.observed).with_context(|| format!("writing {}", recording.display()))?;
+        mocap::write(&recording, &take.recording.observed)
+            .with_context(|| format!("writing {}", recording.display()))?;
         let end = take.labels.last().map_or(0.0, |l| l.end_s);
         let grid = anim::to_textgrid(&take.labels, "phones", end);
         write_atomically(&labels, |w| w.write_all(grid.as_bytes()))
@@ -326,7 +327,12 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
     let takes: Vec<String> = (1..=count)
         .map(|i| {
             let stem = takes_dir.join(format!("take{i:02}"));
-            format!("{},{},{}", model.display(), stem.with_extension("c3d").display(), stem.with_extension("TextGrid").display())
+            format!(
+                "{},{},{}",
+                model.display(),
+                stem.with_extension("c3d").display(),
+                stem.with_extension("TextGrid").display()
+            )
         })
         .collect();
     eprintln!("facefactor learn-speech --take {} … ({count} takes) -o {}", takes[0], speech_path.display());
@@ -346,7 +352,12 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
     write_atomically(&labels, |w| w.write_all(anim::to_textgrid(&unheard.labels, "phones", end).as_bytes()))
         .with_context(|| format!("writing {}", labels.display()))?;
     let track = dir.join("unheard-track.csv");
-    eprintln!("facefactor speak {} --labels {} -o {}   # \"{sentence}\"", speech_path.display(), labels.display(), track.display());
+    eprintln!(
+        "facefactor speak {} --labels {} -o {}   # \"{sentence}\"",
+        speech_path.display(),
+        labels.display(),
+        track.display()
+    );
     super::speech::speak(&super::speech::SpeakArgs {
         speech: Some(speech_path),
         labels,

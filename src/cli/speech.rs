@@ -177,7 +177,10 @@ fn print_summary(model: &SpeechModel) {
 }
 
 /// The speech model and the face model it says things for: the files given, or the built-ins.
-pub fn load(speech_path: Option<&Path>, face_path: Option<&Path>) -> Result<(SpeechModel, FactorModel, Option<PathBuf>)> {
+pub fn load(
+    speech_path: Option<&Path>,
+    face_path: Option<&Path>,
+) -> Result<(SpeechModel, FactorModel, Option<PathBuf>)> {
     match speech_path {
         Some(p) => {
             let speech = SpeechModel::load(p)?;
@@ -214,9 +217,11 @@ impl VoiceArgs {
         let mut voice = Voice { rate: self.rate, av_offset_s: self.av_offset / 1000.0, ..Voice::default() };
         for item in self.exaggerate.iter().flat_map(|e| e.split(',')).map(str::trim).filter(|e| !e.is_empty()) {
             let number = |v: &str| -> Result<f64> {
-                v.trim().parse::<f64>().ok().filter(|g| g.is_finite()).with_context(|| {
-                    format!("--exaggerate '{item}': '{v}' is not a gain (e.g. 1.3)")
-                })
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|g| g.is_finite())
+                    .with_context(|| format!("--exaggerate '{item}': '{v}' is not a gain (e.g. 1.3)"))
             };
             match item.split_once('=') {
                 None => voice.exaggerate *= number(item)?,
@@ -258,7 +263,9 @@ pub fn say(
 ) -> Result<(Said, Voice, Vec<f64>)> {
     let voice = voice_args.voice(speech)?;
     if audio.is_some() && voice.rate != 1.0 {
-        bail!("--rate changes the labels' timing, so the audio would no longer match them: leave out --audio or --rate");
+        bail!(
+            "--rate changes the labels' timing, so the audio would no longer match them: leave out --audio or --rate"
+        );
     }
     if face.factors.len() != speech.factors.len() {
         bail!(
@@ -323,11 +330,19 @@ pub fn speak(args: &SpeakArgs) -> Result<()> {
     if let Some(path) = &args.markers {
         write_atomically(path, |w| write_markers(w, &face, &times, &said.values))
             .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("markers of {} written to {}", face_path.map_or("the built-in model".into(), |p| p.display().to_string()), path.display());
+        eprintln!(
+            "markers of {} written to {}",
+            face_path.map_or("the built-in model".into(), |p| p.display().to_string()),
+            path.display()
+        );
     }
     let mut notes = Vec::new();
     if voice.av_offset_s != 0.0 {
-        notes.push(format!("the face {} the audio by {:.0} ms", if voice.av_offset_s > 0.0 { "lags" } else { "leads" }, voice.av_offset_s.abs() * 1000.0));
+        notes.push(format!(
+            "the face {} the audio by {:.0} ms",
+            if voice.av_offset_s > 0.0 { "lags" } else { "leads" },
+            voice.av_offset_s.abs() * 1000.0
+        ));
     }
     if voice.rate != 1.0 {
         notes.push(format!("rate {}", voice.rate));
@@ -363,7 +378,13 @@ fn write_markers(w: &mut dyn Write, face: &FactorModel, times: &[f64], values: &
 }
 
 /// What the manifest records of a said track.
-pub fn speech_source(speech_path: Option<&Path>, speech: &SpeechModel, labels: &Path, phoneset: PhoneSet, voice: Voice) -> Result<SpeechSource> {
+pub fn speech_source(
+    speech_path: Option<&Path>,
+    speech: &SpeechModel,
+    labels: &Path,
+    phoneset: PhoneSet,
+    voice: Voice,
+) -> Result<SpeechSource> {
     let model = match speech_path {
         Some(p) => file_source(p)?,
         None => output::Source { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },

@@ -53,7 +53,7 @@ pub struct Segment {
 
 /// Segments covering `[0, end_s]`: the labels in order, with silence in every gap, before the first
 /// and after the last (so that a pause rests the face), overlaps cut at the later label's start.
-pub fn segments(labels: &[(f64, f64, usize)], silence: usize, end_s: f64) -> Vec<Segment> {
+pub fn segments(labels: &[super::TimedPhone], silence: usize, end_s: f64) -> Vec<Segment> {
     let mut out: Vec<Segment> = Vec::with_capacity(labels.len() + 2);
     let mut at = 0.0f64;
     for &(start, end, phone) in labels {
@@ -116,7 +116,8 @@ impl<'a> Window<'a> {
                 break;
             }
             let (from, to) = plateau(s, &self.shape);
-            let (from, to) = (if i == 0 { f64::NEG_INFINITY } else { from }, if i == last { f64::INFINITY } else { to });
+            let (from, to) =
+                (if i == 0 { f64::NEG_INFINITY } else { from }, if i == last { f64::INFINITY } else { to });
             let tau = (from - t).max(t - to).max(0.0);
             if tau < reach {
                 out.push((i, tau, usize::from(t > to)));

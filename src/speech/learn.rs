@@ -294,10 +294,8 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
             .into_par_iter()
             .map(|k| {
                 let anchor: Vec<f64> = seen.iter().map(|&p| mean(p, k)).collect();
-                let start = anchor
-                    .iter()
-                    .map(|&target| Dominance { target, log_magnitude: 0.0, log_rate: [b0, b0] })
-                    .collect();
+                let start =
+                    anchor.iter().map(|&target| Dominance { target, log_magnitude: 0.0, log_rate: [b0, b0] }).collect();
                 fit_factor(&data, &shape, k, &slot, start, &anchor)
             })
             .collect();
@@ -324,7 +322,12 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
 
 /// Ridge regression of every parameter on the phonological features over the seen phones
 /// (weighted by their tokens), evaluated for every phone of the inventory.
-fn predict_unseen(seen: &[usize], tokens: &[usize], by_factor: &[Vec<Dominance>], factors: usize) -> Vec<Vec<Dominance>> {
+fn predict_unseen(
+    seen: &[usize],
+    tokens: &[usize],
+    by_factor: &[Vec<Dominance>],
+    factors: usize,
+) -> Vec<Vec<Dominance>> {
     let inv = inventory();
     let x: Vec<Vec<f64>> = (0..inv.phones.len()).map(|p| inv.features(p)).collect();
     let width = x[0].len();
@@ -366,14 +369,20 @@ fn predict_unseen(seen: &[usize], tokens: &[usize], by_factor: &[Vec<Dominance>]
 }
 
 /// Frames, RMS and Pearson r per factor of the model on the takes (at their own frames).
-pub fn goodness(takes: &[Take], shape: &Shape, params: &[Vec<Dominance>], factors: usize) -> (usize, Vec<f64>, Vec<f64>) {
+pub fn goodness(
+    takes: &[Take],
+    shape: &Shape,
+    params: &[Vec<Dominance>],
+    factors: usize,
+) -> (usize, Vec<f64>, Vec<f64>) {
     let (mut predicted, mut measured): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (vec![vec![]; factors], vec![vec![]; factors]);
     for take in takes {
         let (first, last) = match (take.segments.first(), take.segments.last()) {
             (Some(a), Some(b)) => (a.start_s, b.end_s),
             _ => continue,
         };
-        let keep: Vec<usize> = (0..take.times.len()).filter(|&i| take.times[i] >= first && take.times[i] <= last).collect();
+        let keep: Vec<usize> =
+            (0..take.times.len()).filter(|&i| take.times[i] >= first && take.times[i] <= last).collect();
         let times: Vec<f64> = keep.iter().map(|&i| take.times[i]).collect();
         let values = coarticulation::evaluate(&take.segments, shape, params, &times);
         for (v, &i) in values.iter().zip(&keep) {

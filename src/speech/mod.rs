@@ -18,7 +18,7 @@ use crate::model::FactorModel;
 pub use coarticulation::{Dominance, Segment, Shape};
 pub use learn::{Learned, Origin, Take, learn, pearson};
 pub use model::{FaceModelRef, SpeechModel, SpeechModelError, Voice};
-pub use phoneset::{PhoneSet, inventory};
+pub use phoneset::{PhoneSet, TimedPhone, inventory};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechError {
@@ -36,11 +36,7 @@ pub enum SpeechError {
 
 /// Phone labels read from a file and mapped to the inventory: the set used and
 /// `(start, end, phone)` in time order.
-pub fn read_phones(
-    path: &Path,
-    tier: Option<&str>,
-    set: PhoneSet,
-) -> Result<(PhoneSet, Vec<(f64, f64, usize)>), SpeechError> {
+pub fn read_phones(path: &Path, tier: Option<&str>, set: PhoneSet) -> Result<(PhoneSet, Vec<TimedPhone>), SpeechError> {
     let intervals = anim::read_labels(path, tier)?;
     if intervals.is_empty() {
         return Err(SpeechError::Empty { path: path.into() });
@@ -55,13 +51,14 @@ pub fn score_take(
     model: &FactorModel,
     reference: &orient::Signature,
     set: &MarkerSet,
-    labels: &[(f64, f64, usize)],
+    labels: &[TimedPhone],
 ) -> Result<Take, SpeechError> {
     let prepared = crate::model::prepare_like(model, set)?;
     let (frames, values) = crate::model::score_prepared(model, &prepared)?;
     let times: Vec<f64> = frames.iter().map(|&f| prepared.markers.time_s(f)).collect();
     let signs = orient::signs(&orient::signature(model), reference);
-    let scores = (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| signs[c] * values[(i, c)]).collect()).collect();
+    let scores =
+        (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| signs[c] * values[(i, c)]).collect()).collect();
     let end = labels.iter().map(|l| l.1).fold(0.0, f64::max);
     let segments = coarticulation::segments(labels, inventory().silence(), end);
     Ok(Take { segments, times, scores })

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use super::coarticulation::{self, Dominance, Shape};
 use super::learn::{Learned, Origin};
 use super::orient::{self, Signature};
+use super::phoneset::{TimedPhone, inventory};
 use crate::model::FactorModel;
-use super::phoneset::inventory;
 
 pub const FORMAT_VERSION: u32 = 1;
 /// The `kind` every speech model file carries, so that a face model given in its place is named.
@@ -146,12 +146,17 @@ impl SpeechModel {
 
     pub fn from_json(path: &Path, text: &str) -> Result<SpeechModel, SpeechModelError> {
         let invalid = |message: String| SpeechModelError::Invalid { path: path.into(), message };
-        let value: serde_json::Value = serde_json::from_str(text)
-            .map_err(|e| SpeechModelError::Json { path: path.into(), line: e.line(), message: e.to_string() })?;
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| SpeechModelError::Json {
+            path: path.into(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
         match value.get("kind").and_then(|k| k.as_str()) {
             Some(KIND) => {}
             _ if value.get("factors").and_then(|f| f.get(0)).is_some_and(|f| f.get("loading").is_some()) => {
-                return Err(invalid("this is a face model (from `fit`), not a speech model (from `learn-speech`)".into()));
+                return Err(invalid(
+                    "this is a face model (from `fit`), not a speech model (from `learn-speech`)".into(),
+                ));
             }
             _ => return Err(invalid(format!("not a speech model (no \"kind\": \"{KIND}\")"))),
         }
@@ -160,8 +165,11 @@ impl SpeechModel {
         {
             return Err(invalid(format!("format version {v}; this facefactor reads version {FORMAT_VERSION}")));
         }
-        let model: SpeechModel = serde_json::from_value(value)
-            .map_err(|e| SpeechModelError::Json { path: path.into(), line: e.line(), message: e.to_string() })?;
+        let model: SpeechModel = serde_json::from_value(value).map_err(|e| SpeechModelError::Json {
+            path: path.into(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
         model.check().map_err(invalid)?;
         Ok(model)
     }
@@ -178,9 +186,17 @@ impl SpeechModel {
         }
         let s = self.coarticulation.shape;
         if self.coarticulation.model != "cohen-massaro" {
-            return Err(format!("coarticulation model `{}` (this facefactor knows cohen-massaro)", self.coarticulation.model));
+            return Err(format!(
+                "coarticulation model `{}` (this facefactor knows cohen-massaro)",
+                self.coarticulation.model
+            ));
         }
-        if !(s.exponent > 0.0 && s.exponent <= 4.0 && s.reach_s > 0.0 && s.reach_s.is_finite() && s.plateau_after_s >= 0.0) {
+        if !(s.exponent > 0.0
+            && s.exponent <= 4.0
+            && s.reach_s > 0.0
+            && s.reach_s.is_finite()
+            && s.plateau_after_s >= 0.0)
+        {
             return Err(format!("coarticulation shape {s:?} is out of range"));
         }
         for p in &inventory().phones {
@@ -216,7 +232,7 @@ impl SpeechModel {
     }
 
     /// How long `labels` last when said at `rate`.
-    pub fn duration(labels: &[(f64, f64, usize)], rate: f64) -> f64 {
+    pub fn duration(labels: &[TimedPhone], rate: f64) -> f64 {
         labels.iter().map(|l| l.1).fold(0.0, f64::max) / rate
     }
 
@@ -225,7 +241,7 @@ impl SpeechModel {
     pub fn say(
         &self,
         face: &FactorModel,
-        labels: &[(f64, f64, usize)],
+        labels: &[TimedPhone],
         voice: &Voice,
         end_s: f64,
         times: &[f64],
@@ -245,7 +261,7 @@ impl SpeechModel {
             .iter()
             .map(|f| voice.exaggerate * voice.factor_gain.iter().filter(|g| &g.0 == f).map(|g| g.1).product::<f64>())
             .collect();
-        let scaled: Vec<(f64, f64, usize)> = labels.iter().map(|&(a, b, p)| (a / voice.rate, b / voice.rate, p)).collect();
+        let scaled: Vec<TimedPhone> = labels.iter().map(|&(a, b, p)| (a / voice.rate, b / voice.rate, p)).collect();
         let segments = coarticulation::segments(&scaled, inv.silence(), end_s.max(0.0));
         let shifted: Vec<f64> = times.iter().map(|t| t - voice.av_offset_s).collect();
         let mut values = coarticulation::evaluate(&segments, &self.coarticulation.shape, &params, &shifted);

@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 /// The table: the inventory and the other sets' spellings of each phone.
 const TABLE: &str = include_str!("../../assets/speech/phones.csv");
 
+/// A phone in time: start and end (seconds) and its index in the inventory.
+pub type TimedPhone = (f64, f64, usize);
+
 /// The inventory's symbol for rest (silences, pauses, breaths, noise, empty labels).
 pub const SILENCE: &str = "sil";
 
@@ -55,11 +58,14 @@ pub struct Inventory {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PhoneError {
-    #[error("label '{label}' at {start_s:.3}–{end_s:.3} s is not a phone of the {set:?} set (see assets/speech/phones.csv)")]
+    #[error(
+        "label '{label}' at {start_s:.3}–{end_s:.3} s is not a phone of the {set:?} set (see assets/speech/phones.csv)"
+    )]
     Unknown { label: String, start_s: f64, end_s: f64, set: PhoneSet },
 }
 
-const PLACES: [&str; 8] = ["bilabial", "labiodental", "dental", "alveolar", "postalveolar", "palatal", "velar", "glottal"];
+const PLACES: [&str; 8] =
+    ["bilabial", "labiodental", "dental", "alveolar", "postalveolar", "palatal", "velar", "glottal"];
 const MANNERS: [&str; 6] = ["stop", "fricative", "affricate", "nasal", "approximant", "lateral"];
 
 /// The inventory, parsed once. The table is part of the program, so a malformed row is a bug.
@@ -139,7 +145,24 @@ fn normalise(set: PhoneSet, label: &str) -> String {
         PhoneSet::Arpabet => label.trim_end_matches(|c: char| c.is_ascii_digit()).to_ascii_uppercase(),
         PhoneSet::Ipa => label
             .chars()
-            .filter(|c| !matches!(c, 'ː' | 'ˑ' | 'ʰ' | 'ʷ' | 'ʲ' | 'ˠ' | 'ˤ' | '\u{0329}' | '\u{032A}' | '\u{0303}' | '\u{0361}' | '\u{035C}' | 'ˈ' | 'ˌ'))
+            .filter(|c| {
+                !matches!(
+                    c,
+                    'ː' | 'ˑ'
+                        | 'ʰ'
+                        | 'ʷ'
+                        | 'ʲ'
+                        | 'ˠ'
+                        | 'ˤ'
+                        | '\u{0329}'
+                        | '\u{032A}'
+                        | '\u{0303}'
+                        | '\u{0361}'
+                        | '\u{035C}'
+                        | 'ˈ'
+                        | 'ˌ'
+                )
+            })
             .collect(),
         _ => label.to_string(),
     }
@@ -199,7 +222,7 @@ impl Inventory {
 pub fn map_labels(
     intervals: &[crate::anim::Interval],
     set: PhoneSet,
-) -> Result<(PhoneSet, Vec<(f64, f64, usize)>), PhoneError> {
+) -> Result<(PhoneSet, Vec<TimedPhone>), PhoneError> {
     let inv = inventory();
     let set = if set == PhoneSet::Auto { inv.detect(intervals.iter().map(|i| i.label.as_str())) } else { set };
     let mut out = Vec::with_capacity(intervals.len());

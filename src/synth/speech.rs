@@ -12,31 +12,35 @@ use crate::anim::Interval;
 
 /// A few sentences in ARPAbet (CMU dictionary pronunciations), besides the random strings.
 pub const SENTENCES: [(&str, &str); 6] = [
-    ("The birch canoe slid on the smooth planks", "DH AH0 B ER1 CH K AH0 N UW1 S L IH1 D AA1 N DH AH0 S M UW1 DH P L AE1 NG K S"),
-    ("Open the crate but don't break the glass", "OW1 P AH0 N DH AH0 K R EY1 T B AH1 T D OW1 N T B R EY1 K DH AH0 G L AE1 S"),
+    (
+        "The birch canoe slid on the smooth planks",
+        "DH AH0 B ER1 CH K AH0 N UW1 S L IH1 D AA1 N DH AH0 S M UW1 DH P L AE1 NG K S",
+    ),
+    (
+        "Open the crate but don't break the glass",
+        "OW1 P AH0 N DH AH0 K R EY1 T B AH1 T D OW1 N T B R EY1 K DH AH0 G L AE1 S",
+    ),
     ("We were away a year ago", "W IY1 W ER1 AH0 W EY1 AH0 Y IH1 R AH0 G OW1"),
     ("She sees sixteen blue shoes", "SH IY1 S IY1 Z S IH0 K S T IY1 N B L UW1 SH UW1 Z"),
     ("Peter picked a peck of pickled peppers", "P IY1 T ER0 P IH1 K T AH0 P EH1 K AH1 V P IH1 K AH0 L D P EH1 P ER0 Z"),
     ("Many men moved my map", "M EH1 N IY0 M EH1 N M UW1 V D M AY1 M AE1 P"),
 ];
 
-/// What a phone asks of each articulator (None: free). Jaw opening in degrees, protrusion in mm,
-/// rounding and lip opening in the gestures' units.
+/// What a phone asks of each articulator (None: free): jaw opening in degrees, jaw protrusion in
+/// mm, rounding and lip opening in the gestures' units.
 #[derive(Clone, Copy, Debug)]
-struct Target {
-    jaw: Option<f64>,
-    protrusion: Option<f64>,
-    round: Option<f64>,
-    lips: Option<f64>,
-}
+struct Target([Option<f64>; 4]);
 
 /// The speaker's hidden targets: the jaw by vowel height, rounding for /u o w/ and the
 /// postalveolars, spreading for /i e/, closure for /p b m/, the lower lip to the upper teeth for
 /// /f v/, the jaw forward for sibilants.
 fn target(phone: &str) -> Target {
-    let t = |jaw: f64, round: Option<f64>, lips: Option<f64>| Target { jaw: Some(jaw), protrusion: Some(0.0), round, lips };
+    let t = |jaw: f64, round: Option<f64>, lips: Option<f64>| Target([Some(jaw), Some(0.0), round, lips]);
+    let c = |jaw: Option<f64>, protrusion: Option<f64>, round: Option<f64>, lips: Option<f64>| {
+        Target([jaw, protrusion, round, lips])
+    };
     match phone {
-        "sil" => Target { jaw: Some(1.5), protrusion: Some(0.0), round: Some(0.0), lips: Some(-0.3) },
+        "sil" => c(Some(1.5), Some(0.0), Some(0.0), Some(-0.3)),
         "IY" => t(3.5, Some(-1.6), Some(0.2)),
         "IH" => t(5.0, Some(-0.9), Some(0.2)),
         "EY" => t(6.5, Some(-1.1), Some(0.3)),
@@ -52,21 +56,22 @@ fn target(phone: &str) -> Target {
         "AY" => t(10.0, Some(-0.3), Some(0.6)),
         "AW" => t(10.0, Some(0.9), Some(0.5)),
         "OY" => t(8.0, Some(1.0), Some(0.4)),
-        "P" | "B" | "M" => Target { jaw: Some(2.0), protrusion: None, round: None, lips: Some(-3.0) },
-        "F" | "V" => Target { jaw: Some(1.5), protrusion: Some(-0.8), round: None, lips: Some(-1.7) },
-        "W" => Target { jaw: Some(3.0), protrusion: None, round: Some(2.3), lips: Some(-0.9) },
-        "SH" | "ZH" | "CH" | "JH" => Target { jaw: Some(1.5), protrusion: Some(0.8), round: Some(1.0), lips: None },
-        "R" => Target { jaw: Some(3.0), protrusion: None, round: Some(0.9), lips: None },
-        "S" | "Z" => Target { jaw: Some(1.0), protrusion: Some(0.8), round: None, lips: None },
-        "TH" | "DH" => Target { jaw: Some(2.5), protrusion: Some(0.0), round: None, lips: None },
-        "HH" => Target { jaw: None, protrusion: None, round: None, lips: None },
-        _ => Target { jaw: Some(2.5), protrusion: None, round: None, lips: None },
+        "P" | "B" | "M" => c(Some(2.0), None, None, Some(-3.0)),
+        "F" | "V" => c(Some(1.5), Some(-0.8), None, Some(-1.7)),
+        "W" => c(Some(3.0), None, Some(2.3), Some(-0.9)),
+        "SH" | "ZH" | "CH" | "JH" => c(Some(1.5), Some(0.8), Some(1.0), None),
+        "R" => c(Some(3.0), None, Some(0.9), None),
+        "S" | "Z" => c(Some(1.0), Some(0.8), None, None),
+        "TH" | "DH" => c(Some(2.5), Some(0.0), None, None),
+        "HH" => c(None, None, None, None),
+        _ => c(Some(2.5), None, None, None),
     }
 }
 
 const VOWELS: [&str; 15] = ["IY", "IH", "EY", "EH", "AE", "AA", "AO", "OW", "UH", "UW", "AH", "ER", "AY", "AW", "OY"];
-const ONSETS: [&str; 22] =
-    ["P", "B", "M", "F", "V", "TH", "DH", "T", "D", "N", "S", "Z", "L", "R", "SH", "CH", "JH", "Y", "K", "G", "W", "HH"];
+const ONSETS: [&str; 22] = [
+    "P", "B", "M", "F", "V", "TH", "DH", "T", "D", "N", "S", "Z", "L", "R", "SH", "CH", "JH", "Y", "K", "G", "W", "HH",
+];
 const CODAS: [&str; 12] = ["P", "B", "M", "T", "D", "N", "S", "Z", "L", "K", "NG", "F"];
 
 fn is_vowel(phone: &str) -> bool {
@@ -141,15 +146,14 @@ pub fn gestures(rng: &mut impl Rng, labels: &[Interval], rate_hz: f64, frames: u
             target(if p == "sp" { "sil" } else { p })
         })
         .collect();
-    let pick = |i: usize, get: &dyn Fn(&Target) -> Option<f64>| -> f64 {
-        (i..phones.len()).chain((0..i).rev()).find_map(|j| get(&phones[j])).unwrap_or(0.0)
+    let pick = |i: usize, a: usize| -> f64 {
+        (i..phones.len()).chain((0..i).rev()).find_map(|j| phones[j].0[a]).unwrap_or(0.0)
     };
-    let fields: [&dyn Fn(&Target) -> Option<f64>; 4] = [&|t| t.jaw, &|t| t.protrusion, &|t| t.round, &|t| t.lips];
     // Per articulator and phone, the value it is driven to, with a little token-to-token variation.
     let driven: Vec<[f64; 4]> = (0..phones.len())
         .map(|i| {
             let jitter = [0.6, 0.15, 0.15, 0.12];
-            [0, 1, 2, 3].map(|a| pick(i, fields[a]) + jitter[a] * normal(rng))
+            [0, 1, 2, 3].map(|a| pick(i, a) + jitter[a] * normal(rng))
         })
         .collect();
     let lateral_drift = 0.3 * normal(rng);

@@ -47,7 +47,9 @@ fn every_phone_set_maps_onto_one_inventory() {
         assert_eq!(mapped.iter().map(|m| m.2).collect::<Vec<_>>(), want, "{set:?}");
     }
     // Aligners' allophones and diacritics: aspirated, palatalised, syllabic, dark l, diphthongs.
-    let (_, mapped) = map_labels(&[iv(0.0, 0.1, "tʰ"), iv(0.1, 0.2, "ɫ̩"), iv(0.2, 0.3, "aj"), iv(0.3, 0.4, "dʒ")], PhoneSet::Ipa).unwrap();
+    let (_, mapped) =
+        map_labels(&[iv(0.0, 0.1, "tʰ"), iv(0.1, 0.2, "ɫ̩"), iv(0.2, 0.3, "aj"), iv(0.3, 0.4, "dʒ")], PhoneSet::Ipa)
+            .unwrap();
     assert_eq!(mapped.iter().map(|m| m.2).collect::<Vec<_>>(), ["T", "L", "AY", "JH"].map(phone));
     // MOCHA's uh is the vowel of "cup", not ARPAbet's UH of "book".
     let (_, mapped) = map_labels(&[iv(0.0, 0.1, "@"), iv(0.1, 0.2, "uh")], PhoneSet::Mocha).unwrap();
@@ -74,7 +76,11 @@ fn the_learner_recovers_known_dominance_parameters() {
     let used = ["sil", "AA", "IY", "UW", "P", "S", "T", "M"].map(phone);
     let truth = |p: usize| -> Dominance {
         let i = used.iter().position(|&u| u == p).unwrap_or(0) as f64;
-        Dominance { target: (i * 1.7).sin() * 1.5, log_magnitude: (i * 0.9).cos() * 1.2, log_rate: [2.6 + 0.3 * (i * 1.3).sin(), 2.9 - 0.3 * (i * 0.7).cos()] }
+        Dominance {
+            target: (i * 1.7).sin() * 1.5,
+            log_magnitude: (i * 0.9).cos() * 1.2,
+            log_rate: [2.6 + 0.3 * (i * 1.3).sin(), 2.9 - 0.3 * (i * 0.7).cos()],
+        }
     };
     let params: Vec<Vec<Dominance>> = (0..inv.phones.len()).map(|p| vec![truth(p)]).collect();
     let shape = Shape::default();
@@ -101,10 +107,28 @@ fn the_learner_recovers_known_dominance_parameters() {
     for &p in &used[1..] {
         let (got, want) = (learned.params[p][0], truth(p));
         // The targets' weak prior toward the phone's midpoint mean costs a little.
-        assert!((got.target - want.target).abs() < 0.1, "{}: target {} vs {}", inv.phones[p].symbol, got.target, want.target);
+        assert!(
+            (got.target - want.target).abs() < 0.1,
+            "{}: target {} vs {}",
+            inv.phones[p].symbol,
+            got.target,
+            want.target
+        );
         // Only ratios of magnitudes matter: compare with the mean of the others.
-        assert!((got.log_rate[0] - want.log_rate[0]).abs() < 0.3, "{}: ln θ⁻ {} vs {}", inv.phones[p].symbol, got.log_rate[0], want.log_rate[0]);
-        assert!((got.log_rate[1] - want.log_rate[1]).abs() < 0.3, "{}: ln θ⁺ {} vs {}", inv.phones[p].symbol, got.log_rate[1], want.log_rate[1]);
+        assert!(
+            (got.log_rate[0] - want.log_rate[0]).abs() < 0.3,
+            "{}: ln θ⁻ {} vs {}",
+            inv.phones[p].symbol,
+            got.log_rate[0],
+            want.log_rate[0]
+        );
+        assert!(
+            (got.log_rate[1] - want.log_rate[1]).abs() < 0.3,
+            "{}: ln θ⁺ {} vs {}",
+            inv.phones[p].symbol,
+            got.log_rate[1],
+            want.log_rate[1]
+        );
     }
     let magnitude = |d: &dyn Fn(usize) -> f64| -> Vec<f64> {
         let m: Vec<f64> = used[1..].iter().map(|&p| d(p)).collect();
@@ -123,21 +147,18 @@ fn the_learner_recovers_known_dominance_parameters() {
 /// The held-out utterances of the built-in speaker: labels, and the recording prepared as the
 /// model was (what the said markers are compared with).
 struct HeldOut {
-    labels: Vec<(f64, f64, usize)>,
+    labels: Vec<speech::TimedPhone>,
     recorded: facefactor::mocap::MarkerSet,
-    scores: Take,
 }
 
 fn held_out(seeds: std::ops::Range<u64>) -> Vec<HeldOut> {
     let (model, _) = built_in();
-    let reference = orient::signature(model);
     seeds
         .map(|seed| {
             let take = synth::speech_take(&synth::SpeakerConfig { seed, ..Default::default() }, None);
             let (_, labels) = map_labels(&take.labels, PhoneSet::Arpabet).unwrap();
             let recorded = facefactor::model::prepare_like(model, &take.recording.observed).unwrap().markers;
-            let scores = speech::score_take(model, &reference, &take.recording.observed, &labels).unwrap();
-            HeldOut { labels, recorded, scores }
+            HeldOut { labels, recorded }
         })
         .collect()
 }
@@ -153,7 +174,11 @@ fn say_at_frames(h: &HeldOut) -> (Vec<usize>, Vec<Vec<f64>>) {
 #[test]
 fn the_built_in_speaker_says_utterances_it_never_heard() {
     let (model, _) = built_in();
-    let measures = [Measure::jaw_height(synth::JAW_MARKER), Measure::lip_aperture("L4", "L10"), Measure::lip_protrusion("L4", "L10")];
+    let measures = [
+        Measure::jaw_height(synth::JAW_MARKER),
+        Measure::lip_aperture("L4", "L10"),
+        Measure::lip_protrusion("L4", "L10"),
+    ];
     let (mut said, mut recorded) = (vec![Vec::new(); 3], vec![Vec::new(); 3]);
     for h in held_out(2001..2007) {
         let (frames, values) = say_at_frames(&h);
@@ -201,12 +226,16 @@ fn bilabials_close_the_lips_at_their_midpoints() {
     // The speaker's closure level: the recorded aperture at the bilabials' midpoints.
     assert!((said - rec).abs() < 0.15 * range, "said {said:.2} mm, recorded {rec:.2} mm, aperture range {range:.2} mm");
     for s in &closure_said {
-        assert!(*s < all[all.len() / 2], "every said bilabial closes more than the median aperture: {s:.2} vs {:.2}", all[all.len() / 2]);
+        assert!(
+            *s < all[all.len() / 2],
+            "every said bilabial closes more than the median aperture: {s:.2} vs {:.2}",
+            all[all.len() / 2]
+        );
     }
 }
 
 /// Said frames of a phone string at 100 Hz with fixed durations.
-fn say_string(phones: &[(&str, f64)]) -> (Vec<(f64, f64, usize)>, Vec<f64>, Vec<Vec<f64>>) {
+fn say_string(phones: &[(&str, f64)]) -> (Vec<speech::TimedPhone>, Vec<f64>, Vec<Vec<f64>>) {
     let (model, speech) = built_in();
     let mut labels = Vec::new();
     let mut t = 0.0;
@@ -223,7 +252,8 @@ fn say_string(phones: &[(&str, f64)]) -> (Vec<(f64, f64, usize)>, Vec<f64>, Vec<
 fn rounding_anticipates_the_rounded_vowel_over_the_consonants() {
     let (model, _) = built_in();
     let protrusion = Measure::lip_protrusion("L4", "L10");
-    let (labels, times, values) = say_string(&[("sil", 0.3), ("IY", 0.2), ("S", 0.1), ("T", 0.08), ("UW", 0.2), ("sil", 0.3)]);
+    let (labels, times, values) =
+        say_string(&[("sil", 0.3), ("IY", 0.2), ("S", 0.1), ("T", 0.08), ("UW", 0.2), ("sil", 0.3)]);
     let at = |t: f64| protrusion.on_model(model, &values[times.partition_point(|&x| x < t - 1e-9)]).unwrap();
     let (i_mid, u_mid) = (at(0.4), at(0.78));
     let moved = |t: f64| (at(t) - i_mid) / (u_mid - i_mid);
@@ -244,8 +274,8 @@ fn said_tracks_are_smooth_and_timed() {
         let (_, labels) = map_labels(&take.labels, PhoneSet::Arpabet).unwrap();
         let scored = speech::score_take(model, &reference, &take.recording.observed, &labels).unwrap();
         for w in scored.scores.windows(2).zip(scored.times.windows(2)) {
-            for k in 0..fastest.len() {
-                fastest[k] = fastest[k].max((w.0[1][k] - w.0[0][k]).abs() / (w.1[1] - w.1[0]));
+            for (k, f) in fastest.iter_mut().enumerate() {
+                *f = f.max((w.0[1][k] - w.0[0][k]).abs() / (w.1[1] - w.1[0]));
             }
         }
     }
@@ -265,7 +295,8 @@ fn said_tracks_are_smooth_and_timed() {
         }
         // Each long phone is approached within its interval: its midpoint is nearer its target
         // than its start is, on the factor it moves most.
-        let params = |p: usize| speech.phones.iter().find(|m| m.phone == inventory().phones[p].symbol).unwrap().factors.clone();
+        let params =
+            |p: usize| speech.phones.iter().find(|m| m.phone == inventory().phones[p].symbol).unwrap().factors.clone();
         for &(s, e, p) in &h.labels {
             if e - s < 0.1 || p == inventory().silence() {
                 continue;
@@ -273,8 +304,15 @@ fn said_tracks_are_smooth_and_timed() {
             let idx = |t: f64| ((t * 100.0).round() as usize).min(values.len() - 1);
             let (a, m) = (&values[idx(s)], &values[idx(0.5 * (s + e))]);
             let d = params(p);
-            let k = (0..d.len()).max_by(|&i, &j| (d[i].target - a[i]).abs().total_cmp(&(d[j].target - a[j]).abs())).unwrap();
-            assert!((m[k] - d[k].target).abs() < (a[k] - d[k].target).abs(), "{} at {s:.2} s does not approach its f{} target", inventory().phones[p].symbol, k + 1);
+            let k = (0..d.len())
+                .max_by(|&i, &j| (d[i].target - a[i]).abs().total_cmp(&(d[j].target - a[j]).abs()))
+                .unwrap();
+            assert!(
+                (m[k] - d[k].target).abs() < (a[k] - d[k].target).abs(),
+                "{} at {s:.2} s does not approach its f{} target",
+                inventory().phones[p].symbol,
+                k + 1
+            );
         }
     }
 }
@@ -286,7 +324,13 @@ fn exaggeration_offset_and_rate_do_what_they_say() {
     let times: Vec<f64> = (0..100).map(|f| f as f64 / 100.0).collect();
     let plain = speech.say(model, &labels, &Voice::default(), 1.0, &times);
     let rest = speech.rest();
-    let bigger = speech.say(model, &labels, &Voice { exaggerate: 1.5, factor_gain: vec![("f4".into(), 2.0)], ..Voice::default() }, 1.0, &times);
+    let bigger = speech.say(
+        model,
+        &labels,
+        &Voice { exaggerate: 1.5, factor_gain: vec![("f4".into(), 2.0)], ..Voice::default() },
+        1.0,
+        &times,
+    );
     for (a, b) in plain.iter().zip(&bigger) {
         for k in 0..a.len() {
             let gain = if k == 3 { 3.0 } else { 1.5 };
@@ -307,8 +351,14 @@ fn exaggeration_offset_and_rate_do_what_they_say() {
     // A longer /a/ comes nearer its target at its midpoint (0.8 s slow, 0.4 s plain): its
     // neighbours are farther away.
     let aa = speech.phones.iter().find(|m| m.phone == "AA").unwrap().factors[0].target;
-    assert!((slow[40][0] - aa).abs() < (plain[40][0] - aa).abs(), "slow {} plain {} target {aa}", slow[40][0], plain[40][0]);
-    let phone_gain = speech.say(model, &labels, &Voice { phone_gain: vec![("AA".into(), 1.0)], ..Voice::default() }, 1.0, &times);
+    assert!(
+        (slow[40][0] - aa).abs() < (plain[40][0] - aa).abs(),
+        "slow {} plain {} target {aa}",
+        slow[40][0],
+        plain[40][0]
+    );
+    let phone_gain =
+        speech.say(model, &labels, &Voice { phone_gain: vec![("AA".into(), 1.0)], ..Voice::default() }, 1.0, &times);
     for (a, b) in phone_gain.iter().zip(&plain) {
         assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12), "a gain of 1 changes nothing");
     }
@@ -321,29 +371,69 @@ fn hprc_a_speaker_held_out_is_said_from_the_other_two() {
     let fit = |id: &str, markers: &str| {
         let out = tmp.path().join(format!("{}.json", &id[..3]));
         let input = dir.join(format!("{id}.ema.csv"));
-        ok(&["fit", input.to_str().unwrap(), "--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW", "--markers", markers, "-o", out.to_str().unwrap()]);
+        ok(&[
+            "fit",
+            input.to_str().unwrap(),
+            "--axes",
+            "x=-y,y=x,z=z",
+            "--no-align",
+            "--jaw",
+            "JAW",
+            "--markers",
+            markers,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         out
     };
-    let (f01, m01, m04) = (fit("F01_B01_S01_R01_N", "UL,LL,ML,JAW,JAWL"), fit("M01_B01_S01_R01_N", "UL,LL,ML,JAW,JAWL"), fit("M04_B02_S44_R01_N", "UL,LL,JAW"));
+    let (f01, m01, m04) = (
+        fit("F01_B01_S01_R01_N", "UL,LL,ML,JAW,JAWL"),
+        fit("M01_B01_S01_R01_N", "UL,LL,ML,JAW,JAWL"),
+        fit("M04_B02_S44_R01_N", "UL,LL,JAW"),
+    );
     let take = |m: &std::path::Path, id: &str| {
-        format!("{},{},{}", m.display(), dir.join(format!("{id}.ema.csv")).display(), dir.join(format!("{id}.phones.csv")).display())
+        format!(
+            "{},{},{}",
+            m.display(),
+            dir.join(format!("{id}.ema.csv")).display(),
+            dir.join(format!("{id}.phones.csv")).display()
+        )
     };
     let speech_path = tmp.path().join("speech.json");
-    ok(&["learn-speech", "--take", &take(&m01, "M01_B01_S01_R01_N"), "--take", &take(&m04, "M04_B02_S44_R01_N"), "-o", speech_path.to_str().unwrap()]);
+    ok(&[
+        "learn-speech",
+        "--take",
+        &take(&m01, "M01_B01_S01_R01_N"),
+        "--take",
+        &take(&m04, "M04_B02_S44_R01_N"),
+        "-o",
+        speech_path.to_str().unwrap(),
+    ]);
     let markers = tmp.path().join("markers.csv");
     let track = tmp.path().join("track.csv");
     let f01_id = "F01_B01_S01_R01_N";
     let wav = dir.join(format!("{f01_id}.wav"));
     ok(&[
-        "speak", speech_path.to_str().unwrap(), "--labels", dir.join(format!("{f01_id}.phones.csv")).to_str().unwrap(),
-        "--model", f01.to_str().unwrap(), "--audio", wav.to_str().unwrap(), "--markers", markers.to_str().unwrap(), "-o", track.to_str().unwrap(),
+        "speak",
+        speech_path.to_str().unwrap(),
+        "--labels",
+        dir.join(format!("{f01_id}.phones.csv")).to_str().unwrap(),
+        "--model",
+        f01.to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "--markers",
+        markers.to_str().unwrap(),
+        "-o",
+        track.to_str().unwrap(),
     ]);
     // The track lasts as long as the audio and is a track the other commands read.
     let t = Track::read(&track).unwrap();
     let duration = facefactor::output::wav_duration(&wav).unwrap();
     assert!((t.end_s() - duration).abs() <= 0.01, "track {} s, audio {duration} s", t.end_s());
     // Against F01's own recording: jaw height and lip aperture at every 10 ms.
-    let recorded = facefactor::mocap::read(&dir.join(format!("{f01_id}.ema.csv")), &Default::default()).unwrap().markers;
+    let recorded =
+        facefactor::mocap::read(&dir.join(format!("{f01_id}.ema.csv")), &Default::default()).unwrap().markers;
     let said = facefactor::mocap::read(&markers, &Default::default()).unwrap().markers;
     let f01_model = FactorModel::load(&f01).unwrap();
     let prepared = facefactor::model::prepare_like(&f01_model, &recorded).unwrap().markers;
@@ -365,19 +455,31 @@ fn the_cli_refuses_what_it_cannot_say() {
     let dir = tempdir();
     let labels = dir.path().join("l.csv");
     std::fs::write(&labels, "start,end,label\n0,0.2,sil\n0.2,0.3,B\n0.3,0.5,XYZ\n").unwrap();
-    let out = facefactor(&["speak", "--labels", labels.to_str().unwrap(), "-o", dir.path().join("t.csv").to_str().unwrap()]);
+    let out =
+        facefactor(&["speak", "--labels", labels.to_str().unwrap(), "-o", dir.path().join("t.csv").to_str().unwrap()]);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("l.csv") && e.contains("'XYZ'"), "{e}");
     assert!(!dir.path().join("t.csv").exists(), "nothing written on failure");
     std::fs::write(&labels, "start,end,label\n0,0.2,sil\n0.2,0.3,B\n").unwrap();
     let wav = dir.path().join("a.wav");
-    let spec = hound::WavSpec { channels: 1, sample_rate: 8000, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
+    let spec =
+        hound::WavSpec { channels: 1, sample_rate: 8000, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
     let mut w = hound::WavWriter::create(&wav, spec).unwrap();
     for _ in 0..8000 {
         w.write_sample(0i16).unwrap();
     }
     w.finalize().unwrap();
-    let out = facefactor(&["speak", "--labels", labels.to_str().unwrap(), "--audio", wav.to_str().unwrap(), "--rate", "0.8", "-o", "t.csv"]);
+    let out = facefactor(&[
+        "speak",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "--rate",
+        "0.8",
+        "-o",
+        "t.csv",
+    ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--rate"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = facefactor(&["speak", "--labels", labels.to_str().unwrap(), "--exaggerate", "f9=2", "-o", "t.csv"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("'f9'"), "{}", String::from_utf8_lossy(&out.stderr));
@@ -391,7 +493,17 @@ fn the_cli_refuses_what_it_cannot_say() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("face model"), "{}", String::from_utf8_lossy(&out.stderr));
     // With the audio, the built-in speaker says the labels for the audio's whole second.
     let track = dir.path().join("t.csv");
-    ok(&["speak", "--labels", labels.to_str().unwrap(), "--audio", wav.to_str().unwrap(), "--fps", "50", "-o", track.to_str().unwrap()]);
+    ok(&[
+        "speak",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "--fps",
+        "50",
+        "-o",
+        track.to_str().unwrap(),
+    ]);
     let t = Track::read(&track).unwrap();
     assert_eq!(t.end_s(), 1.0);
 }
@@ -410,7 +522,12 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
         let labels = read_labels(&stem.with_extension("TextGrid"), None).unwrap();
         assert!(labels.len() > 5 && labels[0].label == "sil", "{labels:?}");
         args.push("--take".into());
-        args.push(format!("{},{},{}", face.display(), stem.with_extension("c3d").display(), stem.with_extension("TextGrid").display()));
+        args.push(format!(
+            "{},{},{}",
+            face.display(),
+            stem.with_extension("c3d").display(),
+            stem.with_extension("TextGrid").display()
+        ));
     }
     let speech_path = dir.path().join("speech.json");
     args.extend(["-o".into(), speech_path.display().to_string()]);
@@ -420,7 +537,8 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
     assert_eq!(speech.fit.takes, 3);
     assert_eq!(speech.phones.len(), inventory().phones.len());
     // Another version is refused by name.
-    let text = std::fs::read_to_string(&speech_path).unwrap().replacen("\"format_version\": 1", "\"format_version\": 9", 1);
+    let text =
+        std::fs::read_to_string(&speech_path).unwrap().replacen("\"format_version\": 1", "\"format_version\": 9", 1);
     std::fs::write(&speech_path, text).unwrap();
     let e = SpeechModel::load(&speech_path).unwrap_err().to_string();
     assert!(e.contains("version 9"), "{e}");
@@ -433,10 +551,22 @@ fn sequence_says_labels_and_its_manifest_records_how() {
     std::fs::write(&labels, "start,end,label\n0,0.1,sil\n0.1,0.2,M\n0.2,0.45,AA1\n0.45,0.5,sp\n").unwrap();
     let frames = dir.path().join("frames");
     ok(&[
-        "sequence", "--labels", labels.to_str().unwrap(), "--av-offset", "-40", "--exaggerate", "1.2", "--fps", "10",
-        "--size", "64x48", "-o", frames.to_str().unwrap(),
+        "sequence",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--av-offset",
+        "-40",
+        "--exaggerate",
+        "1.2",
+        "--fps",
+        "10",
+        "--size",
+        "64x48",
+        "-o",
+        frames.to_str().unwrap(),
     ]);
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(frames.join("manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(frames.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["frame_count"], 6, "0.5 s of labels at 10 frames/s");
     let speech = &manifest["speech"];
     assert_eq!(speech["voice"]["av_offset_s"], -0.04);
@@ -448,6 +578,16 @@ fn sequence_says_labels_and_its_manifest_records_how() {
         assert!(frames.join(format!("frame_{i:06}.png")).exists());
     }
     // The same folder with another offset is another sequence.
-    let out = facefactor(&["sequence", "--labels", labels.to_str().unwrap(), "--fps", "10", "--size", "64x48", "-o", frames.to_str().unwrap()]);
+    let out = facefactor(&[
+        "sequence",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--fps",
+        "10",
+        "--size",
+        "64x48",
+        "-o",
+        frames.to_str().unwrap(),
+    ]);
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("speech"));
 }
