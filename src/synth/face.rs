@@ -270,11 +270,13 @@ fn build() -> Built {
     );
     let arch = |dy: f64, back: f64| {
         move |x: f64, y: f64| {
-            [x, y + dy, skin_depth(x, MOUTH_Z) - back - 0.02 * x * x - 0.08 * (y.abs() - 2.0).max(0.0)]
+            [x, y + dy, skin_depth(x, MOUTH_Z) - back - 0.035 * x * x - 0.08 * (y.abs() - 2.0).max(0.0)]
         }
     };
-    patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [0.0, 5.0]], arch(MOUTH_Z + 0.3, 7.0));
-    patch(&mut mesh, "gums", [28, 4], [[-18.5, 18.5], [4.2, 9.0]], arch(MOUTH_Z + 0.3, 6.4));
+    // The upper incisors' edges show 2 mm below the lip line (as at rest with the lips apart) and
+    // overlap the lower ones in front (overbite and overjet of about 2 mm).
+    patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [-2.2, 3.2]], arch(MOUTH_Z + 0.3, 5.6));
+    patch(&mut mesh, "gums", [28, 4], [[-18.5, 18.5], [2.6, 8.0]], arch(MOUTH_Z + 0.3, 5.0));
     let still_end = mesh.positions.len();
     // The jaw carries the lower teeth and gums and the tongue.
     patch(&mut mesh, "teeth", [28, 6], [[-16.0, 16.0], [-5.0, 0.0]], arch(MOUTH_Z - 0.3, 7.8));
