@@ -10,6 +10,7 @@ mod figures;
 mod gpu;
 mod hprc;
 mod io;
+mod kill;
 mod look;
 mod model;
 mod phones;
