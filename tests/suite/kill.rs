@@ -1,5 +1,6 @@
-//! SIGKILL at random moments: no command leaves a partial file under a final name, and a rerun
-//! completes to a result byte-identical to an uninterrupted run.
+//! Kills and races: SIGKILL at random moments leaves no partial file under a final name, and a
+//! rerun completes to a result byte-identical to an uninterrupted run; processes sharing one
+//! sequence folder at once end with what one run writes.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -146,5 +147,58 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
         timed(&run(&out));
         let resumed: Vec<(String, Vec<u8>)> = folder(&out).into_iter().filter(|f| !f.0.starts_with('.')).collect();
         assert!(resumed == reference, "trial {i}: the resumed folder differs from an uninterrupted run");
+    }
+}
+
+#[test]
+fn concurrent_shares_of_one_folder_end_as_one_run() {
+    let dir = tempdir();
+    let track = dir.path().join("track.json");
+    std::fs::write(
+        &track,
+        r#"{"keys": [{"time": 0, "values": {"f1": 0}}, {"time": 1, "values": {"f1": -2, "f5": 1}}]}"#,
+    )
+    .unwrap();
+    let run = |out: &Path, frames: Option<&str>| {
+        let mut a = strings(&[
+            "sequence",
+            "--track",
+            track.to_str().unwrap(),
+            "--fps",
+            "24",
+            "--size",
+            "48x36",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        if let Some(f) = frames {
+            a.extend(strings(&["--frames", f]));
+        }
+        a
+    };
+    let reference_dir = dir.path().join("reference");
+    timed(&run(&reference_dir, None));
+    let reference = folder(&reference_dir);
+    // Four disjoint shares at once, and two processes on the same whole range at once.
+    for (name, shares) in [("shares", vec!["0..6", "6..12", "12..18", "18.."]), ("twice", vec!["0..", "0.."])] {
+        let out = dir.path().join(name);
+        let children: Vec<std::process::Child> = shares
+            .iter()
+            .map(|f| {
+                Command::new(env!("CARGO_BIN_EXE_facefactor"))
+                    .args(run(&out, Some(f)))
+                    .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        for child in children {
+            let done = child.wait_with_output().unwrap();
+            assert!(done.status.success(), "{name}: {}", String::from_utf8_lossy(&done.stderr));
+        }
+        let got: Vec<(String, Vec<u8>)> = folder(&out).into_iter().filter(|f| !f.0.starts_with('.')).collect();
+        assert!(got == reference, "{name}: the folder differs from one run");
     }
 }

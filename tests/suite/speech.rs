@@ -536,9 +536,18 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
     assert_eq!(speech.face_models[0].path.as_deref(), Some(face.to_str().unwrap()));
     assert_eq!(speech.fit.takes, 3);
     assert_eq!(speech.phones.len(), inventory().phones.len());
+    // Truncated, or a phone taken out by hand: refused with the file and what is wrong.
+    let text = std::fs::read_to_string(&speech_path).unwrap();
+    std::fs::write(&speech_path, &text[..text.len() / 2]).unwrap();
+    let e = SpeechModel::load(&speech_path).unwrap_err().to_string();
+    assert!(e.contains("speech.json:") && e.contains("EOF"), "{e}");
+    let mut edited: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edited["phones"].as_array_mut().unwrap().retain(|p| p["phone"] != "UW");
+    std::fs::write(&speech_path, edited.to_string()).unwrap();
+    let e = SpeechModel::load(&speech_path).unwrap_err().to_string();
+    assert!(e.contains("speech.json") && e.contains("phone UW is missing"), "{e}");
     // Another version is refused by name.
-    let text =
-        std::fs::read_to_string(&speech_path).unwrap().replacen("\"format_version\": 1", "\"format_version\": 9", 1);
+    let text = text.replacen("\"format_version\": 1", "\"format_version\": 9", 1);
     std::fs::write(&speech_path, text).unwrap();
     let e = SpeechModel::load(&speech_path).unwrap_err().to_string();
     assert!(e.contains("version 9"), "{e}");
