@@ -102,7 +102,118 @@ fn check_layout(bytes: &[u8]) -> Result<(), (usize, String)> {
     if points * frames * 8 > bytes.len() {
         return Err((2, format!("{points} points × {frames} frames cannot fit in the {}-byte file", bytes.len())));
     }
+    check_allocation(bytes, processor, points, frames, data_block)
+}
+
+/// c3dio sizes its grids from the parameters (the largest of POINT:FRAMES, POINT:LONG_FRAMES and
+/// TRIAL:ACTUAL_*_FIELD, capped by the data only when a frame has bytes) times the points and
+/// ANALOG:USED × the header's samples per channel, and allocates them before it checks that they
+/// agree: a 1 KB file could ask for terabytes, an abort no `catch_unwind` catches. Every cell of
+/// those grids is at least two bytes of data in a valid file, so more cells than data bytes is
+/// refused here, before c3dio reads anything.
+fn check_allocation(
+    bytes: &[u8],
+    processor: u8,
+    points: usize,
+    header_frames: usize,
+    data_block: usize,
+) -> Result<(), (usize, String)> {
+    let params = scan_parameters(bytes, processor);
+    let get = |group: &str, name: &str| params.iter().find(|p| p.0 == group && p.1 == name).map(|p| &p.2);
+    let word = |i: usize| -> usize {
+        let b = [bytes[i], bytes[i + 1]];
+        (if processor == 86 { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }) as usize
+    };
+    let first = |v: Option<&Vec<f64>>| v.and_then(|v| v.first().copied());
+    let field = |v: Option<&Vec<f64>>| {
+        v.map(|v| v.first().copied().unwrap_or(0.0) + 65536.0 * v.get(1).copied().unwrap_or(0.0))
+    };
+    let mut frames = header_frames as f64;
+    for candidate in [
+        first(get("POINT", "FRAMES")),
+        first(get("POINT", "LONG_FRAMES")),
+        field(get("TRIAL", "ACTUAL_END_FIELD"))
+            .zip(field(get("TRIAL", "ACTUAL_START_FIELD")))
+            .map(|(e, s)| e - s + 1.0),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        frames = frames.max(if candidate.is_finite() { candidate } else { f64::MAX });
+    }
+    let data = bytes.len().saturating_sub((data_block - 1) * BLOCK) as f64;
+    let per_frame = (points * 8 + word(4) * 2) as f64;
+    if per_frame > 0.0 {
+        frames = frames.min((data / per_frame).floor());
+    }
+    let used = first(get("ANALOG", "USED")).unwrap_or(0.0).max(0.0);
+    let cells = frames * (points as f64 + word(18) as f64 * used);
+    if cells > data {
+        return Err((
+            BLOCK,
+            format!(
+                "the header and parameters describe {frames:.0} frames of {points} points and {used:.0} analog channels × {} samples, more than the {data:.0}-byte data section holds",
+                word(18)
+            ),
+        ));
+    }
     Ok(())
+}
+
+/// The parameter section's parameters as (group, name, values), numbers only (bytes, 16-bit
+/// integers, floats; characters are skipped). A record that runs off the section ends the scan.
+fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>)> {
+    let start = (bytes[0] as usize).saturating_sub(1) * BLOCK;
+    let end = bytes.len().min(start + BLOCK * (bytes.get(start + 2).copied().unwrap_or(0) as usize).max(1));
+    let big = processor == 86;
+    let u16_at = |i: usize| -> Option<u16> {
+        let b = [*bytes.get(i)?, *bytes.get(i + 1)?];
+        Some(if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) })
+    };
+    let f32_at = |i: usize| -> Option<f64> {
+        let b: [u8; 4] = bytes.get(i..i + 4)?.try_into().ok()?;
+        Some(match processor {
+            86 => f32::from_be_bytes(b) as f64,
+            // DEC floats: the 16-bit words swapped, and a quarter of the IEEE value.
+            85 => f32::from_le_bytes([b[2], b[3], b[0], b[1]]) as f64 / 4.0,
+            _ => f32::from_le_bytes(b) as f64,
+        })
+    };
+    let (mut groups, mut params) = (Vec::<(i8, String)>::new(), Vec::new());
+    let mut at = start + 4;
+    while at + 2 <= end {
+        let (len, id) = ((bytes[at] as i8).unsigned_abs() as usize, bytes[at + 1] as i8);
+        if len == 0 {
+            break;
+        }
+        let Some(name) = bytes.get(at + 2..at + 2 + len) else { break };
+        let name = String::from_utf8_lossy(name).trim().to_ascii_uppercase();
+        let link = at + 2 + len;
+        let Some(next) = u16_at(link) else { break };
+        if id < 0 {
+            groups.push((-id, name));
+        } else if let (Some(&kind), Some(&dims)) = (bytes.get(link + 2), bytes.get(link + 3)) {
+            let shape = bytes.get(link + 4..link + 4 + dims as usize).unwrap_or(&[]);
+            let count: usize = shape.iter().map(|&d| d as usize).product::<usize>().max(usize::from(dims == 0));
+            let data = link + 4 + dims as usize;
+            let values: Vec<f64> = match kind as i8 {
+                1 => (0..count.min(4)).filter_map(|i| bytes.get(data + i).map(|&b| b as f64)).collect(),
+                // Unsigned, as c3dio reads frame counts.
+                2 => (0..count.min(4)).filter_map(|i| u16_at(data + 2 * i).map(f64::from)).collect(),
+                4 => (0..count.min(4)).filter_map(|i| f32_at(data + 4 * i)).collect(),
+                _ => Vec::new(),
+            };
+            params.push((id, name, values));
+        }
+        if next == 0 {
+            break;
+        }
+        at = link + next as usize;
+    }
+    params
+        .into_iter()
+        .filter_map(|(id, name, values)| groups.iter().find(|g| g.0 == id).map(|g| (g.1.clone(), name, values)))
+        .collect()
 }
 
 /// How a C3D file stores its points.

@@ -264,3 +264,55 @@ fn a_csv_keeps_its_times_a_late_start_and_a_gap() {
     assert!(set.point(3, 0).iter().all(|c| c.is_nan()) && set.point(4, 0)[0] == 4.0);
     assert!(loaded.warnings.iter().any(|w| w.contains("skips 1 frames")), "{:?}", loaded.warnings);
 }
+
+/// A C3D of 1.5 KB whose parameters claim a billion frames and a thousand analog channels of a
+/// thousand samples each, with no point and no analog byte per frame in the header: c3dio would
+/// size its grids from them before any check.
+fn c3d_claiming_terabytes() -> Vec<u8> {
+    let mut b = vec![0u8; 3 * 512];
+    b[0] = 2; // parameter section at block 2
+    b[1] = 0x50;
+    let w = |b: &mut Vec<u8>, at: usize, v: u16| b[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    w(&mut b, 2, 0); // points
+    w(&mut b, 4, 0); // analog samples per frame
+    w(&mut b, 6, 1); // first frame
+    w(&mut b, 8, 1); // last frame
+    w(&mut b, 16, 3); // data section at block 3
+    w(&mut b, 18, 1000); // analog samples per channel per frame
+    b[20..24].copy_from_slice(&100f32.to_le_bytes()); // frame rate
+    let p = 512;
+    b[p + 1] = 0x50;
+    b[p + 2] = 1; // one parameter block
+    b[p + 3] = 84; // Intel
+    let mut at = p + 4;
+    let mut record = |b: &mut Vec<u8>, id: i8, name: &str, body: &[u8]| {
+        b[at] = name.len() as u8;
+        b[at + 1] = id as u8;
+        b[at + 2..at + 2 + name.len()].copy_from_slice(name.as_bytes());
+        let link = at + 2 + name.len();
+        let next = (2 + body.len()) as u16;
+        b[link..link + 2].copy_from_slice(&next.to_le_bytes());
+        b[link + 2..link + 2 + body.len()].copy_from_slice(body);
+        at = link + next as usize;
+    };
+    record(&mut b, -1, "POINT", &[0]);
+    record(&mut b, -2, "ANALOG", &[0]);
+    let float = |v: f32| [&[4u8, 0][..], &v.to_le_bytes(), &[0]].concat();
+    let int = |v: u16| [&[2u8, 0][..], &v.to_le_bytes(), &[0]].concat();
+    record(&mut b, 1, "USED", &int(0));
+    record(&mut b, 1, "LONG_FRAMES", &float(1e9));
+    record(&mut b, 1, "SCALE", &float(-1.0));
+    record(&mut b, 1, "RATE", &float(100.0));
+    record(&mut b, 2, "USED", &int(1000));
+    record(&mut b, 2, "RATE", &float(100_000.0));
+    b
+}
+
+#[test]
+fn a_c3d_claiming_terabytes_is_refused_before_anything_is_allocated() {
+    let dir = tempdir();
+    let path = dir.path().join("huge.c3d");
+    std::fs::write(&path, c3d_claiming_terabytes()).unwrap();
+    let e = facefactor::mocap::read(&path, &Default::default()).unwrap_err().to_string();
+    assert!(e.contains("huge.c3d") && e.contains("1000000000 frames") && e.contains("1000 analog channels"), "{e}");
+}
