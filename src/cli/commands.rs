@@ -148,6 +148,16 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
         let rows: Vec<Vec<f64>> =
             (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| values[(i, c)]).collect()).collect();
         let intervals = anim::read_labels(labels, args.tier.as_deref())?;
+        let (first, last) = (times.first().copied().unwrap_or(0.0), times.last().copied().unwrap_or(0.0));
+        let outside = intervals.iter().filter(|i| i.end_s < first || i.start_s > last).count();
+        if outside > 0 {
+            eprintln!(
+                "warning: {outside} of {} labels in {} lie outside the scored frames of {} ({first:.3}–{last:.3} s): they get no statistics",
+                intervals.len(),
+                labels.display(),
+                input.display()
+            );
+        }
         tokens.extend(phonetics::tokens(&intervals, &times, &rows, prepared.markers.rate_hz));
     }
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();

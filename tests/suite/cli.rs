@@ -162,6 +162,20 @@ fn figures_and_phones_from_the_command_line_on_real_ema() {
     ok(&["phones", &model, &input, "--labels", &labels.display().to_string(), "-o", &phones_dir.display().to_string()]);
     let table = std::fs::read_to_string(phones_dir.join("phones.csv")).unwrap();
     assert!(phones_dir.join("phones_lips.png").is_file() && phones_dir.join("phones_jaw_lips.svg").is_file());
+    // Labels of another take (starting at 12 s) lie outside this recording: said, not silent.
+    let late = dir.path().join("late.csv");
+    std::fs::write(&late, "start,end,label\n12.0,12.1,AA1\n12.1,12.3,B\n").unwrap();
+    let out = ok(&[
+        "phones",
+        &model,
+        &input,
+        "--labels",
+        &late.display().to_string(),
+        "-o",
+        &dir.path().join("p2").display().to_string(),
+    ]);
+    let warned = String::from_utf8_lossy(&out.stderr);
+    assert!(warned.contains("2 of 2 labels") && warned.contains("late.csv") && warned.contains("outside"), "{warned}");
     // AH0's mean f1 at the midpoints, computed here from `scores` and the label file.
     let scores = dir.path().join("s.csv");
     ok(&["scores", &model, &input, "-o", &scores.display().to_string()]);
