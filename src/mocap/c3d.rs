@@ -194,7 +194,7 @@ fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>
             groups.push((-id, name));
         } else if let (Some(&kind), Some(&dims)) = (bytes.get(link + 2), bytes.get(link + 3)) {
             let shape = bytes.get(link + 4..link + 4 + dims as usize).unwrap_or(&[]);
-            let count: usize = shape.iter().map(|&d| d as usize).product::<usize>().max(usize::from(dims == 0));
+            let count = shape.iter().fold(1usize, |n, &d| n.saturating_mul(d as usize));
             let data = link + 4 + dims as usize;
             let values: Vec<f64> = match kind as i8 {
                 1 => (0..count.min(4)).filter_map(|i| bytes.get(data + i).map(|&b| b as f64)).collect(),

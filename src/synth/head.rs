@@ -33,6 +33,11 @@ fn smax(a: f64, b: f64, k: f64) -> f64 {
     a.max(b) + h * h * k / 4.0
 }
 
+/// Polynomial smooth minimum, the mirror of [`smax`].
+fn smin(a: f64, b: f64, k: f64) -> f64 {
+    -smax(-a, -b, k)
+}
+
 fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
     let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
@@ -106,7 +111,10 @@ pub fn radius(u: f64, y: f64, depth: &impl Fn(f64, f64) -> f64) -> f64 {
     let weight = (1.0 - smoothstep(reach - 0.7, reach + 0.2, u.abs()))
         * (1.0 - smoothstep(-78.0, -100.0, y))
         * (1.0 - smoothstep(95.0, 125.0, y));
-    let face = skull + weight * (face_radius(u, y, depth).min(skull + 60.0) - skull);
+    // Rays that never leave the height field (toward the back) are held near the skull; the hold
+    // is a smooth minimum set far enough out that the chin, which stands well beyond the skull's
+    // lowest sections, never meets it (a hard clamp there showed as a crease round the chin).
+    let face = skull + weight * (smin(face_radius(u, y, depth), skull + 110.0, 20.0) - skull);
     let head = smax(skull, face, FACE_BLEND);
     smax(head, neck_radius(u, y), NECK_BLEND)
 }
