@@ -22,7 +22,7 @@ pub use diagnostics::{ProxyTest, Reconstruction, WithinMarker};
 pub use file::{FORMAT_VERSION, ModelFileError};
 pub use jade::jade_rotation;
 pub use linalg::{Eigen, EigenError, EigenMethod, Gram, SymOperator, leading_eigenpairs, top_eigen};
-pub use report::{FactorRow, FitReport, IcaReport};
+pub use report::{FactorRow, FitReport, IcaReport, pearson};
 pub use scores::{ScoreError, score_prepared, score_standardized};
 
 /// What R is: correlations (the method's choice: every coordinate weighs the same) or covariances.

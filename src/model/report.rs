@@ -96,7 +96,7 @@ pub(super) fn ica_report(
                 .map(|f| {
                     (
                         model.factors[f].name.clone(),
-                        correlation(sources.col_as_slice(c), factor_scores.col_as_slice(f)).abs(),
+                        pearson(sources.col_as_slice(c), factor_scores.col_as_slice(f)).abs(),
                     )
                 })
                 .fold((String::new(), -1.0), |a, b| if b.1 > a.1 { b } else { a });
@@ -111,8 +111,12 @@ pub(super) fn ica_report(
     })
 }
 
-fn correlation(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
+/// Pearson's correlation (0 when either side is constant).
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
     let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
     let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
     for (x, y) in a.iter().zip(b) {
@@ -120,7 +124,7 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
         saa += (x - ma).powi(2);
         sbb += (y - mb).powi(2);
     }
-    sab / (saa * sbb).sqrt()
+    if saa <= 0.0 || sbb <= 0.0 { 0.0 } else { sab / (saa * sbb).sqrt() }
 }
 
 #[allow(clippy::too_many_arguments)]

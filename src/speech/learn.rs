@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use super::coarticulation::{self, Dominance, Pull, Segment, Shape};
 use super::phoneset::inventory;
+use crate::model::pearson;
 
 /// One take as the learner sees it: its segments and its scored frames.
 #[derive(Clone, Debug)]
@@ -401,20 +402,4 @@ pub fn goodness(
         .collect();
     let r = (0..factors).map(|k| pearson(&predicted[k], &measured[k])).collect();
     (frames, rms, r)
-}
-
-/// Pearson's correlation (0 when either side is constant).
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len()) as f64;
-    if n < 2.0 {
-        return 0.0;
-    }
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma).powi(2);
-        sbb += (y - mb).powi(2);
-    }
-    if saa <= 0.0 || sbb <= 0.0 { 0.0 } else { sab / (saa * sbb).sqrt() }
 }

@@ -15,8 +15,9 @@ use crate::anim::{self, LabelError};
 use crate::mocap::MarkerSet;
 use crate::model::FactorModel;
 
+pub use crate::model::pearson;
 pub use coarticulation::{Dominance, Segment, Shape};
-pub use learn::{Learned, Origin, Take, learn, pearson};
+pub use learn::{Learned, Origin, Take, learn};
 pub use model::{FaceModelRef, SpeechModel, SpeechModelError, Voice};
 pub use phoneset::{PhoneSet, TimedPhone, inventory};
 
