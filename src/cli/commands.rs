@@ -142,11 +142,8 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
         let set = read_recording(input, &ReadOptions { rate_hz: args.rate })?;
         let prepared = model::prepare_like(&model, &set)
             .with_context(|| format!("preparing {} as the model was", input.display()))?;
-        let (frames, values) =
-            model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
-        let times: Vec<f64> = frames.iter().map(|&f| prepared.markers.time_s(f)).collect();
-        let rows: Vec<Vec<f64>> =
-            (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| values[(i, c)]).collect()).collect();
+        let (times, rows) =
+            model::scored_rows(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
         let intervals = anim::read_labels(labels, args.tier.as_deref())?;
         let (first, last) = (times.first().copied().unwrap_or(0.0), times.last().copied().unwrap_or(0.0));
         let outside = intervals.iter().filter(|i| i.end_s < first || i.start_s > last).count();
@@ -348,8 +345,7 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
     eprintln!("facefactor learn-speech --take {} … ({count} takes) -o {}", takes[0], speech_path.display());
     super::speech::learn_speech(&super::speech::LearnSpeechArgs {
         takes,
-        tier: None,
-        phoneset: facefactor::speech::PhoneSet::Auto,
+        phones: Default::default(),
         rate: None,
         output: speech_path.clone(),
     })?;
@@ -372,8 +368,7 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
         speech: Some(speech_path),
         labels,
         voice: super::speech::VoiceArgs {
-            tier: None,
-            phoneset: facefactor::speech::PhoneSet::Auto,
+            phones: Default::default(),
             exaggerate: Vec::new(),
             av_offset: 0.0,
             rate: 1.0,

@@ -206,15 +206,14 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         }
         (None, Some(labels)) => {
             let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.model.as_deref())?;
-            let (said, voice, times) =
-                super::speech::say(&speech, &model, labels, &args.voice, args.audio.as_deref(), |end| {
-                    super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
-                })?;
-            let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
-            let csv = super::speech::track_csv(&names, &times, &said.values);
+            let said = super::speech::say(&speech, &model, labels, &args.voice, args.audio.as_deref(), |end| {
+                super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
+            })?;
+            let csv = said.csv(&model);
             let track = Track::from_csv(labels, &csv)?;
             let source = Source { path: None, sha256: sha256_hex(csv.as_bytes()) };
-            let spoken = super::speech::speech_source(args.speech.as_deref(), &speech, labels, said.phoneset, voice)?;
+            let spoken =
+                super::speech::speech_source(args.speech.as_deref(), &speech, labels, said.phoneset, said.voice)?;
             (model, model_path, track, source, Some(spoken))
         }
         (None, None) => bail!("give --track or --labels"),

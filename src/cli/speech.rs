@@ -17,18 +17,31 @@ use super::commands::read_recording;
 use super::face;
 use super::sequence::file_source;
 
-#[derive(Args, Debug)]
-pub struct LearnSpeechArgs {
-    /// A take: its face model (from `fit`), its recording and its phone labels. Repeat for more
-    /// takes, of one speaker or several (each scored with its own model, pooled in σ units).
-    #[arg(long = "take", required = true, value_name = "MODEL,RECORDING,LABELS")]
-    pub takes: Vec<String>,
+/// How phone labels are read: shared by `learn-speech`, `speak` and `sequence --labels`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct PhoneLabelArgs {
     /// The TextGrid interval tier with the phones [default: "phones" or "phone", else the first].
     #[arg(long, value_name = "NAME")]
     pub tier: Option<String>,
     /// How the labels spell phones.
     #[arg(long, value_enum, default_value_t = PhoneSet::Auto)]
     pub phoneset: PhoneSet,
+}
+
+impl PhoneLabelArgs {
+    fn read(&self, labels: &Path) -> Result<(PhoneSet, Vec<speech::TimedPhone>)> {
+        Ok(speech::read_phones(labels, self.tier.as_deref(), self.phoneset)?)
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct LearnSpeechArgs {
+    /// A take: its face model (from `fit`), its recording and its phone labels. Repeat for more
+    /// takes, of one speaker or several (each scored with its own model, pooled in σ units).
+    #[arg(long = "take", required = true, value_name = "MODEL,RECORDING,LABELS")]
+    pub takes: Vec<String>,
+    #[command(flatten)]
+    pub phones: PhoneLabelArgs,
     /// Frame rate in Hz, for recordings in CSV without a time column.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
@@ -40,12 +53,8 @@ pub struct LearnSpeechArgs {
 /// How to say labels: shared by `speak` and `sequence --labels`.
 #[derive(Args, Debug, Clone)]
 pub struct VoiceArgs {
-    /// The TextGrid interval tier with the phones [default: "phones" or "phone", else the first].
-    #[arg(long, value_name = "NAME")]
-    pub tier: Option<String>,
-    /// How the labels spell phones.
-    #[arg(long, value_enum, default_value_t = PhoneSet::Auto)]
-    pub phoneset: PhoneSet,
+    #[command(flatten)]
+    pub phones: PhoneLabelArgs,
     /// Exaggerate the motion around the rest pose: `1.3` (every factor), `f4=1.5` (one factor),
     /// `UW=1.5` (one phone's targets); comma-separated or repeated, gains multiply.
     #[arg(long, value_name = "GAIN|NAME=GAIN,...")]
@@ -96,15 +105,18 @@ fn parse_take(text: &str) -> Result<[PathBuf; 3]> {
 
 pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
     let takes: Vec<[PathBuf; 3]> = args.takes.iter().map(|t| parse_take(t)).collect::<Result<_>>()?;
-    let mut models: Vec<(PathBuf, FactorModel, usize)> = Vec::new();
+    // Per face model: its file, the model, the file's SHA-256 and the takes scored with it.
+    let mut models: Vec<(PathBuf, FactorModel, String, usize)> = Vec::new();
     let mut scored = Vec::new();
     let mut reference = None;
     for [model_path, recording, labels] in &takes {
         let at = match models.iter().position(|m| &m.0 == model_path) {
             Some(i) => i,
             None => {
-                let model = FactorModel::load(model_path)?;
-                if let Some((_, first, _)) = models.first()
+                let text =
+                    std::fs::read_to_string(model_path).with_context(|| format!("reading {}", model_path.display()))?;
+                let model = FactorModel::from_json(model_path, &text)?;
+                if let Some((_, first, _, _)) = models.first()
                     && first.factors.len() != model.factors.len()
                 {
                     bail!(
@@ -115,14 +127,14 @@ pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
                         first.factors.len()
                     );
                 }
-                models.push((model_path.clone(), model, 0));
+                models.push((model_path.clone(), model, sha256_hex(text.as_bytes()), 0));
                 models.len() - 1
             }
         };
         let model = &models[at].1;
         let reference = reference.get_or_insert_with(|| orient::signature(model));
         let set = read_recording(recording, &facefactor::mocap::ReadOptions { rate_hz: args.rate })?;
-        let (set_used, phones) = speech::read_phones(labels, args.tier.as_deref(), args.phoneset)?;
+        let (set_used, phones) = args.phones.read(labels)?;
         let take = speech::score_take(model, reference, &set, &phones)
             .with_context(|| format!("scoring {} with {}", recording.display(), model_path.display()))?;
         let end = take.times.last().copied().unwrap_or(0.0);
@@ -140,17 +152,18 @@ pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
             phones.len(),
             take.times.len()
         );
-        models[at].2 += 1;
+        models[at].3 += 1;
         scored.push(take);
     }
     let learned = speech::learn(&scored).context("learning the speech model")?;
     let face_models = models
         .iter()
-        .map(|(path, _, n)| {
-            let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-            Ok(FaceModelRef { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes), takes: *n })
+        .map(|(path, _, sha256, takes)| FaceModelRef {
+            path: Some(path.display().to_string()),
+            sha256: sha256.clone(),
+            takes: *takes,
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect();
     let first = &models[0].1;
     let names = first.factors.iter().map(|f| f.name.clone()).collect();
     let reference = reference.expect("at least one take");
@@ -244,11 +257,30 @@ impl VoiceArgs {
     }
 }
 
-/// An utterance said: the phone set read, the labels' source, and the factors at `times`.
+/// An utterance said: the phone set the labels were read in, its length, the voice, and the
+/// factors at `times`.
 pub struct Said {
     pub phoneset: PhoneSet,
     pub end_s: f64,
+    pub voice: Voice,
+    pub times: Vec<f64>,
     pub values: Vec<Vec<f64>>,
+}
+
+impl Said {
+    /// The track as CSV (`frame,time,f1,…`, the face's factor names).
+    pub fn csv(&self, face: &FactorModel) -> String {
+        let names: Vec<&str> = face.factors.iter().map(|f| f.name.as_str()).collect();
+        let mut out = format!("frame,time,{}\n", names.join(","));
+        for (i, (t, v)) in self.times.iter().zip(&self.values).enumerate() {
+            out.push_str(&format!("{i},{t:.6}"));
+            for x in v {
+                out.push_str(&format!(",{x:.6}"));
+            }
+            out.push('\n');
+        }
+        out
+    }
 }
 
 /// Says `labels`: `times(end)` gives the instants for the utterance's length `end` (the labels'
@@ -260,7 +292,7 @@ pub fn say(
     voice_args: &VoiceArgs,
     audio: Option<&Path>,
     times: impl FnOnce(f64) -> Result<Vec<f64>>,
-) -> Result<(Said, Voice, Vec<f64>)> {
+) -> Result<Said> {
     let voice = voice_args.voice(speech)?;
     if audio.is_some() && voice.rate != 1.0 {
         bail!(
@@ -274,7 +306,7 @@ pub fn say(
             speech.factors.len()
         );
     }
-    let (phoneset, phones) = speech::read_phones(labels, voice_args.tier.as_deref(), voice_args.phoneset)?;
+    let (phoneset, phones) = voice_args.phones.read(labels)?;
     let label_end = SpeechModel::duration(&phones, voice.rate);
     let end_s = match audio {
         Some(a) => {
@@ -291,20 +323,7 @@ pub fn say(
     };
     let times = times(end_s)?;
     let values = speech.say(face, &phones, &voice, end_s, &times);
-    Ok((Said { phoneset, end_s, values }, voice, times))
-}
-
-/// The track as CSV (`frame,time,f1,…`).
-pub fn track_csv(names: &[String], times: &[f64], values: &[Vec<f64>]) -> String {
-    let mut out = format!("frame,time,{}\n", names.join(","));
-    for (i, (t, v)) in times.iter().zip(values).enumerate() {
-        out.push_str(&format!("{i},{t:.6}"));
-        for x in v {
-            out.push_str(&format!(",{x:.6}"));
-        }
-        out.push('\n');
-    }
-    out
+    Ok(Said { phoneset, end_s, voice, times, values })
 }
 
 /// Instants i / fps from 0 to `end` inclusive.
@@ -321,14 +340,13 @@ pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
 
 pub fn speak(args: &SpeakArgs) -> Result<()> {
     let (speech, face, face_path) = load(args.speech.as_deref(), args.model.as_deref())?;
-    let (said, voice, times) =
-        say(&speech, &face, &args.labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
-    let names: Vec<String> = face.factors.iter().map(|f| f.name.clone()).collect();
-    let csv = track_csv(&names, &times, &said.values);
+    let said = say(&speech, &face, &args.labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
+    let (voice, times) = (&said.voice, &said.times);
+    let csv = said.csv(&face);
     write_atomically(&args.output, |w| w.write_all(csv.as_bytes()))
         .with_context(|| format!("writing {}", args.output.display()))?;
     if let Some(path) = &args.markers {
-        write_atomically(path, |w| write_markers(w, &face, &times, &said.values))
+        write_atomically(path, |w| write_markers(w, &face, times, &said.values))
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!(
             "markers of {} written to {}",

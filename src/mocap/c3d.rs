@@ -86,10 +86,8 @@ fn check_layout(bytes: &[u8]) -> Result<(), (usize, String)> {
     if !(84..=86).contains(&processor) {
         return Err((BLOCK + 3, format!("unknown processor type {processor} (84 Intel, 85 DEC, 86 MIPS)")));
     }
-    let word = |i: usize| -> usize {
-        let b = [bytes[i], bytes[i + 1]];
-        (if processor == 86 { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }) as usize
-    };
+    // The header is two blocks long (checked above), so every header word is there.
+    let word = |i: usize| word_at(bytes, processor, i).map_or(0, usize::from);
     let data_block = word(16);
     if data_block < 3 || (data_block - 1) * BLOCK > bytes.len() {
         return Err((16, format!("data section at block {data_block} lies outside the {}-byte file", bytes.len())));
@@ -120,10 +118,7 @@ fn check_allocation(
 ) -> Result<(), (usize, String)> {
     let params = scan_parameters(bytes, processor);
     let get = |group: &str, name: &str| params.iter().find(|p| p.0 == group && p.1 == name).map(|p| &p.2);
-    let word = |i: usize| -> usize {
-        let b = [bytes[i], bytes[i + 1]];
-        (if processor == 86 { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }) as usize
-    };
+    let word = |i: usize| word_at(bytes, processor, i).map_or(0, usize::from);
     let first = |v: Option<&Vec<f64>>| v.and_then(|v| v.first().copied());
     let field = |v: Option<&Vec<f64>>| {
         v.map(|v| v.first().copied().unwrap_or(0.0) + 65536.0 * v.get(1).copied().unwrap_or(0.0))
@@ -160,16 +155,18 @@ fn check_allocation(
     Ok(())
 }
 
+/// The 16-bit word at byte `i`, in the processor's byte order (MIPS big-endian, the others little).
+fn word_at(bytes: &[u8], processor: u8, i: usize) -> Option<u16> {
+    let b = [*bytes.get(i)?, *bytes.get(i + 1)?];
+    Some(if processor == 86 { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) })
+}
+
 /// The parameter section's parameters as (group, name, values), numbers only (bytes, 16-bit
 /// integers, floats; characters are skipped). A record that runs off the section ends the scan.
 fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>)> {
     let start = (bytes[0] as usize).saturating_sub(1) * BLOCK;
     let end = bytes.len().min(start + BLOCK * (bytes.get(start + 2).copied().unwrap_or(0) as usize).max(1));
-    let big = processor == 86;
-    let u16_at = |i: usize| -> Option<u16> {
-        let b = [*bytes.get(i)?, *bytes.get(i + 1)?];
-        Some(if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) })
-    };
+    let u16_at = |i: usize| word_at(bytes, processor, i);
     let f32_at = |i: usize| -> Option<f64> {
         let b: [u8; 4] = bytes.get(i..i + 4)?.try_into().ok()?;
         Some(match processor {

@@ -23,7 +23,7 @@ pub use file::{FORMAT_VERSION, ModelFileError};
 pub use jade::jade_rotation;
 pub use linalg::{Eigen, EigenError, EigenMethod, Gram, SymOperator, leading_eigenpairs, top_eigen};
 pub use report::{FactorRow, FitReport, IcaReport, pearson};
-pub use scores::{ScoreError, score_prepared, score_standardized};
+pub use scores::{ScoreError, score_prepared, score_standardized, scored_rows};
 
 /// What R is: correlations (the method's choice: every coordinate weighs the same) or covariances.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -54,6 +54,15 @@ pub fn score_standardized(model: &FactorModel, z: MatRef<'_, f64>) -> Mat<f64> {
     scores
 }
 
+/// The scored frames' times and their scores, one row per frame (σ units): what the per-phone
+/// statistics and the speech learner read.
+pub fn scored_rows(model: &FactorModel, prepared: &Prepared) -> Result<(Vec<f64>, Vec<Vec<f64>>), ScoreError> {
+    let (frames, values) = score_prepared(model, prepared)?;
+    let times = frames.iter().map(|&f| prepared.markers.time_s(f)).collect();
+    let rows = (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| values[(i, c)]).collect()).collect();
+    Ok((times, rows))
+}
+
 /// Scores of a prepared recording: frames × factors for each scoreable frame (complete frames by
 /// the sequential scheme, frames with a few markers missing by least squares), with their indices.
 pub fn score_prepared(model: &FactorModel, prepared: &Prepared) -> Result<(Vec<usize>, Mat<f64>), ScoreError> {

@@ -55,11 +55,11 @@ pub fn score_take(
     labels: &[TimedPhone],
 ) -> Result<Take, SpeechError> {
     let prepared = crate::model::prepare_like(model, set)?;
-    let (frames, values) = crate::model::score_prepared(model, &prepared)?;
-    let times: Vec<f64> = frames.iter().map(|&f| prepared.markers.time_s(f)).collect();
+    let (times, mut scores) = crate::model::scored_rows(model, &prepared)?;
     let signs = orient::signs(&orient::signature(model), reference);
-    let scores =
-        (0..values.nrows()).map(|i| (0..values.ncols()).map(|c| signs[c] * values[(i, c)]).collect()).collect();
+    for row in &mut scores {
+        row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s);
+    }
     let end = labels.iter().map(|l| l.1).fold(0.0, f64::max);
     let segments = coarticulation::segments(labels, inventory().silence(), end);
     Ok(Take { segments, times, scores })

@@ -11,6 +11,11 @@ use super::phoneset::{TimedPhone, inventory};
 use crate::model::FactorModel;
 
 pub const FORMAT_VERSION: u32 = 1;
+
+/// The silence's targets, from parameters in inventory order.
+fn rest_of(params: &[Vec<Dominance>]) -> Vec<f64> {
+    params[inventory().silence()].iter().map(|d| d.target).collect()
+}
 /// The `kind` every speech model file carries, so that a face model given in its place is named.
 pub const KIND: &str = "facefactor speech model";
 
@@ -227,8 +232,7 @@ impl SpeechModel {
 
     /// The rest pose: the silence's targets.
     pub fn rest(&self) -> Vec<f64> {
-        let sil = inventory().silence();
-        self.params()[sil].iter().map(|d| d.target).collect()
+        rest_of(&self.params())
     }
 
     /// How long `labels` last when said at `rate`.
@@ -248,7 +252,7 @@ impl SpeechModel {
     ) -> Vec<Vec<f64>> {
         let inv = inventory();
         let mut params = self.params();
-        let rest = self.rest();
+        let rest = rest_of(&params);
         for (phone, gain) in &voice.phone_gain {
             if let Some(p) = inv.index(phone) {
                 for (d, r) in params[p].iter_mut().zip(&rest) {

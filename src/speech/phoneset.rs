@@ -16,10 +16,11 @@ pub type TimedPhone = (f64, f64, usize);
 /// The inventory's symbol for rest (silences, pauses, breaths, noise, empty labels).
 pub const SILENCE: &str = "sil";
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PhoneSet {
     /// Chosen from the labels: the set that recognises most of them.
+    #[default]
     Auto,
     /// CMU/HPRC ARPAbet, any case, stress digits allowed (`AH0`, `iy`).
     Arpabet,

@@ -15,15 +15,20 @@ fn timed(args: &[String]) -> Duration {
     start.elapsed()
 }
 
-/// Starts `args` and SIGKILLs it after `delay` (or lets it finish first).
-fn kill_after(args: &[String], delay: Duration) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_facefactor"))
+/// Starts the binary on `args` in the background, its stderr kept for the caller.
+fn start(args: &[String]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_facefactor"))
         .args(args)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
-        .unwrap();
+        .unwrap()
+}
+
+/// Starts `args` and SIGKILLs it after `delay` (or lets it finish first).
+fn kill_after(args: &[String], delay: Duration) {
+    let mut child = start(args);
     std::thread::sleep(delay);
     let _ = child.kill();
     child.wait().unwrap();
@@ -182,18 +187,7 @@ fn concurrent_shares_of_one_folder_end_as_one_run() {
     // Four disjoint shares at once, and two processes on the same whole range at once.
     for (name, shares) in [("shares", vec!["0..6", "6..12", "12..18", "18.."]), ("twice", vec!["0..", "0.."])] {
         let out = dir.path().join(name);
-        let children: Vec<std::process::Child> = shares
-            .iter()
-            .map(|f| {
-                Command::new(env!("CARGO_BIN_EXE_facefactor"))
-                    .args(run(&out, Some(f)))
-                    .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::piped())
-                    .spawn()
-                    .unwrap()
-            })
-            .collect();
+        let children: Vec<std::process::Child> = shares.iter().map(|f| start(&run(&out, Some(f)))).collect();
         for child in children {
             let done = child.wait_with_output().unwrap();
             assert!(done.status.success(), "{name}: {}", String::from_utf8_lossy(&done.stderr));
