@@ -29,6 +29,7 @@ pub mod builtin;
 pub mod export;
 pub mod figures;
 pub mod fsutil;
+pub mod fuzzing;
 pub mod gpu;
 pub mod mocap;
 pub mod model;
@@ -39,5 +40,6 @@ pub mod rig;
 pub mod scene;
 pub mod speech;
 pub mod synth;
+mod untrusted;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -22,13 +22,8 @@ pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<
         |offset: usize, message: String| MocapError::Binary { path: path.into(), offset: offset as u64, message };
     check_layout(bytes).map_err(|(offset, message)| binary(offset, message))?;
     // c3dio indexes without bounds checks in places; a corrupt file must be an error, not a crash.
-    // The default panic hook would print c3dio's message before our error: silence it meanwhile.
-    let hook = std::panic::take_hook();
-    std::panic::set_hook(Box::new(|_| {}));
-    let parsed = std::panic::catch_unwind(|| c3dio::C3d::from_bytes(bytes));
-    std::panic::set_hook(hook);
-    let parsed = parsed
-        .map_err(|_| binary(BLOCK, "corrupt parameter or data section".into()))?
+    let parsed = crate::untrusted::catch(|| c3dio::C3d::from_bytes(bytes))
+        .ok_or_else(|| binary(BLOCK, "corrupt parameter or data section".into()))?
         .map_err(|e| binary(BLOCK, parse_error(&e)))?;
     let points = &parsed.points;
     let units: String =

@@ -96,10 +96,10 @@ pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<Vec<Material>, RigErr
 }
 
 /// glTF materials (PBR metallic-roughness base colour, alpha, sidedness), in the file's order.
-pub(crate) fn gltf_material(material: &gltf::Material, images: &[gltf::image::Data]) -> Material {
+pub(crate) fn gltf_material(material: &gltf::Material, images: &[Option<image::RgbaImage>]) -> Material {
     let pbr = material.pbr_metallic_roughness();
     let texture =
-        pbr.base_color_texture().and_then(|info| images.get(info.texture().source().index())).and_then(to_rgba);
+        pbr.base_color_texture().and_then(|info| images.get(info.texture().source().index())).and_then(|image| image.clone());
     Material {
         name: material.name().unwrap_or("").to_string(),
         base_color: Some(pbr.base_color_factor()),
@@ -111,19 +111,4 @@ pub(crate) fn gltf_material(material: &gltf::Material, images: &[gltf::image::Da
         },
         double_sided: Some(material.double_sided()),
     }
-}
-
-/// A decoded glTF image as 8-bit RGBA.
-fn to_rgba(data: &gltf::image::Data) -> Option<image::RgbaImage> {
-    use gltf::image::Format;
-    let (w, h) = (data.width, data.height);
-    let px = &data.pixels;
-    let rgba: Vec<u8> = match data.format {
-        Format::R8G8B8A8 => px.clone(),
-        Format::R8G8B8 => px.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
-        Format::R8G8 => px.chunks_exact(2).flat_map(|p| [p[0], p[0], p[0], p[1]]).collect(),
-        Format::R8 => px.iter().flat_map(|&v| [v, v, v, 255]).collect(),
-        _ => return None,
-    };
-    image::RgbaImage::from_raw(w, h, rgba)
 }

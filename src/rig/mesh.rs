@@ -80,7 +80,7 @@ impl Mesh {
         self.materials.iter().find(|m| m.name == name)
     }
 
-    fn check(self, path: &Path) -> Result<Mesh, RigError> {
+    pub(super) fn check(self, path: &Path) -> Result<Mesh, RigError> {
         if self.triangles.is_empty() {
             return Err(RigError::Mesh { path: path.into(), line: None, message: "the mesh has no triangles".into() });
         }
@@ -97,7 +97,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, RigError> {
     if name.ends_with(".obj") || name.ends_with(".obj.gz") {
         read_obj(path)
     } else if name.ends_with(".gltf") || name.ends_with(".glb") {
-        read_gltf(path)
+        super::gltf_file::read_gltf(path)
     } else {
         Err(RigError::Mesh {
             path: path.into(),
@@ -215,78 +215,4 @@ pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
         out.push(p);
     }
     Ok(out)
-}
-
-/// glTF 2.0 / GLB: every triangle primitive of every mesh node in the default scene, with the
-/// node's world transform applied; metres, as the format declares.
-pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
-    let gerr = |message: String| RigError::Mesh { path: path.into(), line: None, message };
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| gerr(e.to_string()))?;
-    let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::M));
-    mesh.materials = doc.materials().map(|m| material::gltf_material(&m, &images)).collect();
-    // Parts refer to materials by name: unnamed and repeated names get unique ones.
-    let mut seen = std::collections::HashSet::new();
-    for (i, m) in mesh.materials.iter_mut().enumerate() {
-        if m.name.is_empty() || !seen.insert(m.name.clone()) {
-            m.name = format!("material {i}");
-            seen.insert(m.name.clone());
-        }
-    }
-    // glTF's default material, for primitives that name none.
-    let default_material = format!("material {}", mesh.materials.len());
-    let mut uvs: Vec<[f32; 2]> = Vec::new();
-    let mut textured = false;
-    let scene =
-        doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| gerr("the file has no scene".into()))?;
-    let mut stack: Vec<(gltf::Node, glam::Mat4)> = scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
-    while let Some((node, parent)) = stack.pop() {
-        let world = parent * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
-        stack.extend(node.children().map(|c| (c, world)));
-        let Some(gmesh) = node.mesh() else { continue };
-        for (pi, prim) in gmesh.primitives().enumerate() {
-            if prim.mode() != gltf::mesh::Mode::Triangles {
-                continue;
-            }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-            let Some(positions) = reader.read_positions() else { continue };
-            let base = mesh.positions.len() as u32;
-            mesh.positions.extend(positions.map(|p| world.transform_point3(glam::Vec3::from(p)).to_array()));
-            let count = mesh.positions.len() as u32 - base;
-            match reader.read_tex_coords(0) {
-                Some(t) => {
-                    uvs.extend(t.into_f32());
-                    textured = true;
-                }
-                None => uvs.extend(std::iter::repeat_n([0.0; 2], count as usize)),
-            }
-            if uvs.len() != mesh.positions.len() {
-                return Err(gerr(format!("primitive {pi} of mesh {:?} has fewer UVs than vertices", gmesh.name())));
-            }
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(ix) => ix.into_u32().collect(),
-                None => (0..count).collect(),
-            };
-            if let Some(&bad) = indices.iter().find(|&&i| i >= count) {
-                return Err(gerr(format!(
-                    "primitive {pi} of mesh {:?} has index {bad} beyond its {count} vertices",
-                    gmesh.name()
-                )));
-            }
-            let first = mesh.triangles.len();
-            mesh.triangles.extend(indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
-            let name = format!("{}/{}", gmesh.name().unwrap_or("mesh"), pi);
-            let material = match prim.material().index() {
-                Some(i) => mesh.materials[i].name.clone(),
-                None => default_material.clone(),
-            };
-            mesh.parts.push(Part { name, material, first, count: mesh.triangles.len() - first });
-        }
-    }
-    if mesh.parts.iter().any(|p| p.material == default_material) {
-        mesh.materials.push(Material { double_sided: Some(false), ..Material::named(&default_material) });
-    }
-    if textured {
-        mesh.uvs = uvs;
-    }
-    mesh.check(path)
 }

@@ -3,6 +3,7 @@
 
 mod binding;
 pub mod eval;
+mod gltf_file;
 mod jaw;
 mod material;
 mod mesh;
@@ -12,6 +13,7 @@ mod skin;
 use std::path::{Path, PathBuf};
 
 pub use binding::{Binding, BoundMarker, JawBinding, LIP_CONTOUR, ResolvedBinding, ResolvedJaw, Still};
+pub use gltf_file::read_gltf;
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
 pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions, vertex_normals};

@@ -7,6 +7,7 @@ mod cli;
 mod export;
 mod face;
 mod figures;
+mod fuzz;
 mod gpu;
 mod hprc;
 mod io;
