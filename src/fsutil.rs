@@ -12,13 +12,24 @@ static PENDING: Mutex<(Vec<PathBuf>, bool)> = Mutex::new((Vec::new(), false));
 
 /// A temporary file in `dir` named `prefix…suffix`, registered until [`persist`].
 pub fn temporary_in(dir: &Path, prefix: &str, suffix: &str) -> io::Result<tempfile::NamedTempFile> {
-    let tmp = tempfile::Builder::new().prefix(prefix).suffix(suffix).tempfile_in(dir)?;
+    let tmp =
+        tempfile::Builder::new().prefix(prefix).suffix(suffix).tempfile_in(dir).map_err(without_temporary_name)?;
     let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
     if pending.1 {
         return Err(io::Error::new(io::ErrorKind::Interrupted, "interrupted"));
     }
     pending.0.push(tmp.path().to_path_buf());
     Ok(tmp)
+}
+
+/// tempfile's error names the temporary file ("… at path \"/out/.tmpX\""), which the user never
+/// chose: keep the OS's cause alone (the caller names the final path).
+fn without_temporary_name(e: io::Error) -> io::Error {
+    let message = e.to_string();
+    match message.split_once(" at path ") {
+        Some((cause, _)) => io::Error::new(e.kind(), cause.to_string()),
+        None => e,
+    }
 }
 
 /// Deletes every temporary file still pending and refuses new ones (an interrupted run leaves

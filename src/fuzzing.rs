@@ -142,10 +142,12 @@ fn read(target: Target, path: &Path) -> bool {
 fn small_mesh() -> crate::rig::Mesh {
     let positions = (0..9).map(|i| [(i % 3) as f32, (i / 3) as f32, 0.0]).collect();
     let triangles = (0..2)
-        .flat_map(|r| (0..2).flat_map(move |c| {
-            let v = r * 3 + c;
-            [[v, v + 1, v + 4], [v, v + 4, v + 3]]
-        }))
+        .flat_map(|r| {
+            (0..2).flat_map(move |c| {
+                let v = r * 3 + c;
+                [[v, v + 1, v + 4], [v, v + 4, v + 3]]
+            })
+        })
         .collect();
     crate::rig::Mesh::new(positions, triangles, vec![], None)
 }

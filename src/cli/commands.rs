@@ -219,8 +219,7 @@ fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
         let take = synth::speech_take(&config, phones.as_deref());
         let stem = args.output.join(format!("take{:02}", i + 1));
         let (recording, labels) = (stem.with_extension("c3d"), stem.with_extension("TextGrid"));
-        mocap::write(&recording, &take.recording.observed)
-            .with_context(|| format!("writing {}", recording.display()))?;
+        mocap::write(&recording, &take.recording.observed)?;
         let end = take.labels.last().map_or(0.0, |l| l.end_s);
         let grid = anim::to_textgrid(&take.labels, "phones", end);
         write_atomically(&labels, |w| w.write_all(grid.as_bytes()))
@@ -249,7 +248,7 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
         ..Default::default()
     };
     let recording = synth::generate(&config);
-    mocap::write(&args.output, &recording.observed).with_context(|| format!("writing {}", args.output.display()))?;
+    mocap::write(&args.output, &recording.observed)?;
     eprintln!(
         "synthetic speaker: {} markers, {} frames at {} Hz, written to {}",
         recording.observed.markers(),

@@ -9,7 +9,7 @@ use gltf::json::validation::USize64;
 use super::{Document, ExportError, bin_path};
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ExportError + '_ {
-    move |source| ExportError::Io { path: path.into(), source }
+    move |source| ExportError::Io { path: path.into(), error: source }
 }
 use crate::fsutil::write_atomically;
 

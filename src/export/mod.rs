@@ -38,8 +38,8 @@ pub enum ExportError {
     Extension(PathBuf),
     #[error("no part of the mesh is named {wanted} (it has {available})")]
     NoPart { wanted: String, available: String },
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("encoding a texture: {0}")]
     Texture(#[from] image::ImageError),
 }

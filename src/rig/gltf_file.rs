@@ -10,9 +10,9 @@ use std::path::Path;
 
 use gltf::accessor::{DataType, Dimensions};
 
+use super::RigError;
 use super::material::{self, Material};
 use super::mesh::{Mesh, Part, Units};
-use super::RigError;
 
 /// Texture images larger than this on a side are refused (a header can claim 2³² pixels).
 const MAX_IMAGE_SIDE: u32 = 16384;
@@ -21,7 +21,7 @@ const MAX_IMAGE_SIDE: u32 = 16384;
 /// transform applied; metres, as the format declares.
 pub fn read_gltf(path: &Path) -> Result<Mesh, RigError> {
     let gerr = |message: String| RigError::Mesh { path: path.into(), line: None, message };
-    let bytes = std::fs::read(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+    let bytes = std::fs::read(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
     if bytes.starts_with(b"glTF") {
         check_glb(&bytes).map_err(gerr)?;
     }
@@ -66,7 +66,10 @@ fn geometry(
     let mut stack: Vec<(gltf::Node, glam::Mat4)> = scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
     while let Some((node, parent)) = stack.pop() {
         if std::mem::replace(&mut visited[node.index()], true) {
-            return Err(gerr(format!("node {} is reached twice from the scene (the spec asks for trees)", node.index())));
+            return Err(gerr(format!(
+                "node {} is reached twice from the scene (the spec asks for trees)",
+                node.index()
+            )));
         }
         let world = parent * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
         stack.extend(node.children().map(|c| (c, world)));
@@ -75,9 +78,11 @@ fn geometry(
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
-            let what = |attribute: &str| format!("{attribute} of primitive {pi} of mesh {:?}", gmesh.name().unwrap_or(""));
+            let what =
+                |attribute: &str| format!("{attribute} of primitive {pi} of mesh {:?}", gmesh.name().unwrap_or(""));
             let Some(positions) = prim.get(&gltf::Semantic::Positions) else { continue };
-            check_accessor(&positions, buffers, &[DataType::F32], Dimensions::Vec3).map_err(|m| gerr(format!("{}: {m}", what("POSITION"))))?;
+            check_accessor(&positions, buffers, &[DataType::F32], Dimensions::Vec3)
+                .map_err(|m| gerr(format!("{}: {m}", what("POSITION"))))?;
             let texcoords = prim.get(&gltf::Semantic::TexCoords(0));
             if let Some(t) = &texcoords {
                 check_accessor(t, buffers, &[DataType::F32, DataType::U8, DataType::U16], Dimensions::Vec2)
@@ -162,7 +167,12 @@ fn load_buffers(file: &gltf::Gltf, folder: &Path) -> Result<Vec<Vec<u8>>, String
                 gltf::buffer::Source::Uri(uri) => read_uri(uri, folder, buffer.length())?,
             };
             if data.len() < buffer.length() {
-                return Err(format!("buffer {} has {} bytes, its byteLength says {}", buffer.index(), data.len(), buffer.length()));
+                return Err(format!(
+                    "buffer {} has {} bytes, its byteLength says {}",
+                    buffer.index(),
+                    data.len(),
+                    buffer.length()
+                ));
             }
             Ok(data)
         })
@@ -175,7 +185,8 @@ fn read_uri(uri: &str, folder: &Path, limit: usize) -> Result<Vec<u8>, String> {
     use base64::Engine;
     use std::io::Read;
     if let Some(rest) = uri.strip_prefix("data:") {
-        let (_, payload) = rest.split_once(";base64,").ok_or_else(|| format!("data URI '{}…' is not base64", short(uri)))?;
+        let (_, payload) =
+            rest.split_once(";base64,").ok_or_else(|| format!("data URI '{}…' is not base64", short(uri)))?;
         return base64::engine::general_purpose::STANDARD
             .decode(payload)
             .map_err(|e| format!("data URI '{}…': {e}", short(uri)));
@@ -224,7 +235,11 @@ fn check_accessor(
     dimensions: Dimensions,
 ) -> Result<(), String> {
     if !types.contains(&accessor.data_type()) || accessor.dimensions() != dimensions {
-        return Err(format!("{:?} {:?} is not a type the spec allows here", accessor.dimensions(), accessor.data_type()));
+        return Err(format!(
+            "{:?} {:?} is not a type the spec allows here",
+            accessor.dimensions(),
+            accessor.data_type()
+        ));
     }
     if accessor.sparse().is_some() {
         return Err("sparse accessors are not read".into());
@@ -241,22 +256,37 @@ fn check_accessor(
     }
     let needed = match accessor.count() {
         0 => Some(0),
-        n => (n - 1).checked_mul(stride).and_then(|s| s.checked_add(element)).and_then(|s| s.checked_add(accessor.offset())),
+        n => (n - 1)
+            .checked_mul(stride)
+            .and_then(|s| s.checked_add(element))
+            .and_then(|s| s.checked_add(accessor.offset())),
     };
     if needed.is_none_or(|end| end > view.length()) {
-        return Err(format!("{} elements do not fit in buffer view {}'s {} bytes", accessor.count(), view.index(), view.length()));
+        return Err(format!(
+            "{} elements do not fit in buffer view {}'s {} bytes",
+            accessor.count(),
+            view.index(),
+            view.length()
+        ));
     }
     Ok(())
 }
 
 /// Image `index` decoded to RGBA (PNG or JPEG, by content), or `None` for a format not read;
 /// refused when its data is missing or its size is beyond [`MAX_IMAGE_SIDE`].
-fn load_image(doc: &gltf::Document, index: usize, buffers: &[Vec<u8>], folder: &Path) -> Result<Option<image::RgbaImage>, String> {
+fn load_image(
+    doc: &gltf::Document,
+    index: usize,
+    buffers: &[Vec<u8>],
+    folder: &Path,
+) -> Result<Option<image::RgbaImage>, String> {
     let json = &doc.as_json().images[index];
     let bytes = match (&json.buffer_view, &json.uri) {
         (Some(view), _) => {
-            let view = doc.views().nth(view.value()).ok_or_else(|| format!("image {index} names a missing buffer view"))?;
-            let data = buffers.get(view.buffer().index()).ok_or_else(|| format!("image {index}'s buffer is missing"))?;
+            let view =
+                doc.views().nth(view.value()).ok_or_else(|| format!("image {index} names a missing buffer view"))?;
+            let data =
+                buffers.get(view.buffer().index()).ok_or_else(|| format!("image {index}'s buffer is missing"))?;
             view.offset()
                 .checked_add(view.length())
                 .and_then(|end| data.get(view.offset()..end))

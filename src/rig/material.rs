@@ -44,7 +44,7 @@ impl Material {
 /// Reads an MTL file: `newmtl`, `Kd` (diffuse colour), `d` (opacity) and `Tr` (transparency,
 /// 1 − d). A material with opacity below 1 is blended.
 pub fn read_mtl(path: &Path) -> Result<Vec<Material>, RigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
     parse_mtl(&text, path)
 }
 
@@ -98,8 +98,10 @@ pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<Vec<Material>, RigErr
 /// glTF materials (PBR metallic-roughness base colour, alpha, sidedness), in the file's order.
 pub(crate) fn gltf_material(material: &gltf::Material, images: &[Option<image::RgbaImage>]) -> Material {
     let pbr = material.pbr_metallic_roughness();
-    let texture =
-        pbr.base_color_texture().and_then(|info| images.get(info.texture().source().index())).and_then(|image| image.clone());
+    let texture = pbr
+        .base_color_texture()
+        .and_then(|info| images.get(info.texture().source().index()))
+        .and_then(|image| image.clone());
     Material {
         name: material.name().unwrap_or("").to_string(),
         base_color: Some(pbr.base_color_factor()),

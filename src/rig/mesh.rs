@@ -108,7 +108,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, RigError> {
 }
 
 fn open_text(path: &Path) -> Result<Box<dyn BufRead>, RigError> {
-    let file = std::fs::File::open(path).map_err(|e| RigError::Io { path: path.into(), source: e })?;
+    let file = std::fs::File::open(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
     let gz = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("gz"));
     Ok(if gz { Box::new(BufReader::new(flate2::read::GzDecoder::new(file))) } else { Box::new(BufReader::new(file)) })
 }
@@ -138,7 +138,7 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
     let mut libraries = Vec::new();
     for (n, line) in reader.lines().enumerate() {
         let line_no = n + 1;
-        let line = line.map_err(|e| RigError::Io { path: path.into(), source: e })?;
+        let line = line.map_err(|e| RigError::Io { path: path.into(), error: e })?;
         let line = line.split('#').next().unwrap_or("");
         let mut words = line.split_whitespace();
         let Some(tag) = words.next() else { continue };
@@ -197,7 +197,7 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
 pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
     let mut out = Vec::new();
     for (n, line) in open_text(path)?.lines().enumerate() {
-        let line = line.map_err(|e| RigError::Io { path: path.into(), source: e })?;
+        let line = line.map_err(|e| RigError::Io { path: path.into(), error: e })?;
         let mut words = line.split_whitespace();
         if words.next() != Some("v") {
             continue;

@@ -24,8 +24,8 @@ use crate::model::FactorModel;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Mesh { path: PathBuf, line: Option<usize>, message: String },
     #[error("{path}: {message}")]

@@ -120,6 +120,9 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
         r#"{"keys": [{"time": 0, "values": {"f1": 0, "f4": 0}}, {"time": 1, "values": {"f1": -2, "f4": 1.5}}]}"#,
     )
     .unwrap();
+    let audio = dir.path().join("audio.wav");
+    crate::util::write_wav(&audio, 1.0);
+    // Setup, frames, the manifest, then the video's encode and write: kills land in each.
     let run = |out: &Path| {
         strings(&[
             "sequence",
@@ -129,6 +132,10 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
             "24",
             "--size",
             "48x36",
+            "--audio",
+            audio.to_str().unwrap(),
+            "--video",
+            out.join("face.mp4").to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
         ])
@@ -136,8 +143,8 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
     let reference_dir = dir.path().join("reference");
     let full = timed(&run(&reference_dir));
     let reference = folder(&reference_dir);
-    assert_eq!(reference.len(), 26, "25 frames and the manifest");
-    for (i, delay) in delays(full, 8, 4).into_iter().enumerate() {
+    assert_eq!(reference.len(), 26, "24 frames (the audio's second), the manifest and the video");
+    for (i, delay) in delays(full, 20, 4).into_iter().enumerate() {
         let out = dir.path().join(format!("killed{i}"));
         kill_after(&run(&out), delay);
         if out.exists() {

@@ -17,6 +17,7 @@ mod model;
 mod phones;
 mod prep;
 mod sequence;
+mod space;
 mod speech;
 mod synth;
 mod util;
