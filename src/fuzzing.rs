@@ -105,8 +105,11 @@ fn read(target: Target, path: &Path) -> bool {
         }
         Target::Obj | Target::Gltf => crate::rig::read_mesh(path).is_ok(),
         Target::Binding => {
+            // Resolving checks every index against the mesh; the bindings of real heads name
+            // vertices this small mesh lacks, so acceptance is the parse alone.
             let Ok(binding) = crate::rig::Binding::read(path) else { return false };
-            binding.resolve(&small_mesh(), path).is_ok()
+            let _ = binding.resolve(&small_mesh(), path);
+            true
         }
         Target::Model => {
             let Ok(model) = crate::model::FactorModel::load(path) else { return false };

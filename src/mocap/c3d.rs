@@ -171,7 +171,7 @@ fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>
             _ => f32::from_le_bytes(b) as f64,
         })
     };
-    let (mut groups, mut params) = (Vec::<(i8, String)>::new(), Vec::new());
+    let (mut groups, mut params) = (Vec::<(u8, String)>::new(), Vec::new());
     let mut at = start + 4;
     while at + 2 <= end {
         let (len, id) = ((bytes[at] as i8).unsigned_abs() as usize, bytes[at + 1] as i8);
@@ -183,7 +183,7 @@ fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>
         let link = at + 2 + len;
         let Some(next) = u16_at(link) else { break };
         if id < 0 {
-            groups.push((-id, name));
+            groups.push((id.unsigned_abs(), name)); // -128 is a group id too
         } else if let (Some(&kind), Some(&dims)) = (bytes.get(link + 2), bytes.get(link + 3)) {
             let shape = bytes.get(link + 4..link + 4 + dims as usize).unwrap_or(&[]);
             let count = shape.iter().fold(1usize, |n, &d| n.saturating_mul(d as usize));
@@ -204,7 +204,9 @@ fn scan_parameters(bytes: &[u8], processor: u8) -> Vec<(String, String, Vec<f64>
     }
     params
         .into_iter()
-        .filter_map(|(id, name, values)| groups.iter().find(|g| g.0 == id).map(|g| (g.1.clone(), name, values)))
+        .filter_map(|(id, name, values)| {
+            groups.iter().find(|g| g.0 == id.unsigned_abs()).map(|g| (g.1.clone(), name, values))
+        })
         .collect()
 }
 

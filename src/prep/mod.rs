@@ -297,21 +297,41 @@ fn smooth_series(set: &mut MarkerSet, has_gaps: &[bool], max_gap: usize, section
 }
 
 /// In one pass: how many of the analysed markers are missing in each frame, and which coordinate
-/// columns (of all markers, present axes only) hold a missing sample anywhere.
+/// columns (of all markers, present axes only) hold a missing sample anywhere. Blocks of frames in
+/// parallel; a frame without a missing sample (the common case) skips the per-marker count.
 fn scan_missing(set: &MarkerSet, analysed: &[usize]) -> (Vec<usize>, Vec<bool>) {
+    const FRAMES: usize = 256;
     let width = set.markers() * 3;
     let axes = set.present_axes();
-    let mut has_gaps = vec![false; width];
-    let counts = set
+    let blocks: Vec<(Vec<usize>, Vec<bool>)> = set
         .positions
-        .chunks_exact(width)
-        .map(|frame| {
-            for (g, v) in has_gaps.iter_mut().zip(frame) {
-                *g |= v.is_nan();
-            }
-            analysed.iter().filter(|&&m| axes.iter().any(|&a| frame[m * 3 + a].is_nan())).count()
+        .par_chunks(width * FRAMES)
+        .map(|block| {
+            let mut gaps = vec![false; width];
+            let counts = block
+                .chunks_exact(width)
+                .map(|frame| {
+                    let mut any = false;
+                    for (g, v) in gaps.iter_mut().zip(frame) {
+                        let nan = v.is_nan();
+                        *g |= nan;
+                        any |= nan;
+                    }
+                    if !any {
+                        return 0;
+                    }
+                    analysed.iter().filter(|&&m| axes.iter().any(|&a| frame[m * 3 + a].is_nan())).count()
+                })
+                .collect::<Vec<usize>>();
+            (counts, gaps)
         })
         .collect();
+    let mut has_gaps = vec![false; width];
+    let mut counts = Vec::with_capacity(set.frames());
+    for (block_counts, gaps) in blocks {
+        counts.extend(block_counts);
+        has_gaps.iter_mut().zip(gaps).for_each(|(h, g)| *h |= g);
+    }
     for (c, g) in has_gaps.iter_mut().enumerate() {
         *g &= set.axes_present[c % 3];
     }

@@ -68,3 +68,104 @@ fn every_crash_the_fuzzer_found_is_now_a_clean_error() {
         .collect();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+// What the fuzzer found, each as a case of its own.
+
+/// A one-triangle glTF with its buffer as a data URI; `edit` changes the JSON first.
+fn gltf_with(edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    use base64::Engine;
+    let mut blob: Vec<u8> =
+        [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+    blob.extend([0u16, 1, 2, 0].iter().flat_map(|v| v.to_le_bytes()));
+    let mut doc = serde_json::json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": blob.len(), "uri": format!("data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&blob))}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]
+    });
+    edit(&mut doc);
+    doc.to_string()
+}
+
+fn read_gltf_text(text: &str, name: &str) -> Result<facefactor::rig::Mesh, String> {
+    let dir = tempdir();
+    let path = dir.path().join(name);
+    std::fs::write(&path, text).unwrap();
+    facefactor::rig::read_mesh(&path).map_err(|e| e.to_string())
+}
+
+#[test]
+fn gltf_inputs_that_made_the_gltf_crate_panic_or_allocate_are_refused_with_the_reason() {
+    assert_eq!(read_gltf_text(&gltf_with(|_| {}), "ok.gltf").unwrap().triangles.len(), 1, "the valid file reads");
+    let cases: Vec<(&str, Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+        (
+            "a node that is its own child",
+            Box::new(|d| d["nodes"][0]["children"] = serde_json::json!([0])),
+            "reached twice",
+        ),
+        (
+            "POSITION names a missing accessor",
+            Box::new(|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 7.into()),
+            "out of range",
+        ),
+        (
+            "more elements than the view holds",
+            Box::new(|d| d["accessors"][0]["count"] = 300_000_000.into()),
+            "do not fit",
+        ),
+        (
+            "indices of a type the spec forbids",
+            Box::new(|d| d["accessors"][1]["componentType"] = 5126.into()),
+            "not a type the spec allows",
+        ),
+        ("a view beyond its buffer", Box::new(|d| d["bufferViews"][1]["byteLength"] = 4000.into()), "runs past"),
+        (
+            "a byteLength beyond the data",
+            Box::new(|d| d["buffers"][0]["byteLength"] = 1_000_000_000u64.into()),
+            "byteLength says",
+        ),
+    ];
+    // The crate's `source()` unwraps the MIME type; read by content, this image is no format.
+    let unknown = gltf_with(|d| d["images"] = serde_json::json!([{"bufferView": 0}]));
+    assert!(read_gltf_text(&unknown, "image.gltf").is_ok(), "an image in a view without a MIME type");
+    for (what, edit, reason) in cases {
+        let err = read_gltf_text(&gltf_with(edit), "case.gltf").expect_err(what);
+        assert!(err.contains(reason) && err.contains("case.gltf"), "{what}: {err}");
+    }
+}
+
+#[test]
+fn a_glb_whose_length_is_below_its_header_is_refused_not_allocated() {
+    let mut glb = b"glTF".to_vec();
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(4u32.to_le_bytes()); // 4 − 12 wrapped to 4 GB inside the gltf crate
+    glb.extend([0u8; 8]);
+    let dir = tempdir();
+    let path = dir.path().join("short.glb");
+    std::fs::write(&path, &glb).unwrap();
+    let err = facefactor::rig::read_mesh(&path).unwrap_err().to_string();
+    assert!(err.contains("GLB header says 4 bytes, the file has 20"), "{err}");
+}
+
+#[test]
+fn a_c3d_parameter_group_numbered_minus_128_is_read_not_a_panic() {
+    let dir = tempdir();
+    let path = dir.path().join("rec.c3d");
+    crate::util::ok(&["synth", "--frames", "10", "-o", path.to_str().unwrap()]);
+    let mut bytes = std::fs::read(&path).unwrap();
+    // The parameter section starts at the block the header's first byte names; its first
+    // record (after 4 bytes) is a group: name length, then the negative group id.
+    let start = (bytes[0] as usize - 1) * 512 + 4;
+    assert!((bytes[start + 1] as i8) < 0, "the first record is a group");
+    bytes[start + 1] = 0x80;
+    std::fs::write(&path, &bytes).unwrap();
+    // Its parameters now belong to group 128, which no parameter names: the file is refused cleanly.
+    let result = facefactor::mocap::read(&path, &facefactor::mocap::ReadOptions::default());
+    if let Err(e) = result {
+        assert!(e.to_string().contains("rec.c3d"), "{e}");
+    }
+}
