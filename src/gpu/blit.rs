@@ -15,6 +15,27 @@ impl Blit {
     /// A blit into targets of `format`. The source's values are written as they are: give an
     /// sRGB-decoding view for an sRGB target, the raw (encoded) view for a plain one.
     pub fn new(gpu: &Gpu, format: wgpu::TextureFormat) -> Blit {
+        Blit::with_blend(gpu, format, None)
+    }
+
+    /// A blit that composites a premultiplied-alpha source over what the target holds (a layer
+    /// painted once and shown over changing content).
+    pub fn over(gpu: &Gpu, format: wgpu::TextureFormat) -> Blit {
+        Blit::with_blend(gpu, format, Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING))
+    }
+
+    /// A blit that composites the source beneath what the target holds, by the target's alpha
+    /// (a face shown through the holes of a layer of panels already copied into the frame).
+    pub fn under(gpu: &Gpu, format: wgpu::TextureFormat) -> Blit {
+        let under = wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::OneMinusDstAlpha,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        };
+        Blit::with_blend(gpu, format, Some(wgpu::BlendState { color: under, alpha: under }))
+    }
+
+    fn with_blend(gpu: &Gpu, format: wgpu::TextureFormat, blend: Option<wgpu::BlendState>) -> Blit {
         let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("blit.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shader("blit.wgsl").into()),
@@ -65,7 +86,7 @@ impl Blit {
                 module: &module,
                 entry_point: Some("fs_main"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL })],
+                targets: &[Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL })],
             }),
             multiview_mask: None,
             cache: None,

@@ -106,6 +106,8 @@ impl FrameTimes {
             format!("mean {mean:6.1} ms, median {:6.1} ms, p95 {:6.1} ms", at(0.5), at(0.95))
         };
         println!("viewer frames: {} at {w}×{h} after {WARM_UP_FRAMES} warm-up", self.total.len());
+        let rate = 1e3 * self.interval.len() as f64 / self.interval.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+        println!("frames per second    {rate:.1}");
         println!("frame interval       {}", stats(&self.interval));
         println!("work per frame       {}", stats(&self.total));
         println!("  panels (egui)      {}", stats(&self.ui));
@@ -124,6 +126,20 @@ struct FaceKey {
     overlay: Option<crate::scene::OverlayKind>,
 }
 
+/// On a CPU renderer (lavapipe), while a track plays and nobody touches the window, the panels
+/// (whose playhead and readouts change every frame) are painted at most this often, and the face
+/// every frame: rasterising egui's panels there costs more than the face (≈ 50 ms at 1280×720).
+/// A GPU repaints them every frame.
+const PANEL_INTERVAL_CPU: Duration = Duration::from_millis(250);
+
+/// The panels painted into a transparent texture of the window's size, and when.
+struct PanelLayer {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    blit: Blit,
+    painted: Instant,
+}
+
 /// Everything that exists once the window is open.
 struct Running {
     window: Arc<Window>,
@@ -138,6 +154,12 @@ struct Running {
     blit: Blit,
     /// What the face texture shows now: a frame that changes only the panels does not redraw it.
     face_drawn: Option<FaceKey>,
+    /// The panels as last painted, shown over the face every frame.
+    panels: Option<PanelLayer>,
+    /// How long the panels may go unpainted while a track plays (see [`PANEL_INTERVAL_CPU`]).
+    panel_interval: Duration,
+    /// Whether frames take copies: then the panels are copied in and the face blended beneath.
+    copies: bool,
     state: ViewerState,
     panel: PanelState,
     last_frame: Instant,
@@ -218,11 +240,16 @@ impl App {
         if let Some(&plain) = formats.iter().find(|f| !f.is_srgb()) {
             config.format = plain;
         }
-        config.usage = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        // Where the surface takes copies, the panels' layer is copied into each frame and the face
+        // blended beneath it, instead of a full-frame blended blit.
+        let copies = surface.get_capabilities(&gpu.adapter).usages.contains(wgpu::TextureUsages::COPY_DST);
+        config.usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | if copies { wgpu::TextureUsages::COPY_DST } else { wgpu::TextureUsages::empty() };
         config.present_mode = wgpu::PresentMode::AutoVsync;
         surface.configure(&gpu.device, &config);
 
-        let samples = self.options.msaa.unwrap_or(if gpu.info().device_type == wgpu::DeviceType::Cpu { 1 } else { 4 });
+        let cpu = gpu.info().device_type == wgpu::DeviceType::Cpu;
+        let samples = self.options.msaa.unwrap_or(if cpu { 1 } else { 4 });
         let (rig, basis, mut state) = self.pending.take().expect("the scene is built once");
         let scene = Scene::new(&gpu, rig, basis, samples);
         eprintln!("viewer: {} ({samples} sample{} per pixel)", gpu.describe(), if samples > 1 { "s" } else { "" });
@@ -240,7 +267,7 @@ impl App {
             Some(max_side),
         );
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, config.format, egui_wgpu::RendererOptions::default());
-        let blit = Blit::new(&gpu, config.format);
+        let blit = if copies { Blit::under(&gpu, config.format) } else { Blit::new(&gpu, config.format) };
         Ok(Running {
             window,
             surface,
@@ -252,6 +279,9 @@ impl App {
             egui_renderer,
             blit,
             face_drawn: None,
+            panels: None,
+            panel_interval: if cpu { PANEL_INTERVAL_CPU } else { Duration::ZERO },
+            copies,
             state,
             panel,
             last_frame: Instant::now(),
@@ -295,6 +325,7 @@ impl App {
         running.state.advance(dt.as_secs_f64());
 
         let input = running.egui_state.take_egui_input(&running.window);
+        let touched = !input.events.is_empty();
         let mut ui_output = None;
         let mut output = running.egui_ctx.run_ui(input, |ui| {
             ui_output = Some(ui::draw(ui, &mut running.state, &mut running.panel));
@@ -360,8 +391,13 @@ impl App {
         };
         let after_acquire = Instant::now();
         if let Some(frame) = frame {
-            let view = frame.texture.create_view(&Default::default());
-            running.paint(&view, &jobs, &screen);
+            let due = running.panels.as_ref().is_none_or(|p| {
+                p.painted.elapsed() >= running.panel_interval
+                    || p.texture.size().width != screen.size_in_pixels[0]
+                    || p.texture.size().height != screen.size_in_pixels[1]
+            });
+            let repaint_panels = touched || !running.state.timeline.playing || shot.is_some() || due;
+            running.paint(&frame.texture, &jobs, &screen, repaint_panels);
             if let Some(shot) = shot.take() {
                 running.screenshot(&shot, &jobs, &screen, background)?;
             }
@@ -394,37 +430,61 @@ impl App {
 }
 
 impl Running {
-    /// The face in its area, then egui's panels, into `view`.
+    /// The face in its area and the panels over it (painted again into their transparent layer
+    /// when `repaint_panels`, else as last painted), into `target`: the layer copied in and the
+    /// face blended beneath it where frames take copies, else the face then the layer blended
+    /// over it. Either way egui's premultiplied output composites as if painted straight on.
     fn paint(
         &mut self,
-        view: &wgpu::TextureView,
+        target: &wgpu::Texture,
         jobs: &[egui::ClippedPrimitive],
         screen: &egui_wgpu::ScreenDescriptor,
+        repaint_panels: bool,
     ) {
         let gpu = &self.gpu;
+        let [width, height] = screen.size_in_pixels;
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        let extra = self.egui_renderer.update_buffers(&gpu.device, &gpu.queue, &mut encoder, jobs, screen);
-        {
-            let mut pass = encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("egui"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            self.blit.draw(&mut pass, screen.size_in_pixels);
+        let mut extra = Vec::new();
+        let stale =
+            self.panels.as_ref().is_none_or(|p| p.texture.size().width != width || p.texture.size().height != height);
+        if stale {
+            let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("panels"),
+                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: self.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let layer_view = texture.create_view(&Default::default());
+            let mut blit = Blit::over(gpu, self.config.format);
+            blit.set_source(gpu, &layer_view, [0, 0], [width, height]);
+            self.panels = Some(PanelLayer { texture, view: layer_view, blit, painted: Instant::now() });
+        }
+        let layer = self.panels.as_mut().expect("made above");
+        if repaint_panels || stale {
+            extra = self.egui_renderer.update_buffers(&gpu.device, &gpu.queue, &mut encoder, jobs, screen);
+            let mut pass = begin_pass(&mut encoder, &layer.view, "egui panels", Some(wgpu::Color::TRANSPARENT));
             self.egui_renderer.render(&mut pass, jobs, screen);
+            layer.painted = Instant::now();
+        }
+        let view = target.create_view(&Default::default());
+        if self.copies {
+            encoder.copy_texture_to_texture(
+                layer.texture.as_image_copy(),
+                target.as_image_copy(),
+                wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            );
+            let mut pass = begin_pass(&mut encoder, &view, "window", None);
+            self.blit.draw(&mut pass, [width, height]);
+        } else {
+            let mut pass = begin_pass(&mut encoder, &view, "window", Some(wgpu::Color::BLACK));
+            self.blit.draw(&mut pass, [width, height]);
+            layer.blit.draw(&mut pass, [width, height]);
         }
         gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
     }
@@ -451,10 +511,12 @@ impl Running {
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
                     format: self.config.format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::COPY_SRC
+                        | wgpu::TextureUsages::COPY_DST,
                     view_formats: &[],
                 });
-                self.paint(&texture.create_view(&Default::default()), jobs, screen);
+                self.paint(&texture, jobs, screen, true);
                 gpu::read_texture(&self.gpu, &texture)?
             }
             &Shot::Sized { size: [w, h], .. } => {
@@ -487,4 +549,29 @@ fn write_png(path: &Path, image: &image::RgbaImage) -> Result<(), ViewerError> {
         image.write_with_encoder(image::codecs::png::PngEncoder::new(w)).map_err(std::io::Error::other)
     })
     .map_err(|error| ViewerError::Io { path: path.into(), error })
+}
+
+/// A render pass on `view` that clears it to `clear`, or keeps what it holds.
+fn begin_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    view: &wgpu::TextureView,
+    label: &str,
+    clear: Option<wgpu::Color>,
+) -> wgpu::RenderPass<'static> {
+    let load = clear.map_or(wgpu::LoadOp::Load, wgpu::LoadOp::Clear);
+    encoder
+        .begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(label),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load, store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        })
+        .forget_lifetime()
 }

@@ -266,14 +266,19 @@ fn timeline_canvas(ui: &mut egui::Ui, state: &mut ViewerState) {
         [Pos2::new(rect.left(), y_of(0.0)), Pos2::new(rect.right(), y_of(0.0))],
         Stroke::new(1.0, Color32::from_gray(60)),
     );
-    let columns = rect.width().max(2.0) as usize;
+    // A point every few pixels: the curves look the same, and each segment is triangles that a
+    // CPU renderer rasterises on every repaint of the panels.
+    const PIXELS_PER_POINT: f32 = 4.0;
+    let columns = (rect.width() / PIXELS_PER_POINT).max(2.0) as usize;
     let samples: Vec<Option<Vec<f64>>> =
         (0..=columns).map(|i| state.track_values_at(length * i as f64 / columns as f64)).collect();
     for k in 0..state.factors.len() {
         let points: Vec<Pos2> = samples
             .iter()
             .enumerate()
-            .filter_map(|(i, v)| v.as_ref().map(|v| Pos2::new(rect.left() + i as f32, y_of(v[k]))))
+            .filter_map(|(i, v)| {
+                v.as_ref().map(|v| Pos2::new(rect.left() + i as f32 * rect.width() / columns as f32, y_of(v[k])))
+            })
             .collect();
         if points.len() > 1 {
             painter.add(egui::Shape::line(points, Stroke::new(1.5, factor_color(k))));
