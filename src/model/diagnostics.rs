@@ -81,27 +81,26 @@ pub fn reconstruction(model: &FactorModel, z: MatRef<'_, f64>, scores: &Mat<f64>
     let zero = || (vec![vec![0.0; m]; k], vec![vec![0.0f64; m]; k]);
     // Fixed chunks of frames, combined in order: the report is the same run to run.
     let frames: Vec<usize> = (0..n).collect();
-    let scale2: Vec<f64> = model.scale.iter().map(|s| s * s).collect();
     let (sum, max) = frames
         .par_chunks(512)
         .map(|chunk| {
-            let (mut residual, mut squared) = (vec![0.0; p], vec![0.0; p]);
-            chunk.iter().fold(zero(), |(mut sum, mut max), &t| {
+            chunk.iter().fold((zero(), vec![0.0; p]), |((mut sum, mut max), mut residual), &t| {
                 residual.iter_mut().zip(z.row(t).iter()).for_each(|(r, v)| *r = *v);
                 for c in 0..k {
                     let f = scores[(t, c)];
-                    // Two flat loops the compiler vectorises, then the sum over each marker's axes.
                     residual.iter_mut().zip(&model.factors[c].loading).for_each(|(r, a)| *r -= f * a);
-                    squared.iter_mut().zip(&residual).zip(&scale2).for_each(|((q, r), s)| *q = r * r * s);
                     let (s, x) = (&mut sum[c], &mut max[c]);
-                    for (i, d) in squared.chunks_exact(dims).map(|q| q.iter().sum::<f64>()).enumerate() {
+                    for (i, (res, scale)) in residual.chunks_exact(dims).zip(model.scale.chunks_exact(dims)).enumerate()
+                    {
+                        let d: f64 = res.iter().zip(scale).map(|(r, s)| (r * s).powi(2)).sum();
                         s[i] += d;
                         x[i] = x[i].max(d);
                     }
                 }
-                (sum, max)
+                ((sum, max), residual)
             })
         })
+        .map(|(acc, _)| acc)
         .collect::<Vec<_>>()
         .into_iter()
         .fold(zero(), |(mut s1, mut m1), (s2, m2)| {
