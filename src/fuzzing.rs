@@ -74,7 +74,7 @@ impl Target {
             Target::Speech => "speech.json",
             Target::Track if data.trim_ascii_start().starts_with(b"{") => "track.json",
             Target::Track => "track.csv",
-            Target::Labels if data.trim_ascii_start().starts_with(b"File type") => "labels.TextGrid",
+            // Praat's header, after a BOM or blank lines.
             Target::Labels if data.windows(9).take(64).any(|w| w == b"File type") => "labels.TextGrid",
             Target::Labels => "labels.lab",
             Target::Wav => "audio.wav",

@@ -391,11 +391,8 @@ impl App {
         };
         let after_acquire = Instant::now();
         if let Some(frame) = frame {
-            let due = running.panels.as_ref().is_none_or(|p| {
-                p.painted.elapsed() >= running.panel_interval
-                    || p.texture.size().width != screen.size_in_pixels[0]
-                    || p.texture.size().height != screen.size_in_pixels[1]
-            });
+            // A missing or resized layer is painted anyway (`paint` sees it stale).
+            let due = running.panels.as_ref().is_some_and(|p| p.painted.elapsed() >= running.panel_interval);
             let repaint_panels = touched || !running.state.timeline.playing || shot.is_some() || due;
             running.paint(&frame.texture, &jobs, &screen, repaint_panels);
             if let Some(shot) = shot.take() {
@@ -448,18 +445,8 @@ impl Running {
         let stale =
             self.panels.as_ref().is_none_or(|p| p.texture.size().width != width || p.texture.size().height != height);
         if stale {
-            let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("panels"),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: self.config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            });
+            let texture =
+                self.frame_texture("panels", wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC);
             let layer_view = texture.create_view(&Default::default());
             let mut blit = Blit::over(gpu, self.config.format);
             blit.set_source(gpu, &layer_view, [0, 0], [width, height]);
@@ -489,6 +476,20 @@ impl Running {
         gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
     }
 
+    /// A render target the size and format of the window's frames, with `usage` besides.
+    fn frame_texture(&self, label: &str, usage: wgpu::TextureUsages) -> wgpu::Texture {
+        self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width: self.config.width, height: self.config.height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: self.config.format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
+            view_formats: &[],
+        })
+    }
+
     /// The window as shown (painted again into a texture that can be read), or the face alone at
     /// a chosen size through the offscreen path, as `facefactor render` draws it.
     fn screenshot(
@@ -500,22 +501,8 @@ impl Running {
     ) -> Result<(), ViewerError> {
         let image = match shot {
             Shot::Window(_) => {
-                let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
-                    label: Some("window screenshot"),
-                    size: wgpu::Extent3d {
-                        width: self.config.width,
-                        height: self.config.height,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: self.config.format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::COPY_SRC
-                        | wgpu::TextureUsages::COPY_DST,
-                    view_formats: &[],
-                });
+                let texture = self
+                    .frame_texture("window screenshot", wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST);
                 self.paint(&texture, jobs, screen, true);
                 gpu::read_texture(&self.gpu, &texture)?
             }

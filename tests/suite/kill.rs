@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::util::{Lcg, ok, tempdir};
+use crate::util::{Lcg, SPEAKER_FIT, ok, strings, tempdir};
 
 /// Runs `args` to completion and returns how long it took.
 fn timed(args: &[String]) -> Duration {
@@ -58,27 +58,13 @@ fn one_file(args: Vec<String>, output: &Path, trials: usize, seed: u64) {
     assert!(std::fs::read(output).unwrap() == reference, "the rerun differs from an uninterrupted run");
 }
 
-fn strings(args: &[&str]) -> Vec<String> {
-    args.iter().map(|s| s.to_string()).collect()
-}
-
 #[test]
 fn killed_fit_learn_speech_and_export_leave_whole_files_or_none() {
     let dir = tempdir();
     let p = |name: &str| dir.path().join(name).display().to_string();
     ok(&["synth", "--frames", "3000", "-o", &p("rec.c3d")]);
-    let fit = strings(&[
-        "fit",
-        &p("rec.c3d"),
-        "--reference",
-        "A1,A2,A3,A4,A5,B5",
-        "--exclude",
-        "F1,F2,F3,F4",
-        "--jaw",
-        "E7",
-        "-o",
-        &p("model.json"),
-    ]);
+    let mut fit = strings(&["fit", &p("rec.c3d"), "-o", &p("model.json")]);
+    fit.extend(strings(&SPEAKER_FIT));
     one_file(fit, &dir.path().join("model.json"), 20, 1);
 
     ok(&["synth", "--speech", "3", "-o", &p("takes")]);
@@ -97,6 +83,23 @@ fn killed_fit_learn_speech_and_export_leave_whole_files_or_none() {
 
     let export = strings(&["export", &p("model.json"), "-o", &p("face.glb")]);
     one_file(export, &dir.path().join("face.glb"), 20, 3);
+}
+
+/// A small, fast sequence of `track` into `out`, with `extra` flags.
+fn sequence(track: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args = strings(&[
+        "sequence",
+        "--track",
+        track.to_str().unwrap(),
+        "--fps",
+        "24",
+        "--size",
+        "48x36",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    args.extend(strings(extra));
+    args
 }
 
 /// The frames and manifest of a sequence folder, by name.
@@ -124,21 +127,8 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
     crate::util::write_wav(&audio, 1.0);
     // Setup, frames, the manifest, then the video's encode and write: kills land in each.
     let run = |out: &Path| {
-        strings(&[
-            "sequence",
-            "--track",
-            track.to_str().unwrap(),
-            "--fps",
-            "24",
-            "--size",
-            "48x36",
-            "--audio",
-            audio.to_str().unwrap(),
-            "--video",
-            out.join("face.mp4").to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
+        let video = out.join("face.mp4");
+        sequence(&track, out, &["--audio", audio.to_str().unwrap(), "--video", video.to_str().unwrap()])
     };
     let reference_dir = dir.path().join("reference");
     let full = timed(&run(&reference_dir));
@@ -171,22 +161,9 @@ fn concurrent_shares_of_one_folder_end_as_one_run() {
         r#"{"keys": [{"time": 0, "values": {"f1": 0}}, {"time": 1, "values": {"f1": -2, "f5": 1}}]}"#,
     )
     .unwrap();
-    let run = |out: &Path, frames: Option<&str>| {
-        let mut a = strings(&[
-            "sequence",
-            "--track",
-            track.to_str().unwrap(),
-            "--fps",
-            "24",
-            "--size",
-            "48x36",
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        if let Some(f) = frames {
-            a.extend(strings(&["--frames", f]));
-        }
-        a
+    let run = |out: &Path, frames: Option<&str>| match frames {
+        Some(f) => sequence(&track, out, &["--frames", f]),
+        None => sequence(&track, out, &[]),
     };
     let reference_dir = dir.path().join("reference");
     timed(&run(&reference_dir, None));

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use crate::util::{ok, tempdir, write_wav};
+use crate::util::{SPEAKER_FIT, ok, strings, tempdir, write_wav};
 
 /// How the output folder is made hostile.
 #[derive(Clone, Copy, Debug)]
@@ -18,39 +18,53 @@ enum Hostile {
     ReadOnly,
 }
 
-fn namespaces_work() -> bool {
-    Command::new("unshare").args(["-rm", "true"]).output().is_ok_and(|o| o.status.success())
+/// How a hostile folder can be made on this machine, probed once.
+#[derive(Clone, Copy, Debug)]
+enum Sandbox {
+    /// `unshare -rm` works: a real tmpfs, full or read-only.
+    Namespace,
+    /// `ulimit -f` for the full disk; permissions (as nobody, when root) for the read-only folder.
+    Limits { root: bool },
 }
 
-fn is_root() -> bool {
-    Command::new("id").arg("-u").output().is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+impl Sandbox {
+    fn probe() -> Sandbox {
+        let works = |cmd: &mut Command| cmd.output().is_ok_and(|o| o.status.success());
+        if works(Command::new("unshare").args(["-rm", "true"])) {
+            Sandbox::Namespace
+        } else {
+            let root =
+                Command::new("id").arg("-u").output().is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+            Sandbox::Limits { root }
+        }
+    }
 }
 
 /// Runs facefactor on `args` with `out` made hostile; afterwards `out`'s contents (temporaries
 /// included) are in the returned folder, copied before the namespace went away.
-fn run_hostile(out: &Path, hostile: Hostile, args: &[String]) -> (Output, PathBuf) {
+fn run_hostile(sandbox: Sandbox, out: &Path, hostile: Hostile, args: &[String]) -> (Output, PathBuf) {
     let snapshot = out.with_extension("after");
     std::fs::create_dir_all(out).unwrap();
     std::fs::create_dir_all(&snapshot).unwrap();
     let bin = env!("CARGO_BIN_EXE_facefactor");
-    let script = if namespaces_work() {
-        let mount = match hostile {
-            Hostile::Full(kib) => format!("mount -t tmpfs -o size={kib}k none \"$1\""),
-            Hostile::ReadOnly => "mount -t tmpfs -o ro none \"$1\"".to_string(),
-        };
-        format!("{mount} || exit 90; out=$1 snap=$2; shift 2; \"$@\"; rc=$?; cp -a \"$out\"/. \"$snap\"/; exit $rc")
-    } else {
-        let limit = match hostile {
-            Hostile::Full(kib) => format!("trap '' XFSZ; ulimit -f {}; ", kib * 2),
-            Hostile::ReadOnly if is_root() => "chmod 755 \"$1\"; ".to_string(),
-            Hostile::ReadOnly => "chmod 555 \"$1\"; ".to_string(),
-        };
-        let drop = if matches!(hostile, Hostile::ReadOnly) && is_root() {
-            "setpriv --reuid=65534 --regid=65534 --clear-groups "
-        } else {
-            ""
-        };
-        format!("{limit}out=$1 snap=$2; shift 2; {drop}\"$@\"; rc=$?; cp -a \"$out\"/. \"$snap\"/; exit $rc")
+    let script = match sandbox {
+        Sandbox::Namespace => {
+            let mount = match hostile {
+                Hostile::Full(kib) => format!("mount -t tmpfs -o size={kib}k none \"$1\""),
+                Hostile::ReadOnly => "mount -t tmpfs -o ro none \"$1\"".to_string(),
+            };
+            format!("{mount} || exit 90; out=$1 snap=$2; shift 2; \"$@\"; rc=$?; cp -a \"$out\"/. \"$snap\"/; exit $rc")
+        }
+        Sandbox::Limits { root } => {
+            let (limit, drop) = match hostile {
+                Hostile::Full(kib) => (format!("trap '' XFSZ; ulimit -f {}; ", kib * 2), ""),
+                Hostile::ReadOnly if root => {
+                    ("chmod 755 \"$1\"; ".to_string(), "setpriv --reuid=65534 --regid=65534 --clear-groups ")
+                }
+                Hostile::ReadOnly => ("chmod 555 \"$1\"; ".to_string(), ""),
+            };
+            format!("{limit}out=$1 snap=$2; shift 2; {drop}\"$@\"; rc=$?; cp -a \"$out\"/. \"$snap\"/; exit $rc")
+        }
     };
     let output = Command::new("sh")
         .args(["-c", &script, "sh"])
@@ -95,27 +109,14 @@ fn failed_cleanly(
 const FULL: [&str; 2] = ["No space left on device", "File too large"];
 const READ_ONLY: [&str; 2] = ["Read-only file system", "Permission denied"];
 
-fn s(args: &[&str]) -> Vec<String> {
-    args.iter().map(|a| a.to_string()).collect()
-}
-
 #[test]
 fn commands_on_a_full_or_read_only_folder_fail_cleanly_naming_the_path() {
+    let sandbox = Sandbox::probe();
     let dir = tempdir();
     let p = |name: &str| dir.path().join(name).display().to_string();
     ok(&["synth", "--frames", "2400", "-o", &p("rec.c3d")]);
-    ok(&[
-        "fit",
-        &p("rec.c3d"),
-        "--reference",
-        "A1,A2,A3,A4,A5,B5",
-        "--exclude",
-        "F1,F2,F3,F4",
-        "--jaw",
-        "E7",
-        "-o",
-        &p("model.json"),
-    ]);
+    let model = p("model.json");
+    ok(&[["fit", p("rec.c3d").as_str(), "-o", model.as_str()].as_slice(), &SPEAKER_FIT].concat());
     ok(&["synth", "--speech", "2", "-o", &p("takes")]);
     let take = |i: usize| {
         format!("{},{},{}", p("model.json"), p(&format!("takes/take0{i}.c3d")), p(&format!("takes/take0{i}.TextGrid")))
@@ -144,22 +145,22 @@ fn commands_on_a_full_or_read_only_folder_fail_cleanly_naming_the_path() {
     type Whole<'a> = &'a dyn Fn(&Path) -> bool;
     // (command, its output inside the hostile folder, KiB that fit, how a left file is checked)
     let cases: Vec<(&str, Vec<String>, usize, Whole)> = vec![
-        ("synth", s(&["synth", "--frames", "2400", "-o", "OUT/rec.c3d"]), 64, &any),
+        ("synth", strings(&["synth", "--frames", "2400", "-o", "OUT/rec.c3d"]), 64, &any),
         (
             "fit",
-            s(&["fit", &p("rec.c3d"), "--reference", "A1,A2,A3,A4,A5,B5", "--jaw", "E7", "-o", "OUT/model.json"]),
+            strings(&["fit", &p("rec.c3d"), "--reference", "A1,A2,A3,A4,A5,B5", "--jaw", "E7", "-o", "OUT/model.json"]),
             16,
             &any,
         ),
         (
             "learn-speech",
-            s(&["learn-speech", "--take", &take(1), "--take", &take(2), "-o", "OUT/speech.json"]),
+            strings(&["learn-speech", "--take", &take(1), "--take", &take(2), "-o", "OUT/speech.json"]),
             16,
             &any,
         ),
         (
             "speak",
-            s(&[
+            strings(&[
                 "speak",
                 "--labels",
                 &p("takes/take01.TextGrid"),
@@ -171,11 +172,11 @@ fn commands_on_a_full_or_read_only_folder_fail_cleanly_naming_the_path() {
             8,
             &any,
         ),
-        ("render", s(&["render", &p("model.json"), "--size", "640x480", "-o", "OUT/face.png"]), 64, &any),
-        ("export", s(&["export", &p("model.json"), "-o", "OUT/face.glb"]), 512, &any),
+        ("render", strings(&["render", &p("model.json"), "--size", "640x480", "-o", "OUT/face.png"]), 64, &any),
+        ("export", strings(&["export", &p("model.json"), "-o", "OUT/face.glb"]), 512, &any),
         (
             "sequence",
-            s(&[
+            strings(&[
                 "sequence",
                 &p("model.json"),
                 "--track",
@@ -199,7 +200,7 @@ fn commands_on_a_full_or_read_only_folder_fail_cleanly_naming_the_path() {
         for hostile in [Hostile::Full(kib), Hostile::ReadOnly] {
             let out = dir.path().join(format!("{name}-{hostile:?}").replace(['(', ')'], ""));
             let args: Vec<String> = args.iter().map(|a| a.replace("OUT", &out.display().to_string())).collect();
-            let (output, snapshot) = run_hostile(&out, hostile, &args);
+            let (output, snapshot) = run_hostile(sandbox, &out, hostile, &args);
             let cause: &[&str] = if matches!(hostile, Hostile::Full(_)) { &FULL } else { &READ_ONLY };
             failed_cleanly(&format!("{name} on {hostile:?}"), &output, &snapshot, &out, cause, whole);
         }

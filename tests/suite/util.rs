@@ -7,6 +7,14 @@ use facefactor::mocap::MarkerSet;
 use facefactor::synth::SpeakerConfig;
 use facefactor::{builtin, model, prep};
 
+/// How `fit` is told the synthetic speaker's layout: skull markers, neck markers left out, chin.
+pub const SPEAKER_FIT: [&str; 6] = ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7"];
+
+/// Owned copies of command-line words, for argument lists built and reused.
+pub fn strings(args: &[&str]) -> Vec<String> {
+    args.iter().map(|s| s.to_string()).collect()
+}
+
 /// The synthetic speaker fitted as the demo fits it (jaw factors on E7, two lip factors).
 pub fn speaker_model(frames: usize, seed: u64) -> (model::FactorModel, prep::Prepared) {
     builtin::speaker_model(&SpeakerConfig { frames, seed, ..Default::default() }).unwrap()
