@@ -41,8 +41,21 @@ pub fn fit(args: &FitArgs) -> Result<()> {
         );
     }
     let prepared = prep::prepare(set, &resolved).with_context(context)?;
-    let model = model::fit(&prepared, &resolved, axis_map, &config)
+    let mut model = model::fit(&prepared, &resolved, axis_map, &config)
         .with_context(|| format!("fitting {}", args.input.display()))?;
+    if let Some((upper, lower)) = args.lip_markers(&model.markers)? {
+        model.lip_closure = model::lips::closure(&model, &prepared, &upper, &lower);
+        match &model.lip_closure {
+            Some(c) => eprintln!(
+                "lips {upper}–{lower}: {:.1} mm apart in the mean posture, meeting at {:.1} mm (the mesh takes that posture)",
+                c.mean_mm, c.contact_mm
+            ),
+            None if args.lips.is_some() => {
+                bail!("--lips {upper},{lower}: the two markers need all three axes and factors that move them apart")
+            }
+            None => {}
+        }
+    }
     if args.reference.is_empty() && !args.no_align {
         eprintln!("note: no --reference markers given: head motion is not removed (use --no-align to say so)");
     }

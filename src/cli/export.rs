@@ -89,8 +89,9 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let track = args.track.as_deref().map(Track::read).transpose()?;
     let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
 
-    let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
-    let basis = rig.drive(&model)?;
+    let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
+    let basis = rig.drive_from_closed_lips(&model)?;
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);
     let animation =
@@ -99,7 +100,6 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let mut pose = vec![0.0; names.len()];
     manipulate.apply(&mut pose);
 
-    let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
     let extras = json!({
         "facefactor_version": env!("CARGO_PKG_VERSION"),
         "model": model_source(args.model.as_deref(), &model)?,

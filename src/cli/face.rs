@@ -125,9 +125,9 @@ pub fn check_renderable(model: &FactorModel) -> Result<()> {
 }
 
 /// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).
-pub fn scene(gpu: &Gpu, model: &FactorModel, rig: Rig, samples: u32) -> Result<Scene> {
+pub fn scene(gpu: &Gpu, model: &FactorModel, mut rig: Rig, samples: u32) -> Result<Scene> {
     check_renderable(model)?;
-    let basis = rig.drive(model)?;
+    let basis = rig.drive_from_closed_lips(model)?;
     let units = rig.binding.units.symbol();
     eprintln!(
         "model → mesh: scale {:.4} {units}/mm, marker RMS residual {:.2} {units}",

@@ -319,9 +319,35 @@ pub struct FitArgs {
     /// Markers for the jaw-proxy test: the share of their variance the jaw factors leave.
     #[arg(long, value_delimiter = ',', value_name = "NAMES", help_heading = "Model")]
     pub proxy_test: Vec<String>,
+    /// The upper and lower lip markers whose meeting posture the model records, so that a mesh
+    /// (modelled with its lips closed) takes that posture and shows every closure; `none` records
+    /// none [default: UL,LL where both are analysed in 3D].
+    #[arg(long, value_name = "UPPER,LOWER|none", help_heading = "Model")]
+    pub lips: Option<String>,
 }
 
 impl FitArgs {
+    /// The lip markers asked for: None for none; errors for a malformed value.
+    pub fn lip_markers(&self, analysed: &[String]) -> Result<Option<(String, String)>> {
+        match self.lips.as_deref().map(str::trim) {
+            Some("none") => Ok(None),
+            Some(pair) => match pair.split(',').map(str::trim).collect::<Vec<_>>()[..] {
+                [u, l] if u != l && !u.is_empty() && !l.is_empty() => {
+                    for m in [u, l] {
+                        if !analysed.iter().any(|a| a == m) {
+                            bail!("--lips: marker {m} is not analysed");
+                        }
+                    }
+                    Ok(Some((u.into(), l.into())))
+                }
+                _ => bail!("--lips '{pair}': give two different markers, UPPER,LOWER (e.g. UL,LL), or none"),
+            },
+            None => {
+                Ok(["UL", "LL"].iter().all(|m| analysed.iter().any(|a| a == m)).then(|| ("UL".into(), "LL".into())))
+            }
+        }
+    }
+
     pub fn read_options(&self) -> ReadOptions {
         ReadOptions { rate_hz: self.rate }
     }

@@ -70,8 +70,8 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         (None, Some(shot)) => Some(("--screenshot".to_string(), Script::screenshot_only(shot.clone()))),
         (None, None) => None,
     };
-    let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
-    let basis = rig.drive(&model)?;
+    let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let basis = rig.drive_from_closed_lips(&model)?;
     let options = viewer::Options {
         window: args.window,
         msaa: args.msaa,

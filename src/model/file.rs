@@ -79,6 +79,15 @@ impl FactorModel {
         if self.factors.is_empty() {
             return fail("factors", "the model has no factors".into());
         }
+        if let Some(closure) = &self.lip_closure {
+            if closure.scores.len() != self.factors.len() {
+                let (n, k) = (closure.scores.len(), self.factors.len());
+                return fail("lip_closure.scores", format!("{n} values, the model has {k} factors"));
+            }
+            if closure.scores.iter().chain([&closure.contact_mm, &closure.mean_mm]).any(|v| !v.is_finite()) {
+                return fail("lip_closure", "holds a value that is not a finite number".into());
+            }
+        }
         for f in &self.factors {
             let field = |name: &str| format!("factor {}: {name}", f.name);
             if f.loading.len() != p {

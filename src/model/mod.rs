@@ -8,6 +8,7 @@ mod diagnostics;
 mod file;
 mod jade;
 mod linalg;
+pub mod lips;
 mod report;
 mod scores;
 
@@ -22,6 +23,7 @@ pub use diagnostics::{ProxyTest, Reconstruction, WithinMarker};
 pub use file::{FORMAT_VERSION, ModelFileError};
 pub use jade::jade_rotation;
 pub use linalg::{Eigen, EigenError, EigenMethod, Gram, SymOperator, leading_eigenpairs, top_eigen};
+pub use lips::LipClosure;
 pub use report::{FactorRow, FitReport, IcaReport, pearson};
 pub use scores::{ScoreError, score_prepared, score_standardized, scored_rows};
 
@@ -118,6 +120,9 @@ pub struct FactorModel {
     pub factors: Vec<Factor>,
     pub prep: ResolvedPrep,
     pub report: FitReport,
+    /// The posture in which the speaker's lips meet, where the fit found one (see [`lips`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lip_closure: Option<LipClosure>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -301,6 +306,7 @@ pub fn fit(
         factors,
         prep: prep.clone(),
         report: FitReport::default(),
+        lip_closure: None,
     };
     let scores = scores::score_standardized(&model, z);
     let ica = report::ica_report(&model, z, &scores, &pca, config.ica);

@@ -59,6 +59,19 @@ impl Rig {
         self.binding.vertices.iter().map(|&v| self.mesh.positions[v as usize].map(|c| c as f64)).collect()
     }
 
+    /// Drives the rig by `model` ([`Rig::drive`]) and, where the model records the posture in which
+    /// its speaker's lips meet, makes that the mesh's own shape: the mesh is modelled with its lips
+    /// closed, so its rest positions move to the speaker's mean posture, `−closure` away from it.
+    pub fn drive_from_closed_lips(&mut self, model: &FactorModel) -> Result<FaceBasis, RigError> {
+        let mut basis = self.drive(model)?;
+        if let Some(closure) = &model.lip_closure {
+            let mean: Vec<f32> = closure.scores.iter().map(|s| -*s as f32).collect();
+            self.mesh.positions = basis.deform(&self.mesh.positions, &mean);
+            basis.marker_rest = basis.markers_at(&mean);
+        }
+        Ok(basis)
+    }
+
     /// Registers `model` to the mesh and interpolates each factor's marker displacements to every
     /// vertex. Bound markers the model does not analyse (skull references, neck) stay still.
     pub fn drive(&self, model: &FactorModel) -> Result<FaceBasis, RigError> {

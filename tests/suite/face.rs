@@ -307,3 +307,45 @@ fn a_zero_area_triangle_does_not_break_the_skinning() {
     let moved = rig.weights.interpolate(&[[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3]]);
     assert!(moved.iter().all(|d| d.iter().all(|c| c.is_finite())));
 }
+
+#[test]
+fn a_mesh_with_closed_lips_takes_the_speakers_closure_posture() {
+    let Some(dir) = crate::util::hprc_dir() else { return };
+    let out = tempdir();
+    let model_path = out.path().join("f01.json");
+    let take = dir.join("F01_B01_S01_R01_N.ema.csv");
+    let take = take.to_str().unwrap();
+    let fit = |extra: &[&str]| {
+        let mut args = vec!["fit", take, "--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW"];
+        args.extend_from_slice(&["--markers", "UL,LL,ML,JAW,JAWL", "-o", model_path.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        crate::util::facefactor(&args)
+    };
+    // `--lips none` records nothing; a marker that is not analysed is named.
+    assert!(fit(&["--lips", "none"]).status.success());
+    assert!(facefactor::model::FactorModel::load(&model_path).unwrap().lip_closure.is_none());
+    let refused = fit(&["--lips", "UL,TT"]);
+    assert!(!refused.status.success() && String::from_utf8_lossy(&refused.stderr).contains("TT is not analysed"));
+    // UL and LL are found by default.
+    assert!(fit(&[]).status.success());
+    let model = facefactor::model::FactorModel::load(&model_path).unwrap();
+    let closure = model.lip_closure.clone().expect("UL and LL give a closure");
+
+    let (mesh, binding) = (synth::default_face(), synth::default_face_hprc_binding());
+    let modelled = mesh.positions.clone();
+    let mut rig = Rig::new(mesh, &binding, Path::new("hprc")).unwrap();
+    let basis = rig.drive_from_closed_lips(&model).unwrap();
+    // At the closure's scores the mesh is as modelled, lips closed.
+    let closed: Vec<f32> = closure.scores.iter().map(|&s| s as f32).collect();
+    let back = basis.deform(&rig.mesh.positions, &closed);
+    let worst = back.iter().zip(&modelled).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max));
+    assert!(worst.fold(0.0, f32::max) < 1e-3, "the closure posture is not the modelled mesh");
+    // At the mean (all scores 0) the lips are apart by the speaker's mean minus contact distance.
+    let lip = |positions: &[[f32; 3]], name: &str| {
+        glam::Vec3::from(positions[rig.binding.vertices[rig.binding.index_of(name).unwrap()] as usize])
+    };
+    let opened = lip(&rig.mesh.positions, "UL").distance(lip(&rig.mesh.positions, "LL"))
+        - lip(&modelled, "UL").distance(lip(&modelled, "LL"));
+    let expected = (closure.mean_mm - closure.contact_mm) * basis.registration.scale;
+    assert!((opened as f64 - expected).abs() < 0.2 * expected, "opened {opened} mm, expected {expected} mm");
+}

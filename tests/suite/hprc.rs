@@ -103,3 +103,42 @@ fn hprc_first_jaw_factor_equals_the_mean_squared_correlation_with_jaw_height() {
     };
     assert!((model.report.jaw_sigma_mm.z.unwrap() - sd).abs() < 1e-9);
 }
+
+#[test]
+fn hprc_lip_closure_is_where_the_lips_meet_reached_along_their_own_direction() {
+    // Unfiltered, every frame used, so the file's own UL–LL distances are the fitted ones.
+    let Some((set, mut model)) = fit("F01_B01_S01_R01_N.ema.csv", &["UL", "LL", "ML", "JAW", "JAWL"], false) else {
+        return;
+    };
+    let prepared = prep::prepare(set.clone(), &model.prep).unwrap();
+    let closure = model::lips::closure(&model, &prepared, "UL", "LL").unwrap();
+    let (ul, ll) = (set.marker_index("UL").unwrap(), set.marker_index("LL").unwrap());
+    let distance = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let distances: Vec<f64> = (0..set.frames()).map(|f| distance(set.point(f, ul), set.point(f, ll))).collect();
+    // The contact distance is the 5th percentile: 5 % of the frames lie at or below it.
+    let below = distances.iter().filter(|&&d| d <= closure.contact_mm + 1e-9).count() as f64;
+    let n = distances.len() as f64;
+    assert!((below / n - 0.05).abs() <= 1.0 / n, "{below} of {n} frames at or below {}", closure.contact_mm);
+    // The mean posture's distance, from the file's means.
+    let mean = |m: usize| -> [f64; 3] {
+        std::array::from_fn(|a| (0..set.frames()).map(|f| set.point(f, m)[a]).sum::<f64>() / n)
+    };
+    assert!((closure.mean_mm - distance(mean(ul), mean(ll))).abs() < 1e-9);
+    assert!(closure.mean_mm - closure.contact_mm > 5.0, "F01's lips meet well below their mean distance");
+    // In the posture of those scores the model's lips are the contact distance apart (to first order).
+    let at = |marker: &str| -> [f64; 3] {
+        std::array::from_fn(|axis| {
+            let i = model.variables.iter().position(|v| v.marker == marker && v.axis == axis).unwrap();
+            model.mean[i] + (0..model.factors.len()).map(|k| closure.scores[k] * model.loading_mm(k)[i]).sum::<f64>()
+        })
+    };
+    let reached = distance(at("UL"), at("LL"));
+    assert!((reached - closure.contact_mm).abs() < 0.3, "{reached} mm, contact {} mm", closure.contact_mm);
+    // A marker that is not analysed in 3D has no closure.
+    assert!(model::lips::closure(&model, &prepared, "UL", "TT").is_none());
+    // Stored, the model is still valid; a closure of the wrong length is refused.
+    model.lip_closure = Some(closure);
+    assert!(model.check().is_ok());
+    model.lip_closure.as_mut().unwrap().scores.pop();
+    assert_eq!(model.check().unwrap_err().0, "lip_closure.scores");
+}
