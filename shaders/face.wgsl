@@ -103,7 +103,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     var color = albedo * sky * ao;
     color += vec3<f32>(1.00, 0.94, 0.86) * 1.05 * shadow * lit(n, view, key, albedo, roughness, f0);
     color += vec3<f32>(0.50, 0.58, 0.72) * 0.35 * shadow * lit(n, view, fill, albedo, roughness, f0);
-    let rim_amount = pow(1.0 - max(dot(n, view), 0.0), 3.0) * max(dot(n, rim) + 0.5, 0.0);
-    color += vec3<f32>(0.35, 0.33, 0.32) * rim_amount * ao;
+    // The rim light catches only the last few degrees before the silhouette (a high power of the
+    // grazing term, no wrap): broader, it drew a bright line down every fold that turns from the
+    // camera, such as the jaw's back edge under the ear.
+    let rim_amount = pow(1.0 - max(dot(n, view), 0.0), 6.0) * max(dot(n, rim) + 0.2, 0.0);
+    color += vec3<f32>(0.45, 0.43, 0.42) * rim_amount * ao;
     return vec4<f32>(color, alpha);
 }

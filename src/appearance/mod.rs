@@ -73,11 +73,14 @@ impl Tissue {
 }
 
 /// Eyelashes drawn as cards meant for a strand texture read as black bands when opaque: without
-/// their texture they are blended at this opacity.
-const LASH_OPACITY: f32 = 0.55;
+/// their texture they are blended at about the share of a card that strands cover, so the card
+/// reads as the lashes' shade along the lids (at 0.55 ICT's wide lower card hid the lower lid).
+const LASH_OPACITY: f32 = 0.25;
 /// The pupil's and the limbal ring's radii as fractions of the iris radius.
 const PUPIL: f32 = 0.38;
 const LIMBUS: f32 = 0.86;
+/// The iris's outer radius over the eyeball's (a 12 mm iris on a 24 mm eye, the limbus at 0.86 of it).
+const IRIS_DISC: f32 = 0.55;
 /// Width of the vermilion border's blend, in millimetres.
 const VERMILION_EDGE_MM: f32 = 0.7;
 /// How far behind the lip contour the vermilion reaches (the inner lip), in millimetres.
@@ -299,12 +302,18 @@ fn paint_iris(mesh: &Mesh, parts: &[PartDraw], index: usize, tissues: &[Tissue],
         };
         let axis = (c - *eye).normalize_or(Vec3::Z);
         let radial = |v: u32| (p(v) - c).reject_from_normalized(axis).length();
-        let radius = iris.iter().map(|&v| radial(v)).fold(0.0, f32::max);
+        // An iris drawn as a whole eyeball-sized shell (ICT's, textured upstream) is painted only
+        // as far round as a real iris reaches: about half the eyeball's radius.
+        let eyeball = shell.iter().map(|&v| radial(v)).fold(0.0, f32::max);
+        let radius = iris.iter().map(|&v| radial(v)).fold(0.0, f32::max).min(IRIS_DISC * eyeball);
         if radius <= 0.0 {
             continue;
         }
         for &v in &iris {
-            surface[v as usize].albedo = iris_color(radial(v) / radius);
+            let r = radial(v) / radius;
+            let w = 1.0 - smoothstep(0.95, 1.05, r);
+            let ic = iris_color(r.min(1.0));
+            surface[v as usize].albedo = [0, 1, 2].map(|k| white[k] + (ic[k] - white[k]) * w);
         }
         for &v in shell.iter().filter(|&&v| (p(v) - c).dot(axis) > 0.0) {
             let r = radial(v) / radius;

@@ -29,6 +29,8 @@ const NOSE_BAND: f64 = 22.0;
 const NECK_END_Z: f64 = -30.0;
 /// The eyebrows' opacity over the skin.
 const BROW_OPACITY: f32 = 0.6;
+/// How far behind the skin the mouth's side walls stay (mm), clear of the corners as they spread.
+const CHEEK_CLEARANCE: f64 = 4.0;
 
 /// Grid lines from `from` to `to` (either direction): `fine` spacing between `band.0` and `band.1`,
 /// `coarse` outside, each stretch evenly divided so the band's edges are lines.
@@ -260,7 +262,15 @@ fn build() -> Built {
     for side in [-1.0, 1.0] {
         ear(&mut mesh, side);
     }
-    let cavity = |x: f64, y: f64| [x, y, skin_depth(x, MOUTH_Z) - 16.0 - 0.004 * x * x];
+    // The mouth's back wall curls forward at the sides into cheeks, just behind the skin, so the
+    // ends of the tooth arches sit in a closed, dark cavity (seen past an open corner they stood
+    // against nothing and lit up).
+    let cavity = |x: f64, y: f64| {
+        let side = smoothstep(16.0, MOUTH_HALF_WIDTH + 5.0, x.abs());
+        let back = skin_depth(x, MOUTH_Z) - 16.0 - 0.004 * x * x;
+        let cheek = skin_depth(x, y).min(skin_depth(x, MOUTH_Z)) - CHEEK_CLEARANCE;
+        [x, y, back + side * (cheek - back).max(0.0)]
+    };
     patch(
         &mut mesh,
         "mouth",

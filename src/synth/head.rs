@@ -27,10 +27,12 @@ const NECK: [f64; 3] = [-30.0, 48.0, 50.0];
 const FACE_BLEND: f64 = 14.0;
 const NECK_BLEND: f64 = 14.0;
 
-/// Polynomial smooth maximum: exactly the larger where they differ by more than `k`.
+/// Cubic smooth maximum: exactly the larger where they differ by more than `k`, and continuous in
+/// curvature where the blend begins (the quadratic one's curvature jumps there, which shading
+/// shows as a line along the seam).
 fn smax(a: f64, b: f64, k: f64) -> f64 {
     let h = (k - (a - b).abs()).max(0.0) / k;
-    a.max(b) + h * h * k / 4.0
+    a.max(b) + h * h * h * k / 6.0
 }
 
 /// Polynomial smooth minimum, the mirror of [`smax`].
@@ -41,6 +43,13 @@ fn smin(a: f64, b: f64, k: f64) -> f64 {
 fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
     let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
+}
+
+/// A step continuous in curvature at both ends (6s⁵ − 15s⁴ + 10s³): the face fades into the skull
+/// through it, since a plain smoothstep's curvature jump drew a line down the jaw's side.
+fn smootherstep(a: f64, b: f64, t: f64) -> f64 {
+    let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
+    s * s * s * (s * (6.0 * s - 15.0) + 10.0)
 }
 
 /// Distance from the axis along azimuth `u` (0 = forward, +x at π/2) to an axis-aligned ellipse
@@ -108,7 +117,7 @@ pub fn radius(u: f64, y: f64, depth: &impl Fn(f64, f64) -> f64) -> f64 {
     // edge nor the skull's shows as a crease.
     let reach = FACE_REACH[0] + (FACE_REACH[1] - FACE_REACH[0]) * smoothstep(60.0, 105.0, y);
     // Below the chin the neck takes over from the face, above the brow the vault.
-    let weight = (1.0 - smoothstep(reach - 0.7, reach + 0.2, u.abs()))
+    let weight = (1.0 - smootherstep(reach - 0.7, reach + 0.2, u.abs()))
         * (1.0 - smoothstep(-78.0, -100.0, y))
         * (1.0 - smoothstep(95.0, 125.0, y));
     // Rays that never leave the height field (toward the back) are held near the skull; the hold

@@ -356,7 +356,10 @@ fn ctrl_c_leaves_no_temporary_files() {
     let dir = tempdir();
     let track = write_track(dir.path());
     let mut frames_seen = 0;
-    for (trial, delay_ms) in [600u64, 3000, 6000].into_iter().enumerate() {
+    // Interrupted in setup (after 0.6 s), then once the first frame and once ten frames are
+    // written: waiting for them, not for a fixed time, keeps a busy machine's slow setup from
+    // moving every signal into it.
+    for (trial, frames_first) in [0usize, 1, 10].into_iter().enumerate() {
         let out = dir.path().join(format!("frames{trial}"));
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_facefactor"))
             .args(["sequence", "--track", &track, "--duration", "60", "--fps", "60", "--size", "320x240", "-o"])
@@ -364,7 +367,16 @@ fn ctrl_c_leaves_no_temporary_files() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        std::thread::sleep(std::time::Duration::from_millis(600));
+        let written = || {
+            std::fs::read_dir(&out).map_or(0, |d| {
+                d.filter(|e| e.as_ref().is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".png"))).count()
+            })
+        };
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(180);
+        while written() < frames_first && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
         let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
         assert!(killed.success());
         let status = child.wait().unwrap();
