@@ -52,13 +52,14 @@ fn sequence_args(
     frames: usize,
     out: &Path,
     size: &str,
-    msaa: u32,
+    antialiasing: &[&str],
     mesh: &Option<(PathBuf, PathBuf)>,
 ) -> Vec<String> {
     let mut args: Vec<String> = ["sequence", "--track"].map(String::from).to_vec();
     args.push(track.display().to_string());
     args.extend(["--duration".into(), format!("{}", (frames - 1) as f64 / 30.0)]);
-    args.extend(["--size".into(), size.into(), "--msaa".into(), msaa.to_string(), "--force".into()]);
+    args.extend(["--size".into(), size.into(), "--force".into()]);
+    args.extend(antialiasing.iter().map(|a| a.to_string()));
     args.extend(["-o".into(), out.display().to_string()]);
     if let Some((m, b)) = mesh {
         args.extend(["--mesh".into(), m.display().to_string(), "--binding".into(), b.display().to_string()]);
@@ -81,16 +82,23 @@ fn main() {
     // figure is the steady rate of the frame loop, and the setup (fit, rig, device) is shown apart.
     let track = dir.path().join("track.json");
     write_track(&track, 101.0);
-    println!("| mesh | size | MSAA | frames/s (steady) | setup (s) |");
+    // The default (no flags) is 4× MSAA on a GPU and one sample with FXAA on a CPU renderer.
+    let antialiasing: [(&str, &[&str]); 4] = [
+        ("4× MSAA", &["--msaa", "4"]),
+        ("1×", &["--msaa", "1"]),
+        ("1× + FXAA", &["--msaa", "1", "--fxaa"]),
+        ("default", &[]),
+    ];
+    println!("| mesh | size | anti-aliasing | frames/s (steady) | setup (s) |");
     println!("|---|---|---|---|---|");
     for (name, mesh) in &meshes {
         for size in ["1920x1080", "1280x720"] {
-            for msaa in [4, 1] {
+            for (label, aa) in antialiasing {
                 let out = dir.path().join("frames");
-                let (setup, _) = run(&sequence_args(&track, 2, &out, size, msaa, mesh));
-                let (all, _) = run(&sequence_args(&track, 90, &out, size, msaa, mesh));
+                let (setup, _) = run(&sequence_args(&track, 2, &out, size, aa, mesh));
+                let (all, _) = run(&sequence_args(&track, 90, &out, size, aa, mesh));
                 let rate = 88.0 / (all - setup).as_secs_f64();
-                println!("| {name} | {size} | {msaa}× | {rate:.1} | {:.2} |", setup.as_secs_f64());
+                println!("| {name} | {size} | {label} | {rate:.1} | {:.2} |", setup.as_secs_f64());
             }
         }
     }
@@ -101,7 +109,7 @@ fn main() {
     println!("|---|---|---|");
     for frames in [300usize, 3000] {
         let out = dir.path().join(format!("m{frames}"));
-        let (wall, peak_kb) = run(&sequence_args(&track, frames, &out, "640x360", 4, &None));
+        let (wall, peak_kb) = run(&sequence_args(&track, frames, &out, "640x360", &["--msaa", "4"], &None));
         let written = std::fs::read_dir(&out).unwrap().count() - 1;
         assert_eq!(written, frames);
         println!("| {frames} | {:.0} | {:.1} |", peak_kb as f64 / 1024.0, wall.as_secs_f64());

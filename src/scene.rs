@@ -4,6 +4,7 @@
 
 use glam::Vec3;
 
+use crate::appearance::eyes::{self, Eye, Gaze};
 use crate::appearance::{self, Look};
 use crate::gpu::{
     Background, Camera, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View,
@@ -70,6 +71,11 @@ pub struct Scene {
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
+    /// Where the eyes look (straight ahead unless set).
+    pub gaze: Gaze,
+    eyes: Vec<Eye>,
+    /// The point the rest positions on the GPU have the eyes turned to, if any.
+    aimed_at: Option<Vec3>,
 }
 
 impl Scene {
@@ -85,7 +91,8 @@ impl Scene {
         });
         let center = (lo + hi) / 2.0;
         let radius = (hi - lo).length() / 2.0 * 0.92;
-        Scene { rig, basis, renderer, look, center, radius }
+        let eyes = eyes::eyes(mesh, &look);
+        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, eyes, aimed_at: None }
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
@@ -162,6 +169,7 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
+        self.aim(gpu, camera);
         let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.submit(gpu, camera, size, background, &overlay)
     }
@@ -176,8 +184,22 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<DrawnFace<'_>, GpuError> {
+        self.aim(gpu, camera);
         let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.draw(gpu, camera, size, background, &overlay)
+    }
+
+    /// Turns the eyes on the GPU to look at `camera` (or back ahead), when that changes.
+    fn aim(&mut self, gpu: &Gpu, camera: &Camera) {
+        let target = (self.gaze == Gaze::Camera && !self.eyes.is_empty()).then(|| camera.eye());
+        if target != self.aimed_at {
+            let rest = &self.rig.mesh.positions;
+            match target {
+                Some(t) => self.renderer.set_rest(gpu, &eyes::aimed(&self.eyes, rest, t)),
+                None => self.renderer.set_rest(gpu, rest),
+            }
+            self.aimed_at = target;
+        }
     }
 
     /// Hands the factor values to the renderer and builds the overlay drawn at them.

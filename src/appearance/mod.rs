@@ -4,6 +4,7 @@
 //! pupil and a limbal ring; and ambient occlusion baked once per vertex. Plain data out, for the
 //! renderer; nothing here knows wgpu.
 
+pub mod eyes;
 pub mod occlusion;
 
 use glam::{Vec2, Vec3};

@@ -149,10 +149,12 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let values = parse_factor_values(&args.set, &model)?;
     let overlay = args.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
     let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa)?;
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
-    let mut scene = scene(&gpu, &model, rig, args.msaa)?;
-    scene.renderer.set_fxaa(&gpu, args.fxaa);
+    let mut scene = scene(&gpu, &model, rig, msaa)?;
+    scene.renderer.set_fxaa(&gpu, fxaa);
+    scene.gaze = args.gaze;
     let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
@@ -163,8 +165,10 @@ pub fn render(args: &RenderArgs) -> Result<()> {
 pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
     let rig = load_or_default_rig(None, None)?;
+    let (msaa, fxaa) = super::antialiasing(None, false)?;
     let gpu = Gpu::new()?;
-    let mut scene = scene(&gpu, &model, rig, 4)?;
+    let mut scene = scene(&gpu, &model, rig, msaa)?;
+    scene.renderer.set_fxaa(&gpu, fxaa);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let background = super::parse_background(super::DEFAULT_BACKGROUND).expect("a valid colour");
     let mut written = 0;

@@ -117,6 +117,9 @@ pub struct RenderArgs {
     /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
     #[arg(long, default_value = "front")]
     pub view: facefactor::gpu::View,
+    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
+    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
+    pub gaze: facefactor::appearance::eyes::Gaze,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -126,11 +129,12 @@ pub struct RenderArgs {
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
     pub background: facefactor::gpu::Background,
-    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1.
-    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
-    pub msaa: u32,
+    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 [default: 4 on a GPU; on a CPU renderer
+    /// such as lavapipe 1 with --fxaa, as smooth and about twice as fast].
+    #[arg(long, value_parser = parse_msaa)]
+    pub msaa: Option<u32>,
     /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 the fast smooth choice on
-    /// a CPU renderer.
+    /// a CPU renderer (the default there).
     #[arg(long)]
     pub fxaa: bool,
     /// Output PNG.
@@ -150,6 +154,17 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
         return Err(format!("{w}x{h}: each side must be 1 to 16384 pixels"));
     }
     Ok((w, h))
+}
+
+/// The anti-aliasing as asked, or where `--msaa` is not given the adapter's default: one sample
+/// and FXAA on a CPU renderer (smooth edges at about twice the speed of 4× MSAA there), 4× MSAA on
+/// a GPU (where it costs next to nothing).
+pub fn antialiasing(msaa: Option<u32>, fxaa: bool) -> Result<(u32, bool)> {
+    Ok(match msaa {
+        Some(samples) => (samples, fxaa),
+        None if facefactor::gpu::Gpu::preferred_is_cpu()? => (1, true),
+        None => (4, fxaa),
+    })
 }
 
 /// `4` or `1`.

@@ -45,6 +45,9 @@ pub struct SequenceArgs {
     /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
     #[arg(long, default_value = "front")]
     pub view: View,
+    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
+    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
+    pub gaze: facefactor::appearance::eyes::Gaze,
     /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
     #[arg(long, requires = "binding")]
     pub mesh: Option<PathBuf>,
@@ -57,11 +60,12 @@ pub struct SequenceArgs {
     /// Draw over the face: `markers`, or `vectors:f4`.
     #[arg(long)]
     pub overlay: Option<String>,
-    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 (about three times faster on lavapipe).
-    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
-    pub msaa: u32,
+    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 (about three times faster on lavapipe)
+    /// [default: 4 on a GPU; on a CPU renderer 1 with --fxaa]. The manifest records what was used.
+    #[arg(long, value_parser = parse_msaa)]
+    pub msaa: Option<u32>,
     /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 nearly as fast as no
-    /// anti-aliasing on lavapipe.
+    /// anti-aliasing on lavapipe (the default there).
     #[arg(long)]
     pub fxaa: bool,
     /// Background: `#rrggbb`, or `transparent`.
@@ -256,6 +260,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
 
     let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
+    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa)?;
     let manifest = Manifest {
         facefactor_version: env!("CARGO_PKG_VERSION").into(),
         fps,
@@ -263,10 +268,11 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         frame_pattern: output::FRAME_PATTERN.into(),
         size: [args.size.0, args.size.1],
         view: args.view,
+        gaze: args.gaze,
         background: args.background.clone(),
-        msaa: args.msaa,
+        msaa,
         overlay: args.overlay.clone(),
-        fxaa: args.fxaa,
+        fxaa,
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
@@ -286,8 +292,9 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     if !pending.is_empty() {
         let gpu = Gpu::new()?;
         eprintln!("GPU: {}", gpu.describe());
-        let mut scene = face::scene(&gpu, &model, rig, args.msaa)?;
-        scene.renderer.set_fxaa(&gpu, args.fxaa);
+        let mut scene = face::scene(&gpu, &model, rig, msaa)?;
+        scene.renderer.set_fxaa(&gpu, fxaa);
+        scene.gaze = args.gaze;
         let bar = progress_bar(pending.len());
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
         let mut source = Frames {

@@ -29,6 +29,9 @@ pub struct ViewArgs {
     /// The camera the window opens with: a preset (front, profile, three-quarter, back) or yaw=DEG,pitch=DEG.
     #[arg(long, default_value = "three-quarter")]
     pub view: facefactor::gpu::View,
+    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
+    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
+    pub gaze: facefactor::appearance::eyes::Gaze,
     /// Samples per pixel for the face: 4 (4× MSAA) or 1. Default: 4 on a GPU, 1 on a CPU renderer.
     #[arg(long, value_parser = parse_msaa)]
     pub msaa: Option<u32>,
@@ -77,6 +80,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         msaa: args.msaa,
         background: args.background,
         view: args.view,
+        gaze: args.gaze,
         fps: args.fps,
         track: args.track.clone(),
         script,

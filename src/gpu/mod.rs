@@ -65,7 +65,19 @@ impl Gpu {
         Gpu::choose(instance, Some(surface))
     }
 
+    /// Whether the adapter [`Gpu::new`] would choose is a CPU implementation (lavapipe, SwiftShader),
+    /// found without opening a device.
+    pub fn preferred_is_cpu() -> Result<bool, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+        let adapter = Gpu::preferred(&instance, None)?;
+        Ok(adapter.get_info().device_type == wgpu::DeviceType::Cpu)
+    }
+
     fn choose(instance: &wgpu::Instance, surface: Option<&wgpu::Surface>) -> Result<Gpu, GpuError> {
+        Gpu::open(Gpu::preferred(instance, surface)?)
+    }
+
+    fn preferred(instance: &wgpu::Instance, surface: Option<&wgpu::Surface>) -> Result<wgpu::Adapter, GpuError> {
         let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
         let rank = |t: wgpu::DeviceType| match t {
             wgpu::DeviceType::DiscreteGpu => 0,
@@ -74,11 +86,14 @@ impl Gpu {
             wgpu::DeviceType::Cpu => 3,
             wgpu::DeviceType::Other => 4,
         };
-        let adapter = adapters
+        adapters
             .into_iter()
             .filter(|a| surface.is_none_or(|s| a.is_surface_supported(s)))
             .min_by_key(|a| rank(a.get_info().device_type))
-            .ok_or(GpuError::NoAdapter)?;
+            .ok_or(GpuError::NoAdapter)
+    }
+
+    fn open(adapter: wgpu::Adapter) -> Result<Gpu, GpuError> {
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("facefactor"),
             required_features: wgpu::Features::empty(),

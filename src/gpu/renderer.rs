@@ -132,6 +132,8 @@ pub struct FaceRenderer {
     vertex_count: u32,
     factor_count: u32,
     deform_params: wgpu::Buffer,
+    /// The rest positions the deformation starts from (rewritten when the eyes turn).
+    rest: wgpu::Buffer,
     deformed: wgpu::Buffer,
     normals: wgpu::Buffer,
     surface: wgpu::Buffer,
@@ -281,7 +283,8 @@ impl FaceRenderer {
         assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
         assert_eq!(face.basis.len(), n * face.factors);
         assert_eq!(face.surface.len(), n);
-        let rest = storage(gpu, "rest", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), wgpu::BufferUsages::empty());
+        let rest =
+            storage(gpu, "rest", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), wgpu::BufferUsages::COPY_DST);
         let basis_data = if face.basis.is_empty() { vec![[0.0; 4]] } else { vec4s(face.basis, 0.0) };
         let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
         let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
@@ -456,6 +459,7 @@ impl FaceRenderer {
         });
         let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
         let renderer = FaceRenderer {
+            rest,
             vertex_count: n as u32,
             factor_count: face.factors as u32,
             deform_params,
@@ -493,6 +497,12 @@ impl FaceRenderer {
             self.fxaa = on.then(|| super::fxaa::Fxaa::new(gpu, ENCODED_FORMAT));
             self.target = None;
         }
+    }
+
+    /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
+    pub fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
+        assert_eq!(positions.len(), self.vertex_count as usize);
+        gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&vec4s(positions, 1.0)));
     }
 
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {

@@ -45,6 +45,9 @@ pub struct Manifest {
     /// Width, height in pixels.
     pub size: [u32; 2],
     pub view: View,
+    /// Where the eyes look (ahead in manifests written before there was a choice).
+    #[serde(default)]
+    pub gaze: crate::appearance::eyes::Gaze,
     pub background: String,
     /// Samples per pixel (4: 4× MSAA).
     pub msaa: u32,

@@ -21,8 +21,9 @@ const FINE_BAND: [f64; 2] = [32.0, 14.0];
 const FOREHEAD_Y: f64 = 56.0;
 /// Half the lips' resting gap at the slit (mm).
 const LIP_GAP: f64 = 0.25;
-const EYE: [f64; 3] = [32.0, 40.0, 55.0];
-const EYE_RADIUS: f64 = 11.5;
+/// The right eyeball's centre (the left one mirrors it in x) and radius, mm.
+pub const EYE: [f64; 3] = [32.0, 40.0, 55.0];
+pub const EYE_RADIUS: f64 = 11.5;
 /// The fine rows reach this far above the mouth's band, over the nostrils.
 const NOSE_BAND: f64 = 22.0;
 /// Where the neck's end is closed (the fan's centre, z).

@@ -20,7 +20,7 @@ const SKULL_AXES: [f64; 3] = [74.0, 112.0, 90.0];
 const SKULL_FRONT: [f64; 2] = [50.0, 84.0];
 const SKULL_FRONT_Y: [f64; 2] = [70.0, 112.0];
 /// How far round the face reaches (radians from the front) on the face and on the crown.
-const FACE_REACH: [f64; 2] = [1.66, 0.9];
+const FACE_REACH: [f64; 2] = [1.66, 1.2];
 /// The neck: an elliptic cylinder (centre z, semi-axes x and z), below the occiput.
 const NECK: [f64; 3] = [-30.0, 48.0, 50.0];
 /// Blend widths (mm) of the face into the skull and of the head into the neck.
@@ -115,7 +115,7 @@ pub fn radius(u: f64, y: f64, depth: &impl Fn(f64, f64) -> f64) -> f64 {
     let skull = skull_radius(u, y);
     // The face fades into the skull round the sides (less far round on the crown), so neither its
     // edge nor the skull's shows as a crease.
-    let reach = FACE_REACH[0] + (FACE_REACH[1] - FACE_REACH[0]) * smoothstep(60.0, 105.0, y);
+    let reach = FACE_REACH[0] + (FACE_REACH[1] - FACE_REACH[0]) * smoothstep(50.0, 120.0, y);
     // Below the chin the neck takes over from the face, above the brow the vault.
     let weight = (1.0 - smootherstep(reach - 0.7, reach + 0.2, u.abs()))
         * (1.0 - smoothstep(-78.0, -100.0, y))

@@ -15,7 +15,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::mocap::MarkerSet;
 
-pub use face::{HPRC_ON_LAYOUT, default_face, default_face_hprc_binding, default_face_with_binding, hprc_binding};
+pub use face::{
+    EYE, EYE_RADIUS, HPRC_ON_LAYOUT, default_face, default_face_hprc_binding, default_face_with_binding, hprc_binding,
+};
 pub use layout::{CHIN, JAW_MARKER, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
 pub use motion::{Gestures, HeadPose};
 pub use speech::SENTENCES;

@@ -251,7 +251,8 @@ impl App {
         let cpu = gpu.info().device_type == wgpu::DeviceType::Cpu;
         let samples = self.options.msaa.unwrap_or(if cpu { 1 } else { 4 });
         let (rig, basis, mut state) = self.pending.take().expect("the scene is built once");
-        let scene = Scene::new(&gpu, rig, basis, samples);
+        let mut scene = Scene::new(&gpu, rig, basis, samples);
+        scene.gaze = self.options.gaze;
         eprintln!("viewer: {} ({samples} sample{} per pixel)", gpu.describe(), if samples > 1 { "s" } else { "" });
 
         state.camera = scene.camera(self.options.view, (width, height));

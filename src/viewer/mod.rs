@@ -49,6 +49,8 @@ pub struct Options {
     pub background: Background,
     /// The camera preset the window opens with.
     pub view: View,
+    /// Where the eyes look; at the camera, they follow the orbit.
+    pub gaze: crate::appearance::eyes::Gaze,
     /// The frame grid of the timeline (that of `facefactor sequence`).
     pub fps: f64,
     /// A track to open (keyframe JSON or scores CSV).

@@ -336,3 +336,33 @@ fn readers_and_writers_say_what_is_wrong_in_words() {
     std::fs::write(&c3d, bytes).unwrap();
     refused(&["fit", &path("rates.c3d")], &["frame rate 50 Hz", "POINT:RATE 120 Hz", "disagree"]);
 }
+
+#[test]
+fn the_default_anti_aliasing_is_fxaa_on_a_cpu_renderer_and_msaa_on_a_gpu() {
+    let dir = tempdir();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let render = |name: &str, aa: &[&str]| {
+        let mut args = vec!["render", "--set", "f1=-2", "--size", "160x120", "-o"];
+        let out = path(name);
+        args.push(&out);
+        args.extend_from_slice(aa);
+        ok(&args);
+        image::open(&out).unwrap().to_rgba8()
+    };
+    let cpu = facefactor::gpu::Gpu::preferred_is_cpu().unwrap();
+    let chosen: &[&str] = if cpu { &["--msaa", "1", "--fxaa"] } else { &["--msaa", "4"] };
+    let other: &[&str] = if cpu { &["--msaa", "4"] } else { &["--msaa", "1", "--fxaa"] };
+    let default = render("default.png", &[]);
+    assert!(default == render("chosen.png", chosen), "the default render is {chosen:?}");
+    assert!(default != render("other.png", other), "{other:?} draws differently");
+    // A sequence records what it used.
+    let track = path("keys.json");
+    std::fs::write(&track, r#"{"keys": [{"time": 0, "values": {"f1": 1}}, {"time": 0.1, "values": {"f1": -1}}]}"#)
+        .unwrap();
+    let frames = path("frames");
+    ok(&["sequence", "--track", &track, "--size", "64x48", "-o", &frames]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("frames/manifest.json")).unwrap()).unwrap();
+    let (msaa, fxaa) = if cpu { (1, true) } else { (4, false) };
+    assert_eq!((manifest["msaa"].as_u64(), manifest["fxaa"].as_bool()), (Some(msaa), Some(fxaa)));
+}

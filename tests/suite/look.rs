@@ -307,3 +307,72 @@ fn fxaa_softens_the_silhouette_as_multisampling_does() {
     assert_eq!(hard, 0, "one sample: every pixel is in or out");
     assert!(fxaa > 100 && msaa > 100, "partial pixels: 4× MSAA {msaa}, FXAA {fxaa}");
 }
+
+#[test]
+fn the_eyes_turn_in_their_sockets_to_look_at_the_camera() {
+    use facefactor::appearance::eyes::{self, Gaze, MAX_TURN};
+    let (mesh, _) = facefactor::synth::default_face_with_binding();
+    let look = appearance::look(&mesh, None, &[]);
+    let found = eyes::eyes(&mesh, &look);
+    // The default head's two eyeballs, where the construction put them.
+    assert_eq!(found.len(), 2);
+    for eye in &found {
+        let [x, y, z] = facefactor::synth::EYE.map(|c| c as f32);
+        let expected = glam::Vec3::new(x.copysign(eye.centre.x), y, z);
+        assert!(eye.centre.distance(expected) < 0.05, "centre {} against {expected}", eye.centre);
+        assert!((eye.radius - facefactor::synth::EYE_RADIUS as f32).abs() < 0.05, "radius {}", eye.radius);
+        assert!(eye.forward.angle_between(glam::Vec3::Z) < 0.02, "forward {}", eye.forward);
+    }
+    // Turned toward a point 20° off axis, each iris's centre lies on the line to it; toward one
+    // 60° off, the turn stops at the limit.
+    for (degrees, expected) in [(20f32, 20f32.to_radians()), (60.0, MAX_TURN)] {
+        let eye = &found[0];
+        let a = degrees.to_radians();
+        let target = eye.centre + 500.0 * glam::Vec3::new(a.sin(), 0.0, a.cos());
+        let turned = eyes::aimed(&found, &mesh.positions, target);
+        let iris: Vec<u32> =
+            eye.vertices.iter().copied().filter(|&v| look.surface[v as usize].albedo[0] < 0.2).collect();
+        let centroid = |positions: &[[f32; 3]]| {
+            iris.iter().map(|&v| glam::Vec3::from(positions[v as usize])).sum::<glam::Vec3>() / iris.len() as f32
+        };
+        let (before, after) = (centroid(&mesh.positions) - eye.centre, centroid(&turned) - eye.centre);
+        let angle = before.angle_between(after);
+        assert!((angle - expected).abs() < 0.01, "turned {angle} rad, expected {expected}");
+        // Rigid: every distance to the centre kept; the lids and skin do not move.
+        for &v in &eye.vertices {
+            let d = |p: [f32; 3]| glam::Vec3::from(p).distance(eye.centre);
+            assert!((d(turned[v as usize]) - d(mesh.positions[v as usize])).abs() < 1e-3);
+        }
+        let moved: std::collections::HashSet<u32> = found.iter().flat_map(|e| e.vertices.iter().copied()).collect();
+        assert!(
+            (0..mesh.vertex_count() as u32)
+                .filter(|v| !moved.contains(v))
+                .all(|v| turned[v as usize] == mesh.positions[v as usize])
+        );
+    }
+    // A scene that looks at the camera draws the eyes differently in three-quarter view, and only the eyes.
+    let gpu = gpu();
+    let model = speaker();
+    let mut scene = default_scene(&gpu, &model);
+    let zero = [0.0; 5];
+    let mut shot = |scene: &mut Scene| {
+        scene.render(&gpu, &zero, View::ThreeQuarter, (320, 240), Background::Transparent, None).unwrap()
+    };
+    let ahead = shot(&mut scene);
+    scene.gaze = Gaze::Camera;
+    let at_camera = shot(&mut scene);
+    scene.gaze = Gaze::Ahead;
+    assert!(ahead == shot(&mut scene), "turning back restores the modelled eyes");
+    let changed: Vec<(u32, u32)> = ahead
+        .enumerate_pixels()
+        .filter(|(x, y, p)| at_camera.get_pixel(*x, *y) != *p)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    assert!(changed.len() > 20, "{} pixels changed", changed.len());
+    let camera = scene.camera(View::ThreeQuarter, (320, 240));
+    let eye_px: Vec<(u32, u32)> = found.iter().map(|e| project(&camera, (320, 240), e.centre)).collect();
+    assert!(
+        changed.iter().all(|&(x, y)| eye_px.iter().any(|&(ex, ey)| x.abs_diff(ex) < 20 && y.abs_diff(ey) < 20)),
+        "only pixels round the eyes change"
+    );
+}
