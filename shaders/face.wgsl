@@ -100,7 +100,14 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let sky = mix(vec3<f32>(0.16, 0.12, 0.11), vec3<f32>(0.30, 0.32, 0.38), 0.5 + 0.5 * n.y);
     // Direct light reaches into cavities less than the eye does: occlusion darkens it too, softly.
     let shadow = mix(0.25, 1.0, ao);
-    var color = albedo * sky * ao;
+    // Light bounced inside a cavity takes the colour of its walls: the multi-bounce fit of
+    // Jimenez et al. (2016) lifts occlusion toward the surface's own albedo, so teeth in the
+    // mouth's shadow stay ivory rather than the sky's grey.
+    let a = 2.0404 * albedo - 0.3324;
+    let b = -4.7951 * albedo + 0.6417;
+    let c = 2.7552 * albedo + 0.6903;
+    let bounced = max(vec3<f32>(ao), ((a * ao + b) * ao + c) * ao);
+    var color = albedo * sky * bounced;
     color += vec3<f32>(1.00, 0.94, 0.86) * 1.05 * shadow * lit(n, view, key, albedo, roughness, f0);
     color += vec3<f32>(0.50, 0.58, 0.72) * 0.35 * shadow * lit(n, view, fill, albedo, roughness, f0);
     // The rim light catches only the last few degrees before the silhouette (a high power of the
