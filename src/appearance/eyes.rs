@@ -5,7 +5,7 @@
 
 use glam::{Quat, Vec3};
 
-use super::{Look, Tissue, components, part_vertices};
+use super::{Look, Tissue, tissue_pieces};
 use crate::rig::Mesh;
 
 /// How far the eyes turn from straight ahead (radians, about 29°): comfortable gaze stays within
@@ -35,12 +35,7 @@ pub struct Eye {
 
 /// The mesh's eyeballs, from the parts `look` calls sclera and iris.
 pub fn eyes(mesh: &Mesh, look: &Look) -> Vec<Eye> {
-    let pieces = |tissue: Tissue| -> Vec<Vec<u32>> {
-        (0..look.tissues.len())
-            .filter(|&i| look.tissues[i] == tissue)
-            .flat_map(|i| components(mesh, &part_vertices(mesh, &look.parts, i)))
-            .collect()
-    };
+    let pieces = |tissue: Tissue| tissue_pieces(mesh, &look.parts, &look.tissues, tissue);
     let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
     let mut eyes: Vec<Eye> = pieces(Tissue::Sclera)
         .into_iter()

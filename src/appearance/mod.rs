@@ -262,6 +262,14 @@ fn smoothstep(a: f32, b: f32, t: f32) -> f32 {
 }
 
 /// Vertices of the parts drawn with material `index`.
+/// The connected pieces of the parts drawn with `tissue` (each eyeball, each iris).
+fn tissue_pieces(mesh: &Mesh, parts: &[PartDraw], tissues: &[Tissue], tissue: Tissue) -> Vec<Vec<u32>> {
+    (0..tissues.len())
+        .filter(|&i| tissues[i] == tissue)
+        .flat_map(|i| components(mesh, &part_vertices(mesh, parts, i)))
+        .collect()
+}
+
 fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
     let mut vertices: Vec<u32> = parts
         .iter()
@@ -280,13 +288,8 @@ fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
 fn paint_iris(mesh: &Mesh, parts: &[PartDraw], index: usize, tissues: &[Tissue], surface: &mut [SurfaceVertex]) {
     let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
     let centroid = |vs: &[u32]| vs.iter().map(|&v| p(v)).sum::<Vec3>() / vs.len().max(1) as f32;
-    let eyeballs: Vec<(Vec3, Vec<u32>)> = tissues
-        .iter()
-        .enumerate()
-        .filter(|(_, t)| **t == Tissue::Sclera)
-        .flat_map(|(i, _)| components(mesh, &part_vertices(mesh, parts, i)))
-        .map(|c| (centroid(&c), c))
-        .collect();
+    let eyeballs: Vec<(Vec3, Vec<u32>)> =
+        tissue_pieces(mesh, parts, tissues, Tissue::Sclera).into_iter().map(|c| (centroid(&c), c)).collect();
     let (base, _, _) = Tissue::Iris.look();
     let (white, _, _) = Tissue::Sclera.look();
     let iris_color = |r: f32| {

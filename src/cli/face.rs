@@ -149,9 +149,9 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let values = parse_factor_values(&args.set, &model)?;
     let overlay = args.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
     let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
-    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa)?;
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
+    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa)?;
     scene.renderer.set_fxaa(&gpu, fxaa);
     scene.gaze = args.gaze;
@@ -165,8 +165,8 @@ pub fn render(args: &RenderArgs) -> Result<()> {
 pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
     let rig = load_or_default_rig(None, None)?;
-    let (msaa, fxaa) = super::antialiasing(None, false)?;
     let gpu = Gpu::new()?;
+    let (msaa, fxaa) = super::antialiasing(None, false, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa)?;
     scene.renderer.set_fxaa(&gpu, fxaa);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -158,11 +158,15 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
 
 /// The anti-aliasing as asked, or where `--msaa` is not given the adapter's default: one sample
 /// and FXAA on a CPU renderer (smooth edges at about twice the speed of 4× MSAA there), 4× MSAA on
-/// a GPU (where it costs next to nothing).
-pub fn antialiasing(msaa: Option<u32>, fxaa: bool) -> Result<(u32, bool)> {
+/// a GPU (where it costs next to nothing). `cpu` says which the adapter is; it is asked only then.
+pub fn antialiasing(
+    msaa: Option<u32>,
+    fxaa: bool,
+    cpu: impl FnOnce() -> Result<bool, facefactor::gpu::GpuError>,
+) -> Result<(u32, bool)> {
     Ok(match msaa {
         Some(samples) => (samples, fxaa),
-        None if facefactor::gpu::Gpu::preferred_is_cpu()? => (1, true),
+        None if cpu()? => (1, true),
         None => (4, fxaa),
     })
 }

@@ -260,7 +260,8 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
 
     let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
-    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa)?;
+    // The manifest comes before the device, which a folder with every frame never opens.
+    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, Gpu::preferred_is_cpu)?;
     let manifest = Manifest {
         facefactor_version: env!("CARGO_PKG_VERSION").into(),
         fps,

@@ -106,6 +106,11 @@ impl Gpu {
         Ok(Gpu { device, queue, adapter })
     }
 
+    /// Whether this is a CPU implementation (lavapipe, SwiftShader).
+    pub fn is_cpu(&self) -> bool {
+        self.info().device_type == wgpu::DeviceType::Cpu
+    }
+
     pub fn info(&self) -> wgpu::AdapterInfo {
         self.adapter.get_info()
     }

@@ -248,7 +248,7 @@ impl App {
         config.present_mode = wgpu::PresentMode::AutoVsync;
         surface.configure(&gpu.device, &config);
 
-        let cpu = gpu.info().device_type == wgpu::DeviceType::Cpu;
+        let cpu = gpu.is_cpu();
         let samples = self.options.msaa.unwrap_or(if cpu { 1 } else { 4 });
         let (rig, basis, mut state) = self.pending.take().expect("the scene is built once");
         let mut scene = Scene::new(&gpu, rig, basis, samples);
