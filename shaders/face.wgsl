@@ -10,7 +10,8 @@ struct Camera {
 }
 
 struct Material {
-    // x: opacity; y: alpha cutoff (0 = none); z: 1 when textured.
+    // x: opacity; y: alpha cutoff (0 = none); z: 1 when textured; w: pattern (0 plain, 1 lash
+    // strands, 2 radial iris ramp).
     params: vec4<f32>,
 }
 
@@ -81,6 +82,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         let texel = textureSample(base_color, base_sampler, in.gloss.xy);
         albedo *= texel.rgb;
         alpha *= texel.a;
+    }
+    if material.params.w > 1.5 {
+        // An iris: the ramp's colour at this fragment's radius in its plane (r = 0 … 2 across).
+        let r = min(length(in.gloss.xy), 1.9);
+        albedo = textureSample(base_color, base_sampler, vec2<f32>(0.5 * r, 0.5)).rgb;
+    } else if material.params.w > 0.5 {
+        // Lash strands thin out from the root to the tip.
+        let tip = clamp(in.gloss.y, 0.0, 1.0);
+        alpha *= (1.0 - tip) * (1.0 - tip);
     }
     if material.params.y > 0.0 && alpha < material.params.y {
         discard;

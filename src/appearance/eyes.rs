@@ -19,7 +19,7 @@ pub enum Gaze {
     /// Straight ahead, as the mesh was modelled.
     #[default]
     Ahead,
-    /// At the camera (within [`MAX_TURN`]), both eyes converging on it.
+    /// At the camera (turning at most 29°), both eyes converging on it.
     Camera,
 }
 
@@ -66,7 +66,7 @@ pub fn eyes(mesh: &Mesh, look: &Look) -> Vec<Eye> {
 
 /// The centre and radius of the sphere nearest `points` in the algebraic sense (|p|² = 2c·p + k,
 /// least squares), or None for fewer than four points or a flat set.
-fn sphere_fit(points: &[Vec3]) -> Option<(Vec3, f32)> {
+pub(super) fn sphere_fit(points: &[Vec3]) -> Option<(Vec3, f32)> {
     if points.len() < 4 {
         return None;
     }

@@ -9,7 +9,7 @@ pub mod occlusion;
 
 use glam::{Vec2, Vec3};
 
-use crate::gpu::{Blending, MaterialDesc, PartDraw, SurfaceVertex};
+use crate::gpu::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex};
 use crate::rig::{AlphaMode, Mesh, ResolvedBinding};
 
 /// What a part of a face is, as far as its look goes.
@@ -73,10 +73,11 @@ impl Tissue {
     }
 }
 
-/// Eyelashes drawn as cards meant for a strand texture read as black bands when opaque: without
-/// their texture they are blended at about the share of a card that strands cover, so the card
-/// reads as the lashes' shade along the lids (at 0.55 ICT's wide lower card hid the lower lid).
-const LASH_OPACITY: f32 = 0.25;
+/// Eyelashes drawn as cards meant for a strand texture read as black bands when opaque, and as
+/// grey panels round the eyes when blended evenly (ICT's lower card hid the lower lid as a bag).
+/// Without their texture they are drawn as strands (`Pattern::Strands`, as untextured hair is):
+/// this opaque at the root, thinning to nothing at the tip.
+const LASH_ROOT_OPACITY: f32 = 0.85;
 /// The pupil's and the limbal ring's radii as fractions of the iris radius.
 const PUPIL: f32 = 0.38;
 const LIMBUS: f32 = 0.86;
@@ -129,7 +130,7 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
                 let mut opacity = file.and_then(|m| m.base_color).map_or(1.0, |c| c[3]);
                 let lashes = !textured && part.material.to_lowercase().contains("lash");
                 if lashes {
-                    opacity = opacity.min(LASH_OPACITY);
+                    opacity = opacity.min(LASH_ROOT_OPACITY);
                 }
                 let blending = match file.map_or(AlphaMode::Opaque, |m| m.alpha_mode) {
                     _ if tissue == Some(Tissue::Hidden) => Blending::Hidden,
@@ -143,6 +144,7 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
                     blending,
                     double_sided: file.and_then(|m| m.double_sided).unwrap_or(true),
                     texture: file.and_then(|m| m.texture.clone()),
+                    pattern: if !textured && tissue == Some(Tissue::Hair) { Pattern::Strands } else { Pattern::Plain },
                 });
                 looks.push((color, roughness, specular));
                 tissues.push(tissue.unwrap_or(Tissue::Skin));
@@ -164,9 +166,32 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
     {
         paint_vermilion(mesh, binding, &vertex_tissue, &mut surface);
     }
-    for (index, &tissue) in tissues.iter().enumerate() {
-        if tissue == Tissue::Iris && materials[index].texture.is_none() {
+    let irises: Vec<usize> =
+        (0..tissues.len()).filter(|&i| tissues[i] == Tissue::Iris && materials[i].texture.is_none()).collect();
+    if !irises.is_empty() {
+        // The eyeballs' shells in front of an iris show it too (a cornea drawn as sclera, as ICT's
+        // is): sclera and irises alike draw the ramp, white wherever no iris is painted.
+        let ramp = iris_ramp();
+        for (i, m) in materials.iter_mut().enumerate() {
+            if matches!(tissues[i], Tissue::Iris | Tissue::Sclera) && m.texture.is_none() {
+                m.pattern = Pattern::Radial(ramp.clone());
+                for v in part_vertices(mesh, &parts, i) {
+                    surface[v as usize].uv = [OUTSIDE_IRIS, 0.0];
+                }
+            }
+        }
+        for index in irises {
             paint_iris(mesh, &parts, index, &tissues, &mut surface);
+        }
+    }
+    for (i, m) in materials.iter().enumerate() {
+        if m.pattern == Pattern::Strands {
+            let vertices = part_vertices(mesh, &parts, i);
+            if names[i].to_lowercase().contains("lash") {
+                place_lashes(mesh, &vertices, &parts, &tissues, &mut surface);
+            } else {
+                feather(mesh, &vertices, &mut surface);
+            }
         }
     }
     let mut occluders = vec![true; mesh.triangles.len()];
@@ -261,7 +286,6 @@ fn smoothstep(a: f32, b: f32, t: f32) -> f32 {
     s * s * (3.0 - 2.0 * s)
 }
 
-/// Vertices of the parts drawn with material `index`.
 /// The connected pieces of the parts drawn with `tissue` (each eyeball, each iris).
 fn tissue_pieces(mesh: &Mesh, parts: &[PartDraw], tissues: &[Tissue], tissue: Tissue) -> Vec<Vec<u32>> {
     (0..tissues.len())
@@ -270,6 +294,7 @@ fn tissue_pieces(mesh: &Mesh, parts: &[PartDraw], tissues: &[Tissue], tissue: Ti
         .collect()
 }
 
+/// Vertices of the parts drawn with material `index`.
 fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
     let mut vertices: Vec<u32> = parts
         .iter()
@@ -281,51 +306,124 @@ fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
     vertices
 }
 
-/// Gives an untextured iris a pupil and a darker limbal ring. Each connected iris (an eye) looks
-/// along the line from the nearest eyeball's centre through its own centre; the eyeball's shell in
-/// front of it (a cornea drawn as sclera, as ICT's is) shows the same iris, fading into the white
-/// at the limbus.
+/// An iris's radius in its plane where no iris is painted (the sclera's white on the ramp).
+const OUTSIDE_IRIS: f32 = 1.9;
+/// Samples of `iris_ramp` over r = 0 … 2 iris radii.
+const RAMP_SAMPLES: u32 = 512;
+
+/// The albedo at `r` iris radii from an iris's centre: black in the pupil, lighter fibres round
+/// it, a dark limbal ring at the rim, fading into the sclera's white just past it.
+fn iris_albedo(r: f32) -> [f32; 3] {
+    let (base, _, _) = Tissue::Iris.look();
+    let (white, _, _) = Tissue::Sclera.look();
+    let pupil = 1.0 - smoothstep(PUPIL - 0.06, PUPIL + 0.04, r);
+    let ring = smoothstep(LIMBUS - 0.1, LIMBUS + 0.06, r);
+    let fibre = 1.0 + 0.6 * (1.0 - smoothstep(PUPIL, LIMBUS, r));
+    let w = 1.0 - smoothstep(0.95, 1.05, r);
+    [0, 1, 2].map(|k| {
+        let iris = base[k] * fibre * (1.0 - 0.7 * ring) * (1.0 - pupil) + 0.006 * pupil;
+        white[k] + (iris - white[k]) * w
+    })
+}
+
+/// `iris_albedo` over r = 0 … 2 as one sRGB row, which the shader reads per fragment.
+fn iris_ramp() -> image::RgbaImage {
+    image::RgbaImage::from_fn(RAMP_SAMPLES, 1, |x, _| {
+        let r = 2.0 * (x as f32 + 0.5) / RAMP_SAMPLES as f32;
+        let [red, green, blue] = iris_albedo(r).map(|c| (linear_to_srgb(c) * 255.0).round() as u8);
+        image::Rgba([red, green, blue, 255])
+    })
+}
+
+fn linear_to_srgb(c: f32) -> f32 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
+/// Gives an untextured iris a pupil and a darker limbal ring: each vertex's uv becomes its place
+/// in the iris's plane (in iris radii), drawn per fragment from `iris_ramp`, and its albedo the
+/// ramp's colour there (what an exported mesh carries). Each connected iris (an eye) looks along
+/// the line from the nearest eyeball's centre through its own centre; the eyeball's shell in front
+/// of it shows the same iris.
 fn paint_iris(mesh: &Mesh, parts: &[PartDraw], index: usize, tissues: &[Tissue], surface: &mut [SurfaceVertex]) {
     let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
     let centroid = |vs: &[u32]| vs.iter().map(|&v| p(v)).sum::<Vec3>() / vs.len().max(1) as f32;
     let eyeballs: Vec<(Vec3, Vec<u32>)> =
         tissue_pieces(mesh, parts, tissues, Tissue::Sclera).into_iter().map(|c| (centroid(&c), c)).collect();
-    let (base, _, _) = Tissue::Iris.look();
-    let (white, _, _) = Tissue::Sclera.look();
-    let iris_color = |r: f32| {
-        let pupil = 1.0 - smoothstep(PUPIL - 0.06, PUPIL + 0.04, r);
-        let ring = smoothstep(LIMBUS - 0.1, LIMBUS + 0.06, r);
-        // Lighter fibres toward the pupil, a dark ring at the rim, black in the middle.
-        let fibre = 1.0 + 0.6 * (1.0 - smoothstep(PUPIL, LIMBUS, r));
-        base.map(|b| b * fibre * (1.0 - 0.7 * ring) * (1.0 - pupil) + 0.006 * pupil)
-    };
     for iris in components(mesh, &part_vertices(mesh, parts, index)) {
         let c = centroid(&iris);
         let Some((eye, shell)) = eyeballs.iter().min_by(|a, b| a.0.distance(c).total_cmp(&b.0.distance(c))) else {
             continue;
         };
         let axis = (c - *eye).normalize_or(Vec3::Z);
-        let radial = |v: u32| (p(v) - c).reject_from_normalized(axis).length();
+        let (across, up) = axis.any_orthonormal_pair();
+        let planar = |v: u32| {
+            let d = p(v) - c;
+            Vec2::new(d.dot(across), d.dot(up))
+        };
         // An iris drawn as a whole eyeball-sized shell (ICT's, textured upstream) is painted only
         // as far round as a real iris reaches: about half the eyeball's radius.
-        let eyeball = shell.iter().map(|&v| radial(v)).fold(0.0, f32::max);
-        let radius = iris.iter().map(|&v| radial(v)).fold(0.0, f32::max).min(IRIS_DISC * eyeball);
+        let eyeball = shell.iter().map(|&v| planar(v).length()).fold(0.0, f32::max);
+        let radius = iris.iter().map(|&v| planar(v).length()).fold(0.0, f32::max).min(IRIS_DISC * eyeball);
         if radius <= 0.0 {
             continue;
         }
-        for &v in &iris {
-            let r = radial(v) / radius;
-            let w = 1.0 - smoothstep(0.95, 1.05, r);
-            let ic = iris_color(r.min(1.0));
-            surface[v as usize].albedo = [0, 1, 2].map(|k| white[k] + (ic[k] - white[k]) * w);
+        // Behind the eyeball's equator the radius goes on growing (to twice the equator's at the
+        // back), so that no triangle's uv runs back across the iris.
+        for &v in iris.iter().chain(shell) {
+            let q = planar(v);
+            let q =
+                if (p(v) - *eye).dot(axis) >= 0.0 { q } else { q.normalize_or(Vec2::X) * (2.0 * eyeball - q.length()) };
+            let s = &mut surface[v as usize];
+            s.uv = (q / radius).to_array();
+            s.albedo = iris_albedo(q.length() / radius);
         }
-        for &v in shell.iter().filter(|&&v| (p(v) - c).dot(axis) > 0.0) {
-            let r = radial(v) / radius;
-            let w = 1.0 - smoothstep(0.95, 1.05, r);
-            if w > 0.0 {
-                let ic = iris_color(r.min(1.0));
-                surface[v as usize].albedo = [0, 1, 2].map(|k| white[k] + (ic[k] - white[k]) * w);
-            }
+    }
+}
+
+/// Gives each vertex of a lash card its place from root to tip (uv.y, 0 … 1 over each connected
+/// card): its height over the nearest eyeball, as lashes grow from the lid's rim on the eye
+/// outward.
+fn place_lashes(mesh: &Mesh, lashes: &[u32], parts: &[PartDraw], tissues: &[Tissue], surface: &mut [SurfaceVertex]) {
+    let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
+    let balls: Vec<(Vec3, f32)> = tissue_pieces(mesh, parts, tissues, Tissue::Sclera)
+        .iter()
+        .filter_map(|piece| eyes::sphere_fit(&piece.iter().map(|&v| p(v)).collect::<Vec<_>>()))
+        .collect();
+    if balls.is_empty() {
+        return;
+    }
+    for card in components(mesh, lashes) {
+        let height: Vec<f32> =
+            card.iter().map(|&v| balls.iter().map(|(c, r)| p(v).distance(*c) - r).fold(f32::MAX, f32::min)).collect();
+        let (low, high) = height.iter().fold((f32::MAX, f32::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+        for (&v, h) in card.iter().zip(height) {
+            surface[v as usize].uv = [0.0, (h - low) / (high - low).max(f32::MIN_POSITIVE)];
+        }
+    }
+}
+
+/// Gives each vertex of a hair band (an eyebrow) its place from the band's middle (uv.y = 0) to
+/// its edges and ends (1): its distance from the nearest open edge of its piece, so the band thins
+/// out all round instead of ending in a drawn line.
+fn feather(mesh: &Mesh, hair: &[u32], surface: &mut [SurfaceVertex]) {
+    let inside: std::collections::HashSet<u32> = hair.iter().copied().collect();
+    let mut edges: std::collections::HashMap<(u32, u32), u32> = Default::default();
+    for t in mesh.triangles.iter().filter(|t| t.iter().all(|v| inside.contains(v))) {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let p = |v: u32| Vec3::from(mesh.positions[v as usize]);
+    let rim: Vec<Vec3> = edges.iter().filter(|e| *e.1 == 1).flat_map(|(&(a, b), _)| [p(a), p(b)]).collect();
+    for band in components(mesh, hair) {
+        let depth: Vec<f32> =
+            band.iter().map(|&v| rim.iter().map(|q| p(v).distance(*q)).fold(f32::MAX, f32::min)).collect();
+        let deepest = depth.iter().copied().fold(0.0, f32::max).max(f32::MIN_POSITIVE);
+        for (&v, d) in band.iter().zip(depth) {
+            // Full over the middle half, thinning fast at the rim.
+            surface[v as usize].uv = [0.0, (1.0 - d / deepest).powi(3)];
         }
     }
 }

@@ -1,5 +1,6 @@
 //! What the face pass needs to know of a surface: per-vertex albedo, occlusion and gloss, and per
-//! part a material (opacity, alpha mode, sidedness, base-colour texture) bound as group 1.
+//! part a material (opacity, alpha mode, sidedness, base-colour texture or procedural pattern)
+//! bound as group 1.
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -42,6 +43,35 @@ pub struct MaterialDesc {
     pub double_sided: bool,
     /// sRGB-encoded RGBA, multiplied into the albedo.
     pub texture: Option<image::RgbaImage>,
+    /// What an untextured part draws per fragment from its vertices' uv.
+    pub pattern: Pattern,
+}
+
+/// A look drawn per fragment from the vertices' uv, where per-vertex colour would show the
+/// triangles: a coarse shell's pupil painted per vertex is a ragged polygon.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Pattern {
+    /// The vertices' albedo as it is.
+    #[default]
+    Plain,
+    /// Lash cards without their strand texture: opacity falls from the root (uv.y = 0) to the
+    /// tip (uv.y = 1) as the strands thin out, so a card reads as lashes, not as a grey panel.
+    Strands,
+    /// An iris: uv is the position in the iris's plane in iris radii (linear over a triangle, so
+    /// its length is exact per fragment) and the albedo is `ramp` at that radius, left to right
+    /// r = 0 … 2 (sRGB, one row).
+    Radial(image::RgbaImage),
+}
+
+impl Pattern {
+    /// The code the shader branches on (`params.w`).
+    fn code(&self) -> f32 {
+        match self {
+            Pattern::Plain => 0.0,
+            Pattern::Strands => 1.0,
+            Pattern::Radial(_) => 2.0,
+        }
+    }
 }
 
 /// Triangles `first..first + count` drawn with material `material`.
@@ -55,7 +85,7 @@ pub struct PartDraw {
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct MaterialUniform {
-    /// opacity, alpha cutoff (0 = none), textured (0/1), unused.
+    /// opacity, alpha cutoff (0 = none), textured (0/1), pattern (`Pattern::code`).
     params: [f32; 4],
 }
 
@@ -133,13 +163,18 @@ pub(super) fn bind_groups(
         .iter()
         .map(|m| {
             let cutoff = if let Blending::Mask(c) = m.blending { c } else { 0.0 };
-            let uniform = MaterialUniform { params: [m.opacity, cutoff, m.texture.is_some() as u32 as f32, 0.0] };
+            let uniform =
+                MaterialUniform { params: [m.opacity, cutoff, m.texture.is_some() as u32 as f32, m.pattern.code()] };
             let buffer = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("material"),
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-            let view = m.texture.as_ref().map(|t| upload(gpu, t));
+            let image = match &m.pattern {
+                Pattern::Radial(ramp) => Some(ramp),
+                _ => m.texture.as_ref(),
+            };
+            let view = image.map(|t| upload(gpu, t));
             gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("material"),
                 layout,

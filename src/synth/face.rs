@@ -28,8 +28,8 @@ pub const EYE_RADIUS: f64 = 11.5;
 const NOSE_BAND: f64 = 22.0;
 /// Where the neck's end is closed (the fan's centre, z).
 const NECK_END_Z: f64 = -30.0;
-/// The eyebrows' opacity over the skin.
-const BROW_OPACITY: f32 = 0.6;
+/// The eyebrows' opacity over the skin along their middle (they thin out to their edges).
+const BROW_OPACITY: f32 = 0.8;
 /// How far behind the skin the mouth's side walls stay (mm), clear of the corners as they spread.
 const CHEEK_CLEARANCE: f64 = 4.0;
 
@@ -348,10 +348,10 @@ fn eyelids(mesh: &mut Mesh, c: [f64; 3]) {
 /// Eyebrows: a band along each brow ridge, a little above the skin, blended dark over it.
 fn brows(mesh: &mut Mesh) {
     for side in [-1.0f64, 1.0] {
-        patch(mesh, "brows", [24, 4], [[0.0, 1.0], [-1.0, 1.0]], |s, t| {
+        patch(mesh, "brows", [32, 8], [[0.0, 1.0], [-1.0, 1.0]], |s, t| {
             let x = 14.0 + 36.0 * s;
             let centre = 53.5 + 3.5 * (1.0 - ((s - 0.4) / 0.6).powi(2));
-            let half = 2.6 * (1.0 - 0.65 * s) + 0.4;
+            let half = 3.6 * (1.0 - 0.6 * s) + 0.5;
             let p = skin_point(side * x, centre + half * t);
             [p[0], p[1], p[2] + 0.45]
         });

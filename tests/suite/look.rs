@@ -260,6 +260,35 @@ fn the_ict_head_shows_its_eyes_and_red_lips() {
     let cheek = ao(&|v, p| v <= 9_408 && p.distance(g2) < 1.0);
     assert!(cheek > 0.8, "the cheek sees most of the sky: {cheek}");
     assert!(socket < 0.5 * cheek && tongue < 0.5 * cheek, "mouth socket {socket}, tongue {tongue}, cheek {cheek}");
+    // The untextured lash cards are drawn as strands, placed from root (uv.y = 0, opaque) to tip
+    // (1, clear): the roots lie on the lids' skin (face vertices 0–9408), the tips stand off it.
+    let lashes = scene
+        .look
+        .parts
+        .iter()
+        .find(|p| mesh.parts.iter().any(|q| q.first as u32 == p.first && q.material == "M_EyeLashes"));
+    let lashes = lashes.expect("ICT has a lash part");
+    assert_eq!(scene.look.materials[lashes.material].pattern, facefactor::gpu::Pattern::Strands);
+    let mut cards: Vec<u32> = mesh.triangles[lashes.first as usize..(lashes.first + lashes.count) as usize]
+        .iter()
+        .flatten()
+        .copied()
+        .collect();
+    cards.sort_unstable();
+    cards.dedup();
+    let at = |v: u32| glam::Vec3::from(mesh.positions[v as usize]);
+    let off_skin = |v: u32| (0..=9_408u32).map(|s| at(s).distance(at(v))).fold(f32::MAX, f32::min);
+    let mean_off_skin = |range: std::ops::Range<f32>| {
+        let picked: Vec<f32> = cards
+            .iter()
+            .filter(|&&v| range.contains(&scene.look.surface[v as usize].uv[1]))
+            .map(|&v| off_skin(v))
+            .collect();
+        assert!(!picked.is_empty(), "lash vertices with uv.y in {range:?}");
+        picked.iter().sum::<f32>() / picked.len() as f32
+    };
+    let (roots, tips) = (mean_off_skin(0.0..0.15), mean_off_skin(0.85..1.01));
+    assert!(roots < 0.5 * tips, "lash roots {roots:.3} cm off the skin, tips {tips:.3} cm");
 }
 
 /// The silhouette on a transparent background: its bounding box's width over height, and the
@@ -355,7 +384,7 @@ fn the_eyes_turn_in_their_sockets_to_look_at_the_camera() {
     let model = speaker();
     let mut scene = default_scene(&gpu, &model);
     let zero = [0.0; 5];
-    let mut shot = |scene: &mut Scene| {
+    let shot = |scene: &mut Scene| {
         scene.render(&gpu, &zero, View::ThreeQuarter, (320, 240), Background::Transparent, None).unwrap()
     };
     let ahead = shot(&mut scene);
