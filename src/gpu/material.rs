@@ -124,14 +124,52 @@ pub(super) fn layout(gpu: &Gpu) -> wgpu::BindGroupLayout {
     })
 }
 
+/// `image` and its mipmaps down to one texel, each level a 2 × 2 box filter of the one above in
+/// linear light (averaging sRGB codes would darken fine detail), so that a texture seen small is
+/// its average rather than a moiré of the texels a pixel happens to hit.
+fn mip_chain(image: &image::RgbaImage) -> Vec<image::RgbaImage> {
+    let to_linear = |c: u8| {
+        let c = c as f32 / 255.0;
+        if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    };
+    let to_srgb = |c: f32| {
+        let c = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+        (c.clamp(0.0, 1.0) * 255.0).round() as u8
+    };
+    let mut chain = vec![image.clone()];
+    while let Some(above) = chain.last().filter(|m| m.width() > 1 || m.height() > 1) {
+        let (w, h) = ((above.width() / 2).max(1), (above.height() / 2).max(1));
+        let level = image::RgbaImage::from_fn(w, h, |x, y| {
+            let texels: Vec<&image::Rgba<u8>> = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                .iter()
+                .map(|&(dx, dy)| {
+                    above.get_pixel((2 * x + dx).min(above.width() - 1), (2 * y + dy).min(above.height() - 1))
+                })
+                .collect();
+            let mean = |k: usize, f: &dyn Fn(u8) -> f32| texels.iter().map(|t| f(t[k])).sum::<f32>() / 4.0;
+            let alpha = mean(3, &|a| a as f32);
+            image::Rgba([
+                to_srgb(mean(0, &to_linear)),
+                to_srgb(mean(1, &to_linear)),
+                to_srgb(mean(2, &to_linear)),
+                alpha.round() as u8,
+            ])
+        });
+        chain.push(level);
+    }
+    chain
+}
+
 fn upload(gpu: &Gpu, image: &image::RgbaImage) -> wgpu::TextureView {
     let size = wgpu::Extent3d { width: image.width(), height: image.height(), depth_or_array_layers: 1 };
+    let chain = mip_chain(image);
+    let data: Vec<u8> = chain.iter().flat_map(|m| m.as_raw().iter().copied()).collect();
     let texture = gpu.device.create_texture_with_data(
         &gpu.queue,
         &wgpu::TextureDescriptor {
             label: Some("base colour"),
             size,
-            mip_level_count: 1,
+            mip_level_count: chain.len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rgba8UnormSrgb,
@@ -139,7 +177,7 @@ fn upload(gpu: &Gpu, image: &image::RgbaImage) -> wgpu::TextureView {
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,
-        image.as_raw(),
+        &data,
     );
     texture.create_view(&Default::default())
 }
@@ -157,6 +195,7 @@ pub(super) fn bind_groups(
         address_mode_v: wgpu::AddressMode::Repeat,
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
         ..Default::default()
     });
     materials

@@ -284,13 +284,32 @@ fn build() -> Built {
             [x, y + dy, skin_depth(x, MOUTH_Z) - back - 0.035 * x * x - 0.08 * (y.abs() - 2.0).max(0.0)]
         }
     };
-    // The upper incisors' edges show 2 mm below the lip line (as at rest with the lips apart) and
-    // overlap the lower ones in front (overbite and overjet of about 2 mm).
-    patch(&mut mesh, "teeth", [28, 6], [[-17.0, 17.0], [-2.2, 3.2]], arch(MOUTH_Z + 0.3, 5.6));
+    let teeth = |dy: f64, back: f64, [edge, root]: [f64; 2], row: &'static TeethRow| {
+        move |x: f64, v: f64| {
+            let (lift, bulge) = row.relief(x, v, edge, root);
+            let [x, y, z] = arch(dy, back)(x, v + lift);
+            [x, y, z + bulge]
+        }
+    };
+    // The upper central incisors' edges show 2.3 mm below the lip line (as at rest with the lips
+    // apart) and overlap the lower ones in front (overbite and overjet of about 2 mm).
+    patch(
+        &mut mesh,
+        "teeth",
+        [96, 8],
+        [[-17.0, 17.0], [-2.6, 3.2]],
+        teeth(MOUTH_Z + 0.3, 5.6, [-2.6, 3.2], &UPPER_TEETH),
+    );
     patch(&mut mesh, "gums", [28, 4], [[-18.5, 18.5], [2.6, 8.0]], arch(MOUTH_Z + 0.3, 5.0));
     let still_end = mesh.positions.len();
     // The jaw carries the lower teeth and gums and the tongue.
-    patch(&mut mesh, "teeth", [28, 6], [[-16.0, 16.0], [-5.0, 0.0]], arch(MOUTH_Z - 0.3, 7.8));
+    patch(
+        &mut mesh,
+        "teeth",
+        [96, 8],
+        [[-16.0, 16.0], [-5.0, 0.0]],
+        teeth(MOUTH_Z - 0.3, 7.8, [0.0, -5.0], &LOWER_TEETH),
+    );
     patch(&mut mesh, "gums", [28, 4], [[-17.5, 17.5], [-9.0, -4.2]], arch(MOUTH_Z - 0.3, 7.2));
     patch(&mut mesh, "tongue", [20, 10], [[-15.0, 15.0], [-9.0, 1.0]], |x, y| {
         let dome = (1.0 - (x / 15.0).powi(2)).max(0.0) * (1.0 - ((y + 4.0) / 5.0).powi(2)).max(0.0);
@@ -305,6 +324,41 @@ fn build() -> Built {
         double_sided: Some(true),
     });
     Built { mesh, skin: 0..skin_end, still_skin, still_parts: still_start..still_end, jaw }
+}
+
+/// One arch's front teeth from the midline outward (central and lateral incisor, canine, first
+/// premolar): their widths across (mm, Wheeler's averages) and how much shorter each one's edge is
+/// than the central incisor's.
+struct TeethRow {
+    widths: [f64; 4],
+    shorter: [f64; 4],
+}
+
+const UPPER_TEETH: TeethRow = TeethRow { widths: [8.5, 6.5, 7.5, 7.0], shorter: [0.0, 0.8, 0.3, 0.6] };
+const LOWER_TEETH: TeethRow = TeethRow { widths: [5.0, 5.5, 7.0, 7.0], shorter: [0.0, 0.0, 0.3, 0.8] };
+
+impl TeethRow {
+    /// The relief of the row at (x, v) of a patch whose incisal edge is at v = `edge` and whose
+    /// other end is at `root`: each crown's face bulges forward and its edge rounds off toward the
+    /// gaps between the teeth, so the row reads as teeth, not as a band. Returns how far to move
+    /// toward the root and forward (mm).
+    fn relief(&self, x: f64, v: f64, edge: f64, root: f64) -> (f64, f64) {
+        let mut start = 0.0;
+        let mut tooth = self.widths.len() - 1;
+        for (i, w) in self.widths.iter().enumerate() {
+            if x.abs() < start + w {
+                tooth = i;
+                break;
+            }
+            start += w;
+        }
+        let across = ((x.abs() - start) / self.widths[tooth]).clamp(0.0, 1.0);
+        // 1 mid-crown, 0 in the gaps.
+        let crown = (std::f64::consts::PI * across).sin();
+        let near_edge = ((v - root) / (edge - root)).clamp(0.0, 1.0);
+        let lift = (self.shorter[tooth] + 0.9 * (1.0 - crown).powi(2)) * near_edge.powi(3);
+        (lift * (root - edge).signum(), 0.55 * crown.sqrt() - 0.3)
+    }
 }
 
 /// The skin's point at (x, y) in front: where the row at height y reaches x.

@@ -166,6 +166,39 @@ fn a_gltf_base_colour_texture_is_rendered() {
 }
 
 #[test]
+fn a_texture_seen_small_is_its_average() {
+    // A 256 × 256 checker drawn about 100 pixels wide: two to three texels a pixel, which sampled
+    // without mipmaps land as a moiré of black and white.
+    let dir = tempdir();
+    let path = dir.path().join("fine.glb");
+    std::fs::write(&path, checker_glb(256)).unwrap();
+    let mesh = rig::read_mesh(&path).unwrap();
+    let gpu = gpu();
+    let size = (160, 160);
+    let (image, camera) = render_plain(&gpu, &mesh, 1.5, size);
+    let (lo, hi) = (
+        project(&camera, size, glam::Vec3::new(-0.6, 0.6, 0.0)),
+        project(&camera, size, glam::Vec3::new(0.6, -0.6, 0.0)),
+    );
+    assert!(hi.0 - lo.0 > 50, "the quad's middle spans {} pixels", hi.0 - lo.0);
+    let values: Vec<f32> = (lo.1..hi.1)
+        .flat_map(|y| (lo.0..hi.0).map(move |x| (x, y)))
+        .map(|(x, y)| luminance(*image.get_pixel(x, y)))
+        .collect();
+    let mean = values.iter().sum::<f32>() / values.len() as f32;
+    let spread = (values.iter().map(|l| (l - mean).powi(2)).sum::<f32>() / values.len() as f32).sqrt();
+    assert!(spread < 0.03 * mean.max(0.1) + 0.01, "pixels vary by {spread:.3} round {mean:.3}");
+    // Averaged in linear light: half the light of a white texture (a one-texel checker), not the
+    // darker mean of the sRGB codes (a fifth of it).
+    std::fs::write(&path, checker_glb(1)).unwrap();
+    let (plain, _) = render_plain(&gpu, &rig::read_mesh(&path).unwrap(), 1.5, size);
+    let white = luminance(*plain.get_pixel((lo.0 + hi.0) / 2, (lo.1 + hi.1) / 2));
+    let linear = |l: f32| if l <= 0.04045 { l / 12.92 } else { ((l + 0.055) / 1.055).powf(2.4) };
+    let share = linear(mean) / linear(white);
+    assert!((0.4..0.65).contains(&share), "the checker seen small has {share:.2} of white's light");
+}
+
+#[test]
 fn views_parse_and_angles_equal_the_presets() {
     for (text, view) in [("front", View::Front), ("back", View::Back), ("three-quarter", View::ThreeQuarter)] {
         assert_eq!(text.parse::<View>().unwrap(), view);
