@@ -9,7 +9,7 @@ pub mod occlusion;
 
 use glam::{Vec2, Vec3};
 
-use crate::gpu::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex};
+use crate::gpu::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb};
 use crate::rig::{AlphaMode, Mesh, ResolvedBinding};
 
 /// What a part of a face is, as far as its look goes.
@@ -333,11 +333,6 @@ fn iris_ramp() -> image::RgbaImage {
         let [red, green, blue] = iris_albedo(r).map(|c| (linear_to_srgb(c) * 255.0).round() as u8);
         image::Rgba([red, green, blue, 255])
     })
-}
-
-fn linear_to_srgb(c: f32) -> f32 {
-    let c = c.clamp(0.0, 1.0);
-    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
 }
 
 /// Gives an untextured iris a pupil and a darker limbal ring: each vertex's uv becomes its place

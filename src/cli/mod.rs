@@ -189,8 +189,7 @@ pub fn parse_background(text: &str) -> Result<facefactor::gpu::Background, Strin
     let hex = text.strip_prefix('#').filter(|h| h.len() == 6 && h.chars().all(|c| c.is_ascii_hexdigit()));
     let hex = hex.ok_or_else(|| format!("`{text}` is neither #rrggbb nor transparent"))?;
     let channel = |i: usize| {
-        let srgb = u8::from_str_radix(&hex[i..i + 2], 16).expect("checked hex") as f32 / 255.0;
-        if srgb <= 0.04045 { srgb / 12.92 } else { ((srgb + 0.055) / 1.055).powf(2.4) }
+        facefactor::gpu::srgb_to_linear(u8::from_str_radix(&hex[i..i + 2], 16).expect("checked hex") as f32 / 255.0)
     };
     Ok(facefactor::gpu::Background::Color([channel(0), channel(2), channel(4)]))
 }

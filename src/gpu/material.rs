@@ -124,18 +124,23 @@ pub(super) fn layout(gpu: &Gpu) -> wgpu::BindGroupLayout {
     })
 }
 
+/// The sRGB transfer function's inverse: a code in 0 … 1 as linear light.
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
+/// Linear light (clamped to 0 … 1) as an sRGB code in 0 … 1.
+pub fn linear_to_srgb(c: f32) -> f32 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+}
+
 /// `image` and its mipmaps down to one texel, each level a 2 × 2 box filter of the one above in
 /// linear light (averaging sRGB codes would darken fine detail), so that a texture seen small is
 /// its average rather than a moiré of the texels a pixel happens to hit.
 fn mip_chain(image: &image::RgbaImage) -> Vec<image::RgbaImage> {
-    let to_linear = |c: u8| {
-        let c = c as f32 / 255.0;
-        if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
-    };
-    let to_srgb = |c: f32| {
-        let c = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
-        (c.clamp(0.0, 1.0) * 255.0).round() as u8
-    };
+    let to_linear = |c: u8| srgb_to_linear(c as f32 / 255.0);
+    let to_srgb = |c: f32| (linear_to_srgb(c) * 255.0).round() as u8;
     let mut chain = vec![image.clone()];
     while let Some(above) = chain.last().filter(|m| m.width() > 1 || m.height() > 1) {
         let (w, h) = ((above.width() / 2).max(1), (above.height() / 2).max(1));
