@@ -128,7 +128,7 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
                     color = [c[0], c[1], c[2]];
                 }
                 let mut opacity = file.and_then(|m| m.base_color).map_or(1.0, |c| c[3]);
-                let lashes = !textured && part.material.to_lowercase().contains("lash");
+                let lashes = !textured && is_lash(&part.material);
                 if lashes {
                     opacity = opacity.min(LASH_ROOT_OPACITY);
                 }
@@ -187,7 +187,7 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
     for (i, m) in materials.iter().enumerate() {
         if m.pattern == Pattern::Strands {
             let vertices = part_vertices(mesh, &parts, i);
-            if names[i].to_lowercase().contains("lash") {
+            if is_lash(&names[i]) {
                 place_lashes(mesh, &vertices, &parts, &tissues, &mut surface);
             } else {
                 feather(mesh, &vertices, &mut surface);
@@ -304,6 +304,11 @@ fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
     vertices.sort_unstable();
     vertices.dedup();
     vertices
+}
+
+/// Whether a material's name says eyelashes (grown from the lid, unlike brows and hair).
+fn is_lash(name: &str) -> bool {
+    name.to_lowercase().contains("lash")
 }
 
 /// An iris's radius in its plane where no iris is painted (the sclera's white on the ramp).

@@ -145,12 +145,9 @@ fn mip_chain(image: &image::RgbaImage) -> Vec<image::RgbaImage> {
     while let Some(above) = chain.last().filter(|m| m.width() > 1 || m.height() > 1) {
         let (w, h) = ((above.width() / 2).max(1), (above.height() / 2).max(1));
         let level = image::RgbaImage::from_fn(w, h, |x, y| {
-            let texels: Vec<&image::Rgba<u8>> = [(0, 0), (1, 0), (0, 1), (1, 1)]
-                .iter()
-                .map(|&(dx, dy)| {
-                    above.get_pixel((2 * x + dx).min(above.width() - 1), (2 * y + dy).min(above.height() - 1))
-                })
-                .collect();
+            let texels = [(0, 0), (1, 0), (0, 1), (1, 1)].map(|(dx, dy)| {
+                above.get_pixel((2 * x + dx).min(above.width() - 1), (2 * y + dy).min(above.height() - 1))
+            });
             let mean = |k: usize, f: &dyn Fn(u8) -> f32| texels.iter().map(|t| f(t[k])).sum::<f32>() / 4.0;
             let alpha = mean(3, &|a| a as f32);
             image::Rgba([

@@ -136,18 +136,26 @@ pub fn checker_glb(n: u32) -> Vec<u8> {
     glb
 }
 
-#[test]
-fn a_gltf_base_colour_texture_is_rendered() {
+/// An `n` × `n` checker quad read back from a GLB file, and its render at 160 × 160.
+fn checker_mesh_and_render(gpu: &Gpu, n: u32) -> (rig::Mesh, image::RgbaImage, Camera) {
     let dir = tempdir();
     let path = dir.path().join("checker.glb");
-    std::fs::write(&path, checker_glb(4)).unwrap();
+    std::fs::write(&path, checker_glb(n)).unwrap();
     let mesh = rig::read_mesh(&path).unwrap();
+    let (image, camera) = render_plain(gpu, &mesh, 1.5, CHECKER_SIZE);
+    (mesh, image, camera)
+}
+
+const CHECKER_SIZE: (u32, u32) = (160, 160);
+
+#[test]
+fn a_gltf_base_colour_texture_is_rendered() {
+    let gpu = gpu();
+    let (mesh, image, camera) = checker_mesh_and_render(&gpu, 4);
     assert_eq!(mesh.uvs.len(), 4);
     let material = mesh.material("checker").unwrap();
     assert!(material.texture.is_some() && material.double_sided == Some(false));
-    let gpu = gpu();
-    let size = (160, 160);
-    let (image, camera) = render_plain(&gpu, &mesh, 1.5, size);
+    let size = CHECKER_SIZE;
     let (mut white, mut black) = (Vec::new(), Vec::new());
     for j in 0..4 {
         for i in 0..4 {
@@ -169,13 +177,9 @@ fn a_gltf_base_colour_texture_is_rendered() {
 fn a_texture_seen_small_is_its_average() {
     // A 256 × 256 checker drawn about 100 pixels wide: two to three texels a pixel, which sampled
     // without mipmaps land as a moiré of black and white.
-    let dir = tempdir();
-    let path = dir.path().join("fine.glb");
-    std::fs::write(&path, checker_glb(256)).unwrap();
-    let mesh = rig::read_mesh(&path).unwrap();
     let gpu = gpu();
-    let size = (160, 160);
-    let (image, camera) = render_plain(&gpu, &mesh, 1.5, size);
+    let size = CHECKER_SIZE;
+    let (_, image, camera) = checker_mesh_and_render(&gpu, 256);
     let (lo, hi) = (
         project(&camera, size, glam::Vec3::new(-0.6, 0.6, 0.0)),
         project(&camera, size, glam::Vec3::new(0.6, -0.6, 0.0)),
@@ -190,8 +194,7 @@ fn a_texture_seen_small_is_its_average() {
     assert!(spread < 0.03 * mean.max(0.1) + 0.01, "pixels vary by {spread:.3} round {mean:.3}");
     // Averaged in linear light: half the light of a white texture (a one-texel checker), not the
     // darker mean of the sRGB codes (a fifth of it).
-    std::fs::write(&path, checker_glb(1)).unwrap();
-    let (plain, _) = render_plain(&gpu, &rig::read_mesh(&path).unwrap(), 1.5, size);
+    let (_, plain, _) = checker_mesh_and_render(&gpu, 1);
     let white = luminance(*plain.get_pixel((lo.0 + hi.0) / 2, (lo.1 + hi.1) / 2));
     let linear = |l: f32| if l <= 0.04045 { l / 12.92 } else { ((l + 0.055) / 1.055).powf(2.4) };
     let share = linear(mean) / linear(white);
