@@ -24,6 +24,16 @@ const LIP_GAP: f64 = 0.25;
 /// The right eyeball's centre (the left one mirrors it in x) and radius, mm.
 pub const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 pub const EYE_RADIUS: f64 = 11.5;
+/// How far outside the eyeball's surface the skin over it rounds (mm): the lids' mound.
+const MOUND: f64 = 0.3;
+/// The lids' shell: its radius over the eyeball's at the margin and where it has sunk under the
+/// mound.
+const LID_OFF: [f64; 2] = [0.6, 0.1];
+/// The eye opening, on the lid shell: its half-width round the eyeball, and its edges' latitude
+/// at the corners and (as a height on the shell) over the middle of the upper and lower lid.
+const OPENING_SPREAD: f64 = 95.0;
+const OPENING_CORNER: f64 = -4.0;
+const OPENING_HEIGHT: [f64; 2] = [2.6, -4.4];
 /// The fine rows reach this far above the mouth's band, over the nostrils.
 const NOSE_BAND: f64 = 22.0;
 /// Where the neck's end is closed (the fan's centre, z).
@@ -77,6 +87,14 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     z += 4.0 * bump(x.abs(), y, 30.0, 53.0, 16.0, 4.5);
     z -= 17.0 * bump(x.abs(), y, EYE[0], EYE[1], 12.0, 8.0);
     z += 5.0 * bump(x.abs(), y, 46.0, 19.0, 11.0, 9.0);
+    // Round the eye the skin rounds over the eyeball just outside its surface, so the lids lie on
+    // a mound that flows into the socket instead of standing out of it as a ball; in the opening
+    // between the lids it stays back in the socket, behind the eyeball.
+    let (dx, dy) = (x.abs() - EYE[0], y - EYE[1]);
+    let mound_radius = EYE_RADIUS + MOUND;
+    let rho = (dx * dx + dy * dy).sqrt();
+    let mound = EYE[2] + (mound_radius * mound_radius - rho * rho).max(0.0).sqrt() - 3.0 * (rho - mound_radius).max(0.0);
+    z += smoothstep(0.3, 2.0, beyond_opening(dx, dy)) * (head::smax(z, mound, 6.0) - z);
     // Nose: a ridge from the bridge to the tip, and the wings.
     let ridge = smoothstep(48.0, 16.0, y) * (1.0 - smoothstep(16.0, 7.0, y));
     let width = 4.5 + 5.0 * smoothstep(45.0, 16.0, y);
@@ -373,26 +391,44 @@ fn skin_point(x: f64, y: f64) -> [f64; 3] {
     head::point(u, y, head::radius(u, y, &skin_depth))
 }
 
+/// The latitude (radians, on the lid shell) of the eye opening's upper (`lid` 0) or lower (1)
+/// edge at longitude `phi` round the eyeball.
+fn opening_edge(phi: f64, lid: usize) -> f64 {
+    let r = EYE_RADIUS + LID_OFF[0];
+    let middle = (OPENING_HEIGHT[lid] / r).asin();
+    let corner = OPENING_CORNER.to_radians();
+    middle + (corner - middle) * (phi / OPENING_SPREAD.to_radians()).powi(2).min(1.0)
+}
+
+/// How far (mm over the eyeball, negative inside) a point seen from the front at (dx, dy) from the
+/// eye's centre lies beyond the opening between the lids.
+fn beyond_opening(dx: f64, dy: f64) -> f64 {
+    let r = EYE_RADIUS + LID_OFF[0];
+    let theta = (dy / r).clamp(-1.0, 1.0).asin();
+    let phi = (dx / (r * theta.cos()).max(1e-6)).clamp(-1.0, 1.0).asin();
+    r * (theta - opening_edge(phi, 0)).max(opening_edge(phi, 1) - theta)
+}
+
 /// Upper and lower lids over an eyeball at `c`: shells just outside it whose free edges arch over
-/// the iris (the upper one covering its top, as at rest) and meet at the corners; their far edges
-/// tuck under the skin of the socket.
+/// the iris (the upper one covering its top, as at rest) and meet at the corners; away from the
+/// edges they sink under the skin's mound over the eyeball, which folds into the socket.
 fn eyelids(mesh: &mut Mesh, c: [f64; 3]) {
-    let r = EYE_RADIUS + 0.6;
-    let on_shell = |phi: f64, theta: f64| {
+    // The margin stands off the eyeball; away from it the lid sinks under the skin's mound.
+    // The margins stand clear of the skin until it has risen from the socket onto the mound,
+    // so the two cross where both are smooth (crossing the skin's rise drew its facets as steps).
+    let on_shell = |phi: f64, theta: f64, t: f64, lid: usize| {
+        let sink = if lid == 0 { smoothstep(0.15, 0.7, t) } else { smoothstep(0.25, 0.55, t) };
+        let r = EYE_RADIUS + LID_OFF[0] + (LID_OFF[1] - LID_OFF[0]) * sink;
         [c[0] + r * theta.cos() * phi.sin(), c[1] + r * theta.sin(), c[2] + r * theta.cos() * phi.cos()]
     };
-    let spread = 95f64.to_radians();
-    let corner = -4f64.to_radians();
-    let upper_edge = (2.6 / r).asin();
-    let lower_edge = -(4.4 / r).asin();
-    let edge = |phi: f64, middle: f64| middle + (corner - middle) * (phi / spread).powi(2).min(1.0);
-    patch(mesh, "eyelids", [32, 10], [[-spread, spread], [0.0, 1.0]], |phi, t| {
-        let from = edge(phi, upper_edge);
-        on_shell(phi, from + (75f64.to_radians() - from) * t)
+    let spread = OPENING_SPREAD.to_radians();
+    patch(mesh, "eyelids", [64, 12], [[-spread, spread], [0.0, 1.0]], |phi, t| {
+        let from = opening_edge(phi, 0);
+        on_shell(phi, from + (75f64.to_radians() - from) * t, t, 0)
     });
-    patch(mesh, "eyelids", [32, 10], [[-spread, spread], [0.0, 1.0]], |phi, t| {
-        let from = edge(phi, lower_edge);
-        on_shell(phi, from + (-75f64.to_radians() - from) * t)
+    patch(mesh, "eyelids", [64, 12], [[-spread, spread], [0.0, 1.0]], |phi, t| {
+        let from = opening_edge(phi, 1);
+        on_shell(phi, from + (-75f64.to_radians() - from) * t, t, 1)
     });
     for part in mesh.parts.iter_mut().rev().take(2) {
         part.material = "skin".into();

@@ -30,7 +30,7 @@ const NECK_BLEND: f64 = 14.0;
 /// Cubic smooth maximum: exactly the larger where they differ by more than `k`, and continuous in
 /// curvature where the blend begins (the quadratic one's curvature jumps there, which shading
 /// shows as a line along the seam).
-fn smax(a: f64, b: f64, k: f64) -> f64 {
+pub(super) fn smax(a: f64, b: f64, k: f64) -> f64 {
     let h = (k - (a - b).abs()).max(0.0) / k;
     a.max(b) + h * h * h * k / 6.0
 }
