@@ -89,11 +89,13 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     z += 5.0 * bump(x.abs(), y, 46.0, 19.0, 11.0, 9.0);
     // Round the eye the skin rounds over the eyeball just outside its surface, so the lids lie on
     // a mound that flows into the socket instead of standing out of it as a ball; in the opening
-    // between the lids it stays back in the socket, behind the eyeball.
+    // between the lids it stays back in the socket, behind the eyeball. Past the sphere's rim the
+    // mound falls steeply, so the blend stays continuous there.
     let (dx, dy) = (x.abs() - EYE[0], y - EYE[1]);
     let mound_radius = EYE_RADIUS + MOUND;
     let rho = (dx * dx + dy * dy).sqrt();
-    let mound = EYE[2] + (mound_radius * mound_radius - rho * rho).max(0.0).sqrt() - 3.0 * (rho - mound_radius).max(0.0);
+    let mound =
+        EYE[2] + (mound_radius * mound_radius - rho * rho).max(0.0).sqrt() - 3.0 * (rho - mound_radius).max(0.0);
     z += smoothstep(0.3, 2.0, beyond_opening(dx, dy)) * (head::smax(z, mound, 6.0) - z);
     // Nose: a ridge from the bridge to the tip, and the wings.
     let ridge = smoothstep(48.0, 16.0, y) * (1.0 - smoothstep(16.0, 7.0, y));
@@ -413,9 +415,9 @@ fn beyond_opening(dx: f64, dy: f64) -> f64 {
 /// the iris (the upper one covering its top, as at rest) and meet at the corners; away from the
 /// edges they sink under the skin's mound over the eyeball, which folds into the socket.
 fn eyelids(mesh: &mut Mesh, c: [f64; 3]) {
-    // The margin stands off the eyeball; away from it the lid sinks under the skin's mound.
-    // The margins stand clear of the skin until it has risen from the socket onto the mound,
-    // so the two cross where both are smooth (crossing the skin's rise drew its facets as steps).
+    // The margin stands off the eyeball, clear of the skin until the skin has risen from the
+    // socket onto the mound; then the lid sinks under it, so the two cross where both are smooth
+    // (crossing the skin's rise drew its facets as steps along the lower lid).
     let on_shell = |phi: f64, theta: f64, t: f64, lid: usize| {
         let sink = if lid == 0 { smoothstep(0.15, 0.7, t) } else { smoothstep(0.25, 0.55, t) };
         let r = EYE_RADIUS + LID_OFF[0] + (LID_OFF[1] - LID_OFF[0]) * sink;
