@@ -491,10 +491,12 @@ fn the_web_page_plays_face_and_audio_from_one_clock() {
     let keys = write_keys(
         dir.path(),
         "keys.json",
-        r#"{"keys":[{"time":0,"values":{"f1":0}},{"time":0.6,"values":{"f1":-2.5}},{"time":1.2,"values":{"f1":0}}]}"#,
+        r#"{"keys":[{"time":0,"values":{"f1":0}},{"time":1.2,"values":{"f1":-2.5}},{"time":2.4,"values":{"f1":0}}]}"#,
     );
+    // 2.4 s, so that even a loaded 2-core machine's software-rendered Chromium draws enough
+    // frames to check (1.2 s once gave only 4).
     let wav = dir.path().join("tone.wav");
-    write_wav(&wav, 1.2);
+    write_wav(&wav, 2.4);
     let site = dir.path().join("site");
     ok(&["export", "--track", &text(&keys), "--html", &text(&site), "--audio", &text(&wav), "--three", "/three/"]);
     for name in ["index.html", "face.glb", "audio.wav"] {
@@ -503,7 +505,7 @@ fn the_web_page_plays_face_and_audio_from_one_clock() {
     let report = node("page.mjs", &[&text(&site)]);
     assert_eq!(report["errors"], serde_json::json!([]), "the page loads three.js, the face and the audio");
     let duration = report["duration"].as_f64().unwrap();
-    assert!((duration - 1.2).abs() < 1e-3, "the page plays the audio's 1.2 s ({duration})");
+    assert!((duration - 2.4).abs() < 1e-3, "the page plays the audio's 2.4 s ({duration})");
     let frames: Vec<(f64, f64)> = report["run"]["frames"]
         .as_array()
         .unwrap()
