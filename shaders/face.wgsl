@@ -1,6 +1,7 @@
 // The face, lit in linear light (the target is sRGB): a hemisphere sky scaled by the baked
-// ambient occlusion, a warm key, a cool fill and a rim light, each with a wrapped diffuse term
-// (light scattered under the skin softens and reddens the terminator) and a GGX specular lobe.
+// ambient occlusion, a warm key (shadowed through its shadow map), a cool fill and a rim light,
+// each with a wrapped diffuse term (light scattered under the skin softens and reddens the
+// terminator) and a GGX specular lobe.
 
 struct Camera {
     view_proj: mat4x4<f32>,
@@ -20,6 +21,16 @@ struct Material {
 @group(1) @binding(1) var base_color: texture_2d<f32>;
 @group(1) @binding(2) var base_sampler: sampler;
 
+// The key light (`shadow.wgsl` computes how much of it reaches each vertex).
+struct Light {
+    view_proj: mat4x4<f32>,
+    // xyz: toward the key light.
+    direction: vec4<f32>,
+    params: vec4<f32>,
+}
+
+@group(2) @binding(0) var<uniform> key_light: Light;
+
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
@@ -28,6 +39,8 @@ struct VertexOut {
     @location(2) surface: vec4<f32>,
     // xy: uv; z: roughness; w: specular reflectance.
     @location(3) gloss: vec4<f32>,
+    // How much of the key light reaches the vertex (through its shadow map).
+    @location(4) key_seen: f32,
 }
 
 @vertex
@@ -36,6 +49,7 @@ fn vs_main(
     @location(1) normal: vec4<f32>,
     @location(2) surface: vec4<f32>,
     @location(3) gloss: vec4<f32>,
+    @location(4) key_seen: f32,
 ) -> VertexOut {
     var out: VertexOut;
     out.clip = camera.view_proj * vec4<f32>(position.xyz, 1.0);
@@ -43,6 +57,7 @@ fn vs_main(
     out.normal = normal.xyz;
     out.surface = surface;
     out.gloss = gloss;
+    out.key_seen = key_seen;
     return out;
 }
 
@@ -103,7 +118,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if !front {
         n = -n;
     }
-    let key = normalize(vec3<f32>(-0.45, 0.55, 0.70));
+    let key = key_light.direction.xyz;
     let fill = normalize(vec3<f32>(0.70, 0.05, 0.55));
     let rim = normalize(vec3<f32>(0.25, 0.45, -0.85));
     // Sky above, warm bounce below; occluded where the surface sees little of either.
@@ -118,7 +133,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let c = 2.7552 * albedo + 0.6903;
     let bounced = max(vec3<f32>(ao), ((a * ao + b) * ao + c) * ao);
     var color = albedo * sky * bounced;
-    color += vec3<f32>(1.00, 0.94, 0.86) * 1.05 * shadow * lit(n, view, key, albedo, roughness, f0);
+    // Where open skin turns from the key, its wrapped diffuse already fades the light out, and the
+    // map (the surface shadowing itself) would cut that soft terminator to a hard line: there it
+    // yields, but not in cavities (low occlusion), where the walls facing away are truly shaded.
+    let terminator = (1.0 - smoothstep(0.0, 0.3, dot(n, key))) * smoothstep(0.6, 0.85, ao);
+    let seen = max(in.key_seen, terminator);
+    // Light entering the lit skin beside a shadow travels under its edge, red farthest: the
+    // penumbra warms (green and blue fall off first), so a shadow on skin is not grey.
+    let key_seen = shadow * pow(vec3<f32>(seen), vec3<f32>(0.6, 1.0, 1.15));
+    color += vec3<f32>(1.00, 0.94, 0.86) * 1.05 * key_seen * lit(n, view, key, albedo, roughness, f0);
     color += vec3<f32>(0.50, 0.58, 0.72) * 0.35 * shadow * lit(n, view, fill, albedo, roughness, f0);
     // The rim light catches only the last few degrees before the silhouette (a high power of the
     // grazing term, no wrap): broader, it drew a bright line down every fold that turns from the

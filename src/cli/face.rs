@@ -154,6 +154,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa)?;
     scene.renderer.set_fxaa(&gpu, fxaa);
+    scene.renderer.set_key_shadow(&gpu, args.shadows);
     scene.gaze = args.gaze;
     let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
     write_png(&args.output, &image)?;

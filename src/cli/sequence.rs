@@ -68,6 +68,10 @@ pub struct SequenceArgs {
     /// anti-aliasing on lavapipe (the default there).
     #[arg(long)]
     pub fxaa: bool,
+    /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
+    /// shadows): a photographic look, about a tenth slower on lavapipe. Off, the lighting is even.
+    #[arg(long)]
+    pub shadows: bool,
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND)]
     pub background: String,
@@ -274,6 +278,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         msaa,
         overlay: args.overlay.clone(),
         fxaa,
+        shadows: args.shadows,
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
@@ -295,6 +300,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         eprintln!("GPU: {}", gpu.describe());
         let mut scene = face::scene(&gpu, &model, rig, msaa)?;
         scene.renderer.set_fxaa(&gpu, fxaa);
+        scene.renderer.set_key_shadow(&gpu, args.shadows);
         scene.gaze = args.gaze;
         let bar = progress_bar(pending.len());
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));

@@ -8,6 +8,7 @@ mod camera;
 mod fxaa;
 mod material;
 mod renderer;
+mod shadow;
 
 pub use blit::Blit;
 pub use camera::{Camera, View};
@@ -16,15 +17,17 @@ pub use renderer::{
     Background, DrawnFace, FaceBuffers, FaceRenderer, MAX_FACTORS, Overlay, PendingFrame, SAMPLE_COUNTS,
     incident_triangles,
 };
+pub use shadow::KEY_LIGHT;
 
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.
-pub const SHADERS: [(&str, &str); 6] = [
+pub const SHADERS: [(&str, &str); 7] = [
     ("deform.wgsl", include_str!("../../shaders/deform.wgsl")),
     ("normals.wgsl", include_str!("../../shaders/normals.wgsl")),
     ("face.wgsl", include_str!("../../shaders/face.wgsl")),
     ("overlay.wgsl", include_str!("../../shaders/overlay.wgsl")),
     ("blit.wgsl", include_str!("../../shaders/blit.wgsl")),
     ("fxaa.wgsl", include_str!("../../shaders/fxaa.wgsl")),
+    ("shadow.wgsl", include_str!("../../shaders/shadow.wgsl")),
 ];
 
 fn shader(name: &str) -> &'static str {

@@ -1,10 +1,12 @@
-//! The face on the GPU: buffers, the deform and normals compute passes, the lit render pass with
-//! 4× MSAA and depth, the overlays, and the readback of the resolved image.
+//! The face on the GPU: buffers, the deform and normals compute passes, the key light's shadow
+//! map, the lit render pass with 4× MSAA and depth, the overlays, and the readback of the
+//! resolved image.
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
+use super::shadow::KeyShadow;
 use super::{Camera, Gpu, GpuError, map_read, shader};
 
 /// Up to this many factors fit the deform pass's parameter block.
@@ -143,6 +145,7 @@ pub struct FaceRenderer {
     deform_group: wgpu::BindGroup,
     normals_pipeline: wgpu::ComputePipeline,
     normals_group: wgpu::BindGroup,
+    key_shadow: KeyShadow,
     /// Face pipelines by [blended][culled].
     face_pipelines: [[wgpu::RenderPipeline; 2]; 2],
     material_groups: Vec<wgpu::BindGroup>,
@@ -216,10 +219,11 @@ fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wg
     })
 }
 
-/// Vertex attributes: positions and normals one vec4 each; the surface two.
+/// Vertex attributes: positions and normals one vec4 each; the surface two; the key light seen one f32.
 const VEC4_LAYOUTS: [[wgpu::VertexAttribute; 1]; 2] =
     [wgpu::vertex_attr_array![0 => Float32x4], wgpu::vertex_attr_array![1 => Float32x4]];
 const SURFACE_LAYOUT: [wgpu::VertexAttribute; 2] = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4];
+const SEEN_LAYOUT: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![4 => Float32];
 
 /// One part's draw: its index range, material and pipeline, and where it sits (for sorting).
 struct Draw {
@@ -348,9 +352,13 @@ impl FaceRenderer {
             immediate_size: 0,
         });
         let material_layout = material::layout(gpu);
+        let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
+            ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a])))
+        });
+        let key_shadow = KeyShadow::new(gpu, (lo.into(), hi.into()), &deformed, &normals, n as u32);
         let face_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("face"),
-            bind_group_layouts: &[Some(&camera_layout), Some(&material_layout)],
+            bind_group_layouts: &[Some(&camera_layout), Some(&material_layout), Some(&key_shadow.light_layout)],
             immediate_size: 0,
         });
         let module = |name: &str| {
@@ -368,6 +376,7 @@ impl FaceRenderer {
         let per_vertex = wgpu::VertexStepMode::Vertex;
         let surface_layout =
             wgpu::VertexBufferLayout { array_stride: 32, step_mode: per_vertex, attributes: &SURFACE_LAYOUT };
+        let seen_layout = wgpu::VertexBufferLayout { array_stride: 4, step_mode: per_vertex, attributes: &SEEN_LAYOUT };
         let face_pipeline = |blended: bool, culled: bool| {
             raster_pipeline(
                 gpu,
@@ -376,7 +385,12 @@ impl FaceRenderer {
                     module: &face_module,
                     vs: "vs_main",
                     fs: "fs_main",
-                    buffers: &[Some(vertex(0, per_vertex)), Some(vertex(1, per_vertex)), Some(surface_layout.clone())],
+                    buffers: &[
+                        Some(vertex(0, per_vertex)),
+                        Some(vertex(1, per_vertex)),
+                        Some(surface_layout.clone()),
+                        Some(seen_layout.clone()),
+                    ],
                     topology: wgpu::PrimitiveTopology::TriangleList,
                     depth_write: !blended,
                     samples,
@@ -454,9 +468,6 @@ impl FaceRenderer {
                 cull: None,
             },
         );
-        let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
-            ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a])))
-        });
         let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
         let renderer = FaceRenderer {
             rest,
@@ -472,6 +483,7 @@ impl FaceRenderer {
             deform_group,
             normals_pipeline: compute_pipeline(gpu, "normals.wgsl", &normals_layout),
             normals_group,
+            key_shadow,
             face_pipelines,
             material_groups,
             opaque,
@@ -497,6 +509,12 @@ impl FaceRenderer {
             self.fxaa = on.then(|| super::fxaa::Fxaa::new(gpu, ENCODED_FORMAT));
             self.target = None;
         }
+    }
+
+    /// Turns the key light's shadow on or off (see `gpu::shadow`; off, the key reaches every
+    /// vertex, softened in cavities by the baked occlusion only).
+    pub fn set_key_shadow(&mut self, gpu: &Gpu, on: bool) {
+        self.key_shadow.set(gpu, on);
     }
 
     /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
@@ -721,6 +739,10 @@ impl FaceRenderer {
         let target = self.target.as_ref().expect("ensured above");
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.encode_deform(&mut encoder);
+        if self.key_shadow.on {
+            let opaque = self.opaque.iter().map(|d| d.indices.clone());
+            self.key_shadow.encode(&mut encoder, &self.deformed, &self.indices, opaque);
+        }
         {
             // The face's image: the frame itself, or FXAA's source.
             let image = target.scene.as_ref().map_or(&target.resolve_view, |s| &s.0);
@@ -745,9 +767,11 @@ impl FaceRenderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.camera_group, &[]);
+            pass.set_bind_group(2, &self.key_shadow.light_group, &[]);
             pass.set_vertex_buffer(0, self.deformed.slice(..));
             pass.set_vertex_buffer(1, self.normals.slice(..));
             pass.set_vertex_buffer(2, self.surface.slice(..));
+            pass.set_vertex_buffer(3, self.key_shadow.seen.slice(..));
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
             // Opaque parts first; blended ones after, the farthest first, over what they cover.
             let eye = camera.eye();

@@ -57,6 +57,9 @@ pub struct Manifest {
     /// Edges smoothed by the FXAA pass.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub fxaa: bool,
+    /// Shadows from the key light.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shadows: bool,
     pub manipulations: Vec<Manipulation>,
     pub model: Source,
     pub mesh: Source,

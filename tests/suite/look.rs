@@ -1,5 +1,6 @@
 //! How faces look: materials from MTL and glTF files (colours, opacity, textures, blending order),
-//! the ICT head's eyes and lips, the baked occlusion, and the camera's angles.
+//! the key light's shadow, the ICT head's eyes and lips, the baked occlusion, and the camera's
+//! angles.
 
 use std::path::{Path, PathBuf};
 
@@ -24,8 +25,14 @@ fn project(camera: &Camera, size: (u32, u32), p: glam::Vec3) -> (u32, u32) {
 
 /// Renders a mesh without factors, seen from the front, framed on a sphere of `radius` at the origin.
 fn render_plain(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32)) -> (image::RgbaImage, Camera) {
+    render_lit(gpu, mesh, radius, size, false)
+}
+
+/// [`render_plain`], with the key light's shadow on or off.
+fn render_lit(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32), shadows: bool) -> (image::RgbaImage, Camera) {
     let look = appearance::look(mesh, None, &[mesh.positions.clone()]);
     let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], 0), 1);
+    renderer.set_key_shadow(gpu, shadows);
     let camera = Camera::framing(View::Front, glam::Vec3::ZERO, radius, size.0 as f32 / size.1 as f32);
     (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)
 }
@@ -73,6 +80,56 @@ fn blended_parts_are_drawn_after_the_opaque_ones() {
     // Drawn in file order the wall would cover the glass (which writes no depth): pure blue.
     assert!(centre[0] > 60 && centre[2] > 60, "red glass over the blue wall, both seen: {centre:?}");
     assert!(centre[1] < 40, "no green but the specular sheen: {centre:?}");
+}
+
+/// A wall (2 × 2, facing +z, a 40 × 40 grid: the shadow is found per vertex) and, 0.6 in front of
+/// its centre, a 0.4 × 0.4 plate.
+fn plate_before_wall(dir: &Path) -> PathBuf {
+    let mut obj = String::new();
+    let n = 40;
+    for j in 0..=n {
+        for i in 0..=n {
+            obj += &format!("v {} {} 0\n", 2.0 * i as f32 / n as f32 - 1.0, 2.0 * j as f32 / n as f32 - 1.0);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let v = |di: usize, dj: usize| (j + dj) * (n + 1) + i + di + 1;
+            obj += &format!("f {} {} {} {}\n", v(0, 0), v(1, 0), v(1, 1), v(0, 1));
+        }
+    }
+    let first = (n + 1) * (n + 1) + 1;
+    obj += "v -0.2 -0.2 0.6\nv 0.2 -0.2 0.6\nv 0.2 0.2 0.6\nv -0.2 0.2 0.6\n";
+    obj += &format!("f {} {} {} {}\n", first, first + 1, first + 2, first + 3);
+    let path = dir.join("plate.obj");
+    std::fs::write(&path, obj).unwrap();
+    path
+}
+
+#[test]
+fn the_key_light_casts_a_shadow_when_asked() {
+    let dir = tempdir();
+    let mesh = rig::read_mesh(&plate_before_wall(dir.path())).unwrap();
+    let gpu = gpu();
+    let size = (200, 200);
+    // Where the plate's centre falls on the wall along the key light, and its mirror image in x
+    // (as open to the sky, and out of every light's shadow).
+    let key = facefactor::gpu::KEY_LIGHT;
+    let shaded = glam::Vec3::new(0.0, 0.0, 0.6) - key * (0.6 / key.z);
+    let mirror = glam::Vec3::new(-shaded.x, shaded.y, 0.0);
+    let ratio = |shadows: bool| {
+        let (image, camera) = render_lit(&gpu, &mesh, 1.5, size, shadows);
+        let at = |p: glam::Vec3| {
+            let (x, y) = project(&camera, size, p);
+            luminance(*image.get_pixel(x, y))
+        };
+        (at(shaded), at(mirror))
+    };
+    let (shaded_on, mirror_on) = ratio(true);
+    assert!(shaded_on < 0.7 * mirror_on, "the plate's shadow on the wall: {shaded_on} vs {mirror_on} beside it");
+    let (shaded_off, mirror_off) = ratio(false);
+    assert!((shaded_off / mirror_off - 1.0).abs() < 0.1, "no shadow when off: {shaded_off} vs {mirror_off}");
+    assert!((mirror_on / mirror_off - 1.0).abs() < 0.05, "lit wall alike: {mirror_on} vs {mirror_off}");
 }
 
 /// A GLB with one square (2 m, facing +z) textured with an n × n black-and-white checker.
