@@ -1,7 +1,7 @@
 """An outside judge of the mouth: MediaPipe Face Mesh (PyPI `mediapipe` 0.10.14, trained on
 photographs of real faces) reads facefactor's renders as it would read a person.
 
-    pip install mediapipe==0.10.14 && python3 scripts/mediapipe_judge.py [--bin target/release/facefactor]
+    pip install mediapipe==0.10.14 && python3 scripts/mediapipe_judge.py [--bin target/release/facefactor] [--shadows]
 
 Per head (the default head; the ICT FaceKit head when ../shared/data has it) it reports
 - the inner-lip aperture (landmarks 13–14) over the eye-corner distance (33–263) at f1 = +2 … −3σ
@@ -63,7 +63,9 @@ def run(binary, *args):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--bin", default=os.path.join(ROOT, "target", "release", "facefactor"))
+    parser.add_argument("--shadows", action="store_true", help="render with the key light's shadows")
     args = parser.parse_args()
+    light = ["--shadows"] if args.shadows else []
     heads = {"default": ([], ["--binding", os.path.join(ROOT, "assets", "bindings", "default-face-hprc.json")])}
     ict = os.path.join(DATA, "ict-facekit", "generic_neutral_mesh.obj")
     if os.path.exists(ict):
@@ -87,14 +89,14 @@ def main():
             entry = {"aperture_by_f1": {}}
             for f1 in F1_VALUES:
                 still = os.path.join(tmp, f"{name}_{f1}.png")
-                run(args.bin, "render", *layout_rig, "--set", f"f1={f1}", "--size", "640x640", "-o", still)
+                run(args.bin, "render", *layout_rig, *light, "--set", f"f1={f1}", "--size", "640x640", "-o", still)
                 m = measures(landmarks(mesh, still))
                 entry["aperture_by_f1"][f"{f1:+g}"] = None if m is None else round(m[0], 4)
             values = [entry["aperture_by_f1"][f"{f:+g}"] for f in F1_VALUES]
             entry["monotone"] = all(a is not None and b is not None and a <= b for a, b in zip(values, values[1:]))
             if have_take:
                 frames = os.path.join(tmp, f"{name}_frames")
-                run(args.bin, "sequence", model, "--track", scores, *hprc_rig, "--audio", take + ".wav",
+                run(args.bin, "sequence", model, "--track", scores, *hprc_rig, *light, "--audio", take + ".wav",
                     "--size", "640x480", "--msaa", "1", "-o", frames)
                 manifest = json.load(open(os.path.join(frames, "manifest.json")))
                 judged = [measures(landmarks(mesh, os.path.join(frames, f"frame_{i:06d}.png")))

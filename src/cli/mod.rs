@@ -138,7 +138,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub fxaa: bool,
     /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
-    /// shadows): a photographic look, about a tenth slower on lavapipe. Off, the lighting is even,
+    /// shadows): a photographic look, about a sixth slower on lavapipe. Off, the lighting is even,
     /// as face stimuli usually are, and the mouth shows more of its teeth.
     #[arg(long)]
     pub shadows: bool,

@@ -69,7 +69,7 @@ pub struct SequenceArgs {
     #[arg(long)]
     pub fxaa: bool,
     /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
-    /// shadows): a photographic look, about a tenth slower on lavapipe. Off, the lighting is even.
+    /// shadows): a photographic look, about a sixth slower on lavapipe. Off, the lighting is even.
     #[arg(long)]
     pub shadows: bool,
     /// Background: `#rrggbb`, or `transparent`.

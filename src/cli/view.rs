@@ -35,6 +35,10 @@ pub struct ViewArgs {
     /// Samples per pixel for the face: 4 (4× MSAA) or 1. Default: 4 on a GPU, 1 on a CPU renderer.
     #[arg(long, value_parser = parse_msaa)]
     pub msaa: Option<u32>,
+    /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
+    /// shadows); off, the lighting is even.
+    #[arg(long)]
+    pub shadows: bool,
     /// Background: `#rrggbb`, or `transparent`.
     #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
     pub background: facefactor::gpu::Background,
@@ -81,6 +85,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         background: args.background,
         view: args.view,
         gaze: args.gaze,
+        shadows: args.shadows,
         fps: args.fps,
         track: args.track.clone(),
         script,

@@ -253,6 +253,7 @@ impl App {
         let (rig, basis, mut state) = self.pending.take().expect("the scene is built once");
         let mut scene = Scene::new(&gpu, rig, basis, samples);
         scene.gaze = self.options.gaze;
+        scene.renderer.set_key_shadow(&gpu, self.options.shadows);
         eprintln!("viewer: {} ({samples} sample{} per pixel)", gpu.describe(), if samples > 1 { "s" } else { "" });
 
         state.camera = scene.camera(self.options.view, (width, height));

@@ -51,6 +51,8 @@ pub struct Options {
     pub view: View,
     /// Where the eyes look; at the camera, they follow the orbit.
     pub gaze: crate::appearance::eyes::Gaze,
+    /// Shadows from the key light.
+    pub shadows: bool,
     /// The frame grid of the timeline (that of `facefactor sequence`).
     pub fps: f64,
     /// A track to open (keyframe JSON or scores CSV).
