@@ -437,13 +437,16 @@ fn eyelids(mesh: &mut Mesh, c: [f64; 3]) {
     }
 }
 
-/// Eyebrows: a band along each brow ridge, a little above the skin, blended dark over it.
+/// Eyebrows: a band along each brow ridge, a little above the skin, blended dark over it. Its
+/// ends are rounded (an elliptical cap, longer at the broad inner end): cut square, the feathering
+/// that thins the band toward its rim drew the inner end as a straight vertical edge.
 fn brows(mesh: &mut Mesh) {
     for side in [-1.0f64, 1.0] {
         patch(mesh, "brows", [32, 8], [[0.0, 1.0], [-1.0, 1.0]], |s, t| {
             let x = 14.0 + 36.0 * s;
             let centre = 53.5 + 3.5 * (1.0 - ((s - 0.4) / 0.6).powi(2));
-            let half = 3.6 * (1.0 - 0.6 * s) + 0.5;
+            let cap = |u: f64| (1.0 - (1.0 - u.min(1.0)).powi(2)).sqrt().max(0.08);
+            let half = (3.6 * (1.0 - 0.6 * s) + 0.5) * cap(s / 0.16) * cap((1.0 - s) / 0.08);
             let p = skin_point(side * x, centre + half * t);
             [p[0], p[1], p[2] + 0.45]
         });
