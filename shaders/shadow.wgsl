@@ -16,11 +16,11 @@ fn vs_main(@location(0) position: vec4<f32>) -> @builtin(position) vec4<f32> {
     return light.view_proj * vec4<f32>(position.xyz, 1.0);
 }
 
-@group(0) @binding(1) var depth: texture_depth_2d;
-@group(0) @binding(2) var compare: sampler_comparison;
-@group(0) @binding(3) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> normals: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> seen: array<f32>;
+@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> normals: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> seen: array<f32>;
+@group(0) @binding(4) var depth: texture_depth_2d;
+@group(0) @binding(5) var compare: sampler_comparison;
 
 // A 4 × 4 grid of bilinear comparisons a texel apart: a soft edge about five texels wide, the
 // penumbra of a lamp of some size, and wider than the mesh's spacing, so looking it up per

@@ -177,7 +177,9 @@ fn vec4s(v: &[[f32; 3]], w: f32) -> Vec<[f32; 4]> {
     v.iter().map(|p| [p[0], p[1], p[2], w]).collect()
 }
 
-fn layout_entries(kinds: &[(wgpu::ShaderStages, wgpu::BufferBindingType)]) -> Vec<wgpu::BindGroupLayoutEntry> {
+pub(super) fn layout_entries(
+    kinds: &[(wgpu::ShaderStages, wgpu::BufferBindingType)],
+) -> Vec<wgpu::BindGroupLayoutEntry> {
     kinds
         .iter()
         .enumerate()
@@ -190,7 +192,7 @@ fn layout_entries(kinds: &[(wgpu::ShaderStages, wgpu::BufferBindingType)]) -> Ve
         .collect()
 }
 
-fn bind_group(gpu: &Gpu, layout: &wgpu::BindGroupLayout, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+pub(super) fn bind_group(gpu: &Gpu, layout: &wgpu::BindGroupLayout, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
     let entries: Vec<wgpu::BindGroupEntry> = buffers
         .iter()
         .enumerate()

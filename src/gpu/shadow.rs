@@ -7,6 +7,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use super::renderer::{bind_group, layout_entries};
 use super::{Gpu, shader};
 
 /// The key light's direction toward the light, in mesh coordinates (+y up, +z out of the face):
@@ -45,32 +46,6 @@ pub struct KeyShadow {
     /// The light's uniform, for the face pass (its direction).
     pub(super) light_layout: wgpu::BindGroupLayout,
     pub(super) light_group: wgpu::BindGroup,
-}
-
-fn uniform_entry(visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding: 0,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
 }
 
 impl KeyShadow {
@@ -127,56 +102,50 @@ impl KeyShadow {
         let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
             gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries })
         };
+        use wgpu::BufferBindingType::{Storage, Uniform};
         let cs = wgpu::ShaderStages::COMPUTE;
-        let cast_layout = layout("key shadow cast", &[uniform_entry(wgpu::ShaderStages::VERTEX)]);
-        let light_layout = layout("key light", &[uniform_entry(wgpu::ShaderStages::FRAGMENT)]);
-        let visibility_layout = layout(
-            "key light seen",
-            &[
-                uniform_entry(cs),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: cs,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
+        let cast_layout = layout("key shadow cast", &layout_entries(&[(wgpu::ShaderStages::VERTEX, Uniform)]));
+        let light_layout = layout("key light", &layout_entries(&[(wgpu::ShaderStages::FRAGMENT, Uniform)]));
+        // The buffers first (as `layout_entries` numbers them), then the map and its sampler.
+        let mut visibility_entries = layout_entries(&[
+            (cs, Uniform),
+            (cs, Storage { read_only: true }),
+            (cs, Storage { read_only: true }),
+            (cs, Storage { read_only: false }),
+        ]);
+        visibility_entries.extend([
+            wgpu::BindGroupLayoutEntry {
+                binding: 4,
+                visibility: cs,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
                 },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: cs,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-                storage_entry(3, true),
-                storage_entry(4, true),
-                storage_entry(5, false),
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 5,
+                visibility: cs,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                count: None,
+            },
+        ]);
+        let visibility_layout = layout("key light seen", &visibility_entries);
+        let cast_group = bind_group(gpu, &cast_layout, &[&light]);
+        let light_group = bind_group(gpu, &light_layout, &[&light]);
+        let visibility_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("key light seen"),
+            layout: &visibility_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: light.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: positions.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: normals.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: seen.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&depth) },
+                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::Sampler(&sampler) },
             ],
-        );
-        let group = |label, layout: &wgpu::BindGroupLayout, resources: Vec<wgpu::BindingResource>| {
-            let entries: Vec<wgpu::BindGroupEntry> = resources
-                .into_iter()
-                .enumerate()
-                .map(|(i, resource)| wgpu::BindGroupEntry { binding: i as u32, resource })
-                .collect();
-            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
-        };
-        let cast_group = group("key shadow cast", &cast_layout, vec![light.as_entire_binding()]);
-        let light_group = group("key light", &light_layout, vec![light.as_entire_binding()]);
-        let visibility_group = group(
-            "key light seen",
-            &visibility_layout,
-            vec![
-                light.as_entire_binding(),
-                wgpu::BindingResource::TextureView(&depth),
-                wgpu::BindingResource::Sampler(&sampler),
-                positions.as_entire_binding(),
-                normals.as_entire_binding(),
-                seen.as_entire_binding(),
-            ],
-        );
+        });
         let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("shadow.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shader("shadow.wgsl").into()),
