@@ -78,9 +78,14 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     let temple = smoothstep(20.0, 60.0, y);
     z -= (0.03 - 0.005 * temple) * (x.abs() - 58.0 + 2.0 * temple).max(0.0).powi(2);
     z -= 44.0 * smoothstep(-62.0, -92.0, y) * (1.0 - 0.3 * (x / 50.0).powi(2)).max(0.0);
-    // Below the jaw line (the layout's E markers) the skin turns under the jaw, more at the sides.
-    let jaw_line = -62.0 + 40.0 * (1.0 - (1.0 - (x.abs() / 66.0).min(1.0).powi(2)).sqrt());
-    z -= 0.02 * x * x * smoothstep(jaw_line - 2.0, jaw_line - 25.0, y);
+    // Below the jaw line (through the layout's E markers) the skin turns under the jaw, more at
+    // the sides. The line rises toward the ears with a finite slope, and the turn is
+    // curvature-continuous and wider there: the markers' circle rises vertically at its ends,
+    // which folded the skin as seen from the head's axis and drew a crease from the jaw's angle
+    // back under the ear.
+    let side = (x.abs() / 66.0).min(1.0).powi(2);
+    let jaw_line = -62.0 + 32.5 * (x.abs() / 66.0).powf(2.75);
+    z -= 0.02 * x * x * head::smootherstep(jaw_line - 2.0, jaw_line - 25.0 - 20.0 * side, y);
     // The forehead rounds into the vault more gently than the layout's surface.
     z += 0.0015 * (y - 40.0).max(0.0).powi(2) * smoothstep(55.0, 80.0, y);
     // Brow ridge, eye sockets, cheekbones.

@@ -25,7 +25,7 @@ const FACE_REACH: [f64; 2] = [1.66, 1.2];
 const NECK: [f64; 3] = [-30.0, 48.0, 50.0];
 /// Blend widths (mm) of the face into the skull and of the head into the neck.
 const FACE_BLEND: f64 = 14.0;
-const NECK_BLEND: f64 = 14.0;
+const NECK_BLEND: f64 = 18.0;
 
 /// Cubic smooth maximum: exactly the larger where they differ by more than `k`, and continuous in
 /// curvature where the blend begins (the quadratic one's curvature jumps there, which shading
@@ -47,7 +47,7 @@ fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
 
 /// A step continuous in curvature at both ends (6s⁵ − 15s⁴ + 10s³): the face fades into the skull
 /// through it, since a plain smoothstep's curvature jump drew a line down the jaw's side.
-fn smootherstep(a: f64, b: f64, t: f64) -> f64 {
+pub(super) fn smootherstep(a: f64, b: f64, t: f64) -> f64 {
     let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
     s * s * s * (s * (6.0 * s - 15.0) + 10.0)
 }
@@ -82,9 +82,11 @@ fn skull_radius(u: f64, y: f64) -> f64 {
     }
 }
 
-/// The neck, present below the occiput only (so it cannot poke out of the crown).
+/// The neck, present below the eyes only (so it cannot poke out of the crown). It grows in well
+/// inside the skull, so where it meets the skull's surface at the nape it is already whole
+/// (growing in there drew a ring round the nape).
 fn neck_radius(u: f64, y: f64) -> f64 {
-    ellipse_radius(u, NECK[1], NECK[2], NECK[0]) * smoothstep(-5.0, -40.0, y)
+    ellipse_radius(u, NECK[1], NECK[2], NECK[0]) * smootherstep(50.0, 5.0, y)
 }
 
 /// Where the ray leaves the face's height field `depth` (first exit from the axis), or far away
@@ -118,7 +120,7 @@ pub fn radius(u: f64, y: f64, depth: &impl Fn(f64, f64) -> f64) -> f64 {
     let reach = FACE_REACH[0] + (FACE_REACH[1] - FACE_REACH[0]) * smoothstep(50.0, 120.0, y);
     // Below the chin the neck takes over from the face, above the brow the vault.
     let weight = (1.0 - smootherstep(reach - 0.7, reach + 0.2, u.abs()))
-        * (1.0 - smoothstep(-78.0, -100.0, y))
+        * (1.0 - smootherstep(-76.0, -102.0, y))
         * (1.0 - smoothstep(95.0, 125.0, y));
     // Rays that never leave the height field (toward the back) are held near the skull; the hold
     // is a smooth minimum set far enough out that the chin, which stands well beyond the skull's
