@@ -102,13 +102,7 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     let mound =
         EYE[2] + (mound_radius * mound_radius - rho * rho).max(0.0).sqrt() - 3.0 * (rho - mound_radius).max(0.0);
     z += smoothstep(0.3, 2.0, beyond_opening(dx, dy)) * (head::smax(z, mound, 6.0) - z);
-    // Nose: a ridge from the bridge to the tip, and the wings.
-    let ridge = smoothstep(48.0, 16.0, y) * (1.0 - smoothstep(16.0, 7.0, y));
-    let width = 4.5 + 5.0 * smoothstep(45.0, 16.0, y);
-    z += 22.0 * ridge * (-(x / width).powi(2) / 2.0).exp() + 3.0 * bump(x, y, 0.0, 40.0, 7.0, 9.0);
-    z += 6.0 * bump(x.abs(), y, 12.0, 11.0, 4.5, 4.0);
-    // Nostrils: pits under the tip, between the wings.
-    z -= 4.0 * bump(x.abs(), y, 6.0, 8.0, 2.4, 1.7);
+    z += nose(x, y);
     // Philtrum, lips (meeting in a crease at the slit), the groove below the lower lip, the chin.
     z -= 1.2 * bump(x, y, 0.0, -6.0, 2.5, 4.0);
     // The lips' fullness fades smoothly (flat at its edge) a little beyond the corners, so their
@@ -120,6 +114,31 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     z -= 2.5 * bump(x, y, 0.0, -36.0, 14.0, 3.0);
     z += 4.0 * bump(x, y, 0.0, -55.0, 14.0, 7.0);
     z
+}
+
+/// The nose's relief over the face (mm): a dorsum from the nasion to a rounded tip, the wings
+/// (alae) beside it, each set off from the cheek by the alar groove round its top and outer side,
+/// and the nostrils under the tip. A ridge that simply ended at the tip drew a wedge with a flat,
+/// blocky underside and no wings.
+fn nose(x: f64, y: f64) -> f64 {
+    const TIP_Y: f64 = 13.0;
+    const WING: [f64; 2] = [12.5, 9.5];
+    // The dorsum rises from the nasion toward the tip and widens; it fades in below the brow and
+    // hands over to the tip's bulb round the tip, which rounds the tip in profile.
+    let t = ((45.0 - y) / (45.0 - TIP_Y)).clamp(0.0, 1.0);
+    let (height, width) = (3.0 + 9.0 * t.powf(0.9), 4.0 + 3.0 * t);
+    let dorsum = smoothstep(50.0, 40.0, y) * (1.0 - head::smootherstep(TIP_Y + 4.0, TIP_Y - 4.0, y));
+    let mut z = height * dorsum * (-(x / width).powi(2) / 2.0).exp() + 3.0 * bump(x, y, 0.0, 40.0, 7.0, 9.0);
+    // The tip's lobule: a bulb, steeper below (toward the columella) than above.
+    z += 12.0 * bump(x, y, 0.0, TIP_Y, 6.5, if y > TIP_Y { 7.0 } else { 5.5 });
+    // The wings, rounder above than below, and the alar groove: a trough on an arc round each.
+    let (wx, wy) = (x.abs() - WING[0], y - WING[1]);
+    z += 5.5 * bump(wx, wy, 0.0, 0.0, 4.8, if wy > 0.0 { 4.5 } else { 3.0 });
+    let angle = wy.atan2(wx);
+    let arc = smoothstep(-1.3, -0.3, angle) * (1.0 - smoothstep(1.9, 2.6, angle));
+    z -= 1.2 * arc * (-((wx.hypot(wy) - 6.6) / 1.4).powi(2) / 2.0).exp();
+    // Nostrils: pits under the tip, between the wings.
+    z - 4.0 * bump(x.abs(), y, 5.5, 6.5, 2.2, 1.5)
 }
 
 /// A grid patch `nx × ny` over `[x0, x1] × [y0, y1]` placed by `place`, appended as one part.
