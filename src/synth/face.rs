@@ -556,9 +556,17 @@ pub fn default_face_hprc_binding() -> Binding {
     hprc_binding(&layout_binding, "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL")
 }
 
+/// The layout's markers that stay with the skull: the forehead row and the nose and cheekbones'
+/// (the speaker's B row follows the jaw and lips by 3 % at most, its nose marker not at all).
+const SKULL_ON_LAYOUT: [&str; 14] =
+    ["A1", "A2", "A3", "A4", "A5", "B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8", "B9"];
+
 /// A binding to the synthetic speaker's layout turned into one for the HPRC sensors: each sensor
 /// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw on JAW and JAWL, and the layout's
-/// lip contour kept for the vermilion (the five sensors do not outline the lips).
+/// lip contour kept for the vermilion (the five sensors do not outline the lips). The vertices of
+/// the layout's skull-fixed markers ([`SKULL_ON_LAYOUT`]) are held still: the sensors, corrected
+/// for head motion, say nothing of the upper face, and interpolated from the lips alone the nose
+/// and cheekbones moved with the upper lip.
 pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
     let on = |name: &str| layout_binding.markers.iter().find(|m| m.name == name).expect("a layout marker");
     let markers =
@@ -568,5 +576,7 @@ pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
         .lip_contour
         .clone()
         .or_else(|| crate::rig::LIP_CONTOUR.iter().map(|name| on(name).vertex).collect::<Option<Vec<u32>>>());
-    Binding { description: description.into(), markers, jaw, lip_contour, ..layout_binding.clone() }
+    let mut still = layout_binding.still.clone();
+    still.extend(SKULL_ON_LAYOUT.iter().filter_map(|name| on(name).vertex).map(Still::Vertex));
+    Binding { description: description.into(), markers, jaw, lip_contour, still, ..layout_binding.clone() }
 }

@@ -273,6 +273,30 @@ fn the_hprc_binding_asset_is_the_librarys() {
     );
 }
 
+/// Five sensors on the lips and jaw say nothing of the upper face: the HPRC binding holds the nose
+/// and cheekbones still, where interpolated from the lips alone they moved with the upper lip.
+#[test]
+fn the_hprc_binding_holds_the_upper_face_still() {
+    let (mesh, layout) = facefactor::synth::default_face_with_binding();
+    let nose = layout.markers.iter().find(|m| m.name == "B5").and_then(|m| m.vertex).unwrap() as usize;
+    let binding = facefactor::synth::default_face_hprc_binding();
+    let under_eyes: Vec<usize> = (0..mesh.positions.len())
+        .filter(|&v| {
+            let [x, y, z] = mesh.positions[v];
+            (20.0..45.0).contains(&x.abs()) && (25.0..36.0).contains(&y) && z > 50.0
+        })
+        .collect();
+    assert!(under_eyes.len() > 100, "{} vertices under the eyes", under_eyes.len());
+    let rig = facefactor::rig::Rig::new(mesh, &binding, Path::new("hprc.json")).unwrap();
+    // All five sensors moving down by 1 mm together, as the whole mouth does when the jaw drops.
+    let field = rig.weights.interpolate(&[[0.0, -1.0, 0.0]; 5]);
+    assert_eq!(field[nose], [0.0; 3]);
+    let worst = under_eyes.iter().map(|&v| field[v][1].abs()).fold(0.0, f64::max);
+    // Held by the layout's still markers alone it followed by 0.34 (and the nose by 0.52); the
+    // eyes' rims have no marker, so some of the mouth's motion still reaches them.
+    assert!(worst < 0.15, "the skin under the eyes follows the mouth by {worst:.3}");
+}
+
 /// The README's worked example: a real utterance's kinematics, scored by a model of the speaker,
 /// rendered on the default face with the utterance's own audio.
 #[test]
