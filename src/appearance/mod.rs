@@ -201,11 +201,18 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
         }
     }
     let ao = occlusion::bake(poses, &mesh.triangles, &occluders);
-    for (s, a) in surface.iter_mut().zip(ao) {
-        s.occlusion = a;
+    for ((s, a), t) in surface.iter_mut().zip(ao).zip(&vertex_tissue) {
+        s.occlusion = if matches!(t, Some(Tissue::Gums | Tissue::Mouth)) { a.powf(INTERIOR_FALLOFF) } else { a };
     }
     Look { surface, materials, parts, tissues }
 }
+
+/// The mouth's soft tissue (gums, tongue, walls) takes its baked occlusion to this power. The bake
+/// keeps each vertex's best over the mouth closed and open, which suits the teeth (lit when the
+/// mouth opens) but leaves the tongue and floor as open as the opening lets them be at its widest;
+/// light that gets in is lost on the wet walls at every bounce. At 1, MediaPipe read the default
+/// head's mouth at f1 = −2σ as 0.084 open; at 3, as 0.094, with the skin and teeth unchanged.
+const INTERIOR_FALLOFF: f32 = 3.0;
 
 /// Millimetres in mesh units.
 fn mm(binding: &ResolvedBinding) -> f32 {
