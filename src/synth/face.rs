@@ -8,7 +8,7 @@
 
 use crate::rig::{Binding, BoundMarker, JawBinding, Mesh, Part, Still, Units};
 
-use super::head::{self, AXIS_Z};
+use super::head::{self, AXIS_Z, smoothstep};
 use super::layout::{self, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
 /// Grid spacing of the skin (mm): fine across the mouth's band, coarse elsewhere. lavapipe's time
@@ -59,11 +59,6 @@ fn bump(x: f64, y: f64, cx: f64, cy: f64, sx: f64, sy: f64) -> f64 {
     (-((x - cx) / sx).powi(2) / 2.0 - ((y - cy) / sy).powi(2) / 2.0).exp()
 }
 
-/// 0 below `a`, 1 above `b`, smooth in between.
-fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
-    let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
-}
 
 /// How far the lips' bulge reaches at lateral position x (1 at the midline, 0 at the corners).
 fn lip_taper(x: f64) -> f64 {
@@ -556,15 +551,14 @@ pub fn default_face_hprc_binding() -> Binding {
     hprc_binding(&layout_binding, "facefactor's default face, bound to the HPRC EMA sensors UL, LL, ML, JAW, JAWL")
 }
 
-/// The layout's markers that stay with the skull: the forehead row and the nose and cheekbones'
-/// (the speaker's B row follows the jaw and lips by 3 % at most, its nose marker not at all).
-const SKULL_ON_LAYOUT: [&str; 14] =
-    ["A1", "A2", "A3", "A4", "A5", "B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8", "B9"];
+/// How much of the jaw's and the lips' motion a layout marker may follow and still count as
+/// staying with the skull: the forehead row and the nose and cheekbones' (B row, 3 %) do.
+const SKULL_FIXED: f64 = 0.03;
 
 /// A binding to the synthetic speaker's layout turned into one for the HPRC sensors: each sensor
 /// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw on JAW and JAWL, and the layout's
 /// lip contour kept for the vermilion (the five sensors do not outline the lips). The vertices of
-/// the layout's skull-fixed markers ([`SKULL_ON_LAYOUT`]) are held still: the sensors, corrected
+/// the layout's skull-fixed markers ([`SKULL_FIXED`]) are held still: the sensors, corrected
 /// for head motion, say nothing of the upper face, and interpolated from the lips alone the nose
 /// and cheekbones moved with the upper lip.
 pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
@@ -577,6 +571,7 @@ pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
         .clone()
         .or_else(|| crate::rig::LIP_CONTOUR.iter().map(|name| on(name).vertex).collect::<Option<Vec<u32>>>());
     let mut still = layout_binding.still.clone();
-    still.extend(SKULL_ON_LAYOUT.iter().filter_map(|name| on(name).vertex).map(Still::Vertex));
+    let skull_fixed = layout::layout().into_iter().filter(|m| m.jaw_weight.max(m.lip_weight) <= SKULL_FIXED);
+    still.extend(skull_fixed.filter_map(|m| on(&m.name).vertex).map(Still::Vertex));
     Binding { description: description.into(), markers, jaw, lip_contour, still, ..layout_binding.clone() }
 }

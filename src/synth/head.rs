@@ -40,7 +40,8 @@ fn smin(a: f64, b: f64, k: f64) -> f64 {
     -smax(-a, -b, k)
 }
 
-fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
+/// 0 below `a`, 1 above `b`, smooth in between.
+pub(super) fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
     let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
 }
