@@ -123,8 +123,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let rim = normalize(vec3<f32>(0.25, 0.45, -0.85));
     // Sky above, warm bounce below; occluded where the surface sees little of either.
     let sky = mix(vec3<f32>(0.16, 0.12, 0.11), vec3<f32>(0.30, 0.32, 0.38), 0.5 + 0.5 * n.y);
-    // Direct light reaches into cavities less than the eye does: occlusion darkens it too, softly.
-    let shadow = mix(0.25, 1.0, ao);
+    // Direct light reaches into cavities less than the eye does. On open skin occlusion darkens it
+    // softly (to a quarter at most); deep in a cavity (ao below 0.1) a light is seen about as often
+    // as the sky is, so the tongue and the molars are not lit through the lips.
+    let shadow = mix(ao, mix(0.25, 1.0, ao), smoothstep(0.1, 0.4, ao));
     // Light bounced inside a cavity takes the colour of its walls: the multi-bounce fit of
     // Jimenez et al. (2016) lifts occlusion toward the surface's own albedo, so teeth in the
     // mouth's shadow stay ivory rather than the sky's grey.

@@ -210,9 +210,10 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
 /// The mouth's soft tissue (gums, tongue, walls) takes its baked occlusion to this power. The bake
 /// keeps each vertex's best over the mouth closed and open, which suits the teeth (lit when the
 /// mouth opens) but leaves the tongue and floor as open as the opening lets them be at its widest;
-/// light that gets in is lost on the wet walls at every bounce. At 1, MediaPipe read the default
-/// head's mouth at f1 = −2σ as 0.084 open; at 3, as 0.094, with the skin and teeth unchanged.
-const INTERIOR_FALLOFF: f32 = 3.0;
+/// light that gets in is lost on the wet walls at every bounce. With the shader's cavity light
+/// (direct light as often seen as the sky), squared keeps a faint tongue and a gradient into depth;
+/// cubed turned the inside black.
+const INTERIOR_FALLOFF: f32 = 2.0;
 
 /// Millimetres in mesh units.
 fn mm(binding: &ResolvedBinding) -> f32 {
