@@ -39,14 +39,15 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
     let mut shapes = Vec::new();
     for path in &args.shape {
         let positions = rig::read_obj_positions(path)?;
-        if positions.len() != rig.mesh.vertex_count() {
+        if positions.len() != rig.mesh.file_vertex_count() {
             anyhow::bail!(
                 "{}: {} vertices, the mesh has {} (a shape must have the mesh's topology)",
                 path.display(),
                 positions.len(),
-                rig.mesh.vertex_count()
+                rig.mesh.file_vertex_count()
             );
         }
+        let positions = rig.mesh.extend_to_copies(positions);
         shapes.push(eval::evaluate(&rig, &shape_name(path), &positions, args.method));
     }
     if args.json {

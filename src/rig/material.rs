@@ -1,4 +1,4 @@
-//! Materials as mesh files declare them: an OBJ's MTL (`Kd`, `d`, `Tr`) and glTF's PBR base colour
+//! Materials as mesh files declare them: an OBJ's MTL (`Kd`, `d`, `Tr`, `map_Kd`) and glTF's PBR base colour
 //! (factor, texture), alpha mode and sidedness. What the renderer makes of a material that says
 //! nothing useful (a grey placeholder) is decided later, by name (`appearance`).
 
@@ -41,16 +41,37 @@ impl Material {
     }
 }
 
-/// Reads an MTL file: `newmtl`, `Kd` (diffuse colour), `d` (opacity) and `Tr` (transparency,
-/// 1 − d). A material with opacity below 1 is blended.
+/// Reads an MTL file: `newmtl`, `Kd` (diffuse colour), `d` (opacity), `Tr` (transparency,
+/// 1 − d) and `map_Kd` (a diffuse texture beside the MTL, multiplied by `Kd` as the format says).
+/// A material with opacity below 1 is blended. A texture that cannot be read is an error naming
+/// the MTL's line and the image.
 pub fn read_mtl(path: &Path) -> Result<Vec<Material>, RigError> {
     let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
-    parse_mtl(&text, path)
+    let (mut materials, maps) = parse_mtl(&text, path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for map in maps {
+        let image = image::open(dir.join(&map.file)).map_err(|e| RigError::Mesh {
+            path: path.into(),
+            line: Some(map.line),
+            message: format!("`map_Kd` {}: {e}", dir.join(&map.file).display()),
+        })?;
+        materials[map.material].texture = Some(image.to_rgba8());
+    }
+    Ok(materials)
 }
 
-pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<Vec<Material>, RigError> {
+/// A `map_Kd` line: which material, the image's file name (relative to the MTL) and the line.
+pub(crate) struct TextureMap {
+    pub material: usize,
+    pub file: String,
+    pub line: usize,
+}
+
+/// The MTL's materials and their `map_Kd` images (to be read beside the MTL).
+pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<(Vec<Material>, Vec<TextureMap>), RigError> {
     let err = |line: usize, message: String| RigError::Mesh { path: path.into(), line: Some(line), message };
     let mut out: Vec<Material> = Vec::new();
+    let mut maps: Vec<TextureMap> = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line_no = n + 1;
         let line = line.split('#').next().unwrap_or("");
@@ -89,10 +110,34 @@ pub(crate) fn parse_mtl(text: &str, path: &Path) -> Result<Vec<Material>, RigErr
             }
             "d" => opacity(current, numbers(words, 1)?[0]),
             "Tr" => opacity(current, 1.0 - numbers(words, 1)?[0]),
+            "map_Kd" => {
+                let file = map_file(words).ok_or_else(|| err(line_no, "`map_Kd` needs an image file".into()))?;
+                let material = out.len() - 1;
+                maps.retain(|m| m.material != material);
+                maps.push(TextureMap { material, file, line: line_no });
+            }
             _ => {}
         }
     }
-    Ok(out)
+    Ok((out, maps))
+}
+
+/// The image file of a texture statement, after its options (`-s 1 1 1`, `-clamp on`, …: an
+/// option takes the numbers and on/off words that follow it). File names may hold spaces.
+fn map_file(words: std::str::SplitWhitespace) -> Option<String> {
+    let mut rest: Vec<&str> = Vec::new();
+    let mut in_option = false;
+    for w in words {
+        let option = rest.is_empty() && w.len() > 1 && w.starts_with('-') && w.as_bytes()[1].is_ascii_alphabetic();
+        let argument = rest.is_empty() && in_option && (w.parse::<f32>().is_ok() || w == "on" || w == "off");
+        if option {
+            in_option = true;
+        } else if !argument {
+            in_option = false;
+            rest.push(w);
+        }
+    }
+    (!rest.is_empty()).then(|| rest.join(" "))
 }
 
 /// glTF materials (PBR metallic-roughness base colour, alpha, sidedness), in the file's order.

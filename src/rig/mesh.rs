@@ -48,8 +48,13 @@ pub struct Mesh {
     pub units: Option<Units>,
     /// The file's materials (an OBJ's MTL, a glTF's), which parts name.
     pub materials: Vec<Material>,
-    /// One texture coordinate per vertex (glTF `TEXCOORD_0`), or none.
+    /// One texture coordinate per vertex (glTF `TEXCOORD_0`; an OBJ's `vt`, flipped to glTF's
+    /// top-left origin, when a material has a texture), or none.
     pub uvs: Vec<[f32; 2]>,
+    /// The vertices after the file's own that copy one at a texture seam (an OBJ vertex with two
+    /// texture coordinates is two vertices here): entry k names the file's vertex that vertex
+    /// `file_vertex_count() + k` copies. Bindings and shapes index the file's vertices.
+    pub copied_from: Vec<u32>,
 }
 
 /// Area-weighted vertex normals (unit; zero where a vertex is in no triangle of non-zero area).
@@ -68,7 +73,21 @@ pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<gla
 impl Mesh {
     /// A mesh of positions and triangles alone.
     pub fn new(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>, parts: Vec<Part>, units: Option<Units>) -> Mesh {
-        Mesh { positions, triangles, parts, units, materials: Vec::new(), uvs: Vec::new() }
+        Mesh { positions, triangles, parts, units, materials: Vec::new(), uvs: Vec::new(), copied_from: Vec::new() }
+    }
+
+    /// The vertices the file itself lists (the rest copy them at texture seams).
+    pub fn file_vertex_count(&self) -> usize {
+        self.positions.len() - self.copied_from.len()
+    }
+
+    /// Per-vertex data given for the file's vertices (a blendshape's positions), extended to the
+    /// seam copies.
+    pub fn extend_to_copies<T: Copy>(&self, mut per_file_vertex: Vec<T>) -> Vec<T> {
+        for &v in &self.copied_from {
+            per_file_vertex.push(per_file_vertex[v as usize]);
+        }
+        per_file_vertex
     }
 
     pub fn vertex_count(&self) -> usize {
@@ -117,20 +136,70 @@ fn open_text(path: &Path) -> Result<Box<dyn BufRead>, RigError> {
 /// indices, quads and n-gons fanned into triangles), `g`/`o`/`usemtl` starting parts, and the
 /// materials of its `mtllib` files beside it (a missing MTL leaves the parts to their names).
 pub fn read_obj(path: &Path) -> Result<Mesh, RigError> {
-    let (mut mesh, libraries) = read_obj_from(open_text(path)?, path)?;
+    let obj = read_obj_from(open_text(path)?, path)?;
+    let mut mesh = obj.mesh;
     let dir = path.parent().unwrap_or(Path::new("."));
-    for library in libraries {
+    for library in obj.libraries {
         let mtl = dir.join(&library);
         if mtl.is_file() {
             mesh.materials.extend(material::read_mtl(&mtl)?);
         }
     }
+    if mesh.materials.iter().any(|m| m.texture.is_some()) {
+        apply_texcoords(&mut mesh, &obj.texcoords, &obj.corner_texcoords);
+    }
     Ok(mesh)
 }
 
-fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<String>), RigError> {
+/// An OBJ as read, before its materials: the mesh, its `mtllib` names, its `vt` coordinates and,
+/// per triangle corner, which of them it uses (empty when no face names one).
+struct ObjFile {
+    mesh: Mesh,
+    libraries: Vec<String>,
+    texcoords: Vec<[f32; 2]>,
+    corner_texcoords: Vec<[Option<u32>; 3]>,
+}
+
+/// Gives each vertex the texture coordinate its corners use. A vertex whose corners disagree (it
+/// lies on a seam between texture islands) is copied, once per further coordinate, after the
+/// file's vertices, so the file's vertex indices stay what bindings and shapes name.
+fn apply_texcoords(mesh: &mut Mesh, texcoords: &[[f32; 2]], corners: &[[Option<u32>; 3]]) {
+    if corners.is_empty() {
+        return;
+    }
+    let key = |t: u32| texcoords[t as usize].map(f32::to_bits);
+    let mut uv_of: Vec<Option<[u32; 2]>> = vec![None; mesh.positions.len()];
+    let mut copies: std::collections::HashMap<(u32, [u32; 2]), u32> = std::collections::HashMap::new();
+    for (triangle, corner) in mesh.triangles.iter_mut().zip(corners) {
+        for (v, t) in triangle.iter_mut().zip(corner) {
+            let Some(t) = t else { continue };
+            let uv = key(*t);
+            match uv_of[*v as usize] {
+                None => uv_of[*v as usize] = Some(uv),
+                Some(own) if own == uv => {}
+                Some(_) => {
+                    *v = *copies.entry((*v, uv)).or_insert_with(|| {
+                        mesh.positions.push(mesh.positions[*v as usize]);
+                        mesh.copied_from.push(*v);
+                        uv_of.push(Some(uv));
+                        (mesh.positions.len() - 1) as u32
+                    });
+                }
+            }
+        }
+    }
+    mesh.uvs = uv_of
+        .into_iter()
+        .map(|uv| uv.map_or([0.0; 2], |[u, v]| [f32::from_bits(u), 1.0 - f32::from_bits(v)]))
+        .collect();
+}
+
+fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<ObjFile, RigError> {
     let err = |line: usize, message: String| RigError::Mesh { path: path.into(), line: Some(line), message };
     let mut positions = Vec::new();
+    let mut texcoords: Vec<[f32; 2]> = Vec::new();
+    let mut corner_texcoords: Vec<[Option<u32>; 3]> = Vec::new();
+    let mut corner_t: Vec<Option<u32>> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut parts: Vec<Part> = Vec::new();
     let (mut group, mut material) = (String::from("default"), String::new());
@@ -151,10 +220,24 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
                 }
                 positions.push(p);
             }
+            "vt" => {
+                let mut t = [0f32; 2];
+                for (a, c) in t.iter_mut().enumerate() {
+                    let w = words.next().ok_or_else(|| err(line_no, format!("`vt` needs 2 coordinates, has {a}")))?;
+                    *c = w
+                        .parse::<f32>()
+                        .ok()
+                        .filter(|c| c.is_finite())
+                        .ok_or_else(|| err(line_no, format!("texture coordinate {} `{w}` is not a number", a + 1)))?;
+                }
+                texcoords.push(t);
+            }
             "f" => {
                 corners.clear();
+                corner_t.clear();
                 for (c, w) in words.enumerate() {
-                    let v = w.split('/').next().unwrap_or("");
+                    let mut fields = w.split('/');
+                    let v = fields.next().unwrap_or("");
                     let i: i64 =
                         v.parse().map_err(|_| err(line_no, format!("corner {} `{w}` has no vertex index", c + 1)))?;
                     let index = if i > 0 { i - 1 } else { positions.len() as i64 + i };
@@ -165,6 +248,23 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
                         ));
                     }
                     corners.push(index as u32);
+                    let t = match fields.next().filter(|t| !t.is_empty()) {
+                        None => None,
+                        Some(t) => {
+                            let j: i64 = t.parse().map_err(|_| {
+                                err(line_no, format!("corner {} `{w}` has a texture index that is not a number", c + 1))
+                            })?;
+                            let index = if j > 0 { j - 1 } else { texcoords.len() as i64 + j };
+                            if j == 0 || index < 0 || index >= texcoords.len() as i64 {
+                                return Err(err(
+                                    line_no,
+                                    format!("corner {} refers to texture coordinate {j}, which is not defined", c + 1),
+                                ));
+                            }
+                            Some(index as u32)
+                        }
+                    };
+                    corner_t.push(t);
                 }
                 if corners.len() < 3 {
                     return Err(err(line_no, format!("a face needs 3 corners, has {}", corners.len())));
@@ -180,6 +280,7 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
                 }
                 for k in 1..corners.len() - 1 {
                     triangles.push([corners[0], corners[k], corners[k + 1]]);
+                    corner_texcoords.push([corner_t[0], corner_t[k], corner_t[k + 1]]);
                 }
                 let part = parts.last_mut().expect("pushed above");
                 part.count = triangles.len() - part.first;
@@ -190,7 +291,11 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<(Mesh, Vec<Str
             _ => {}
         }
     }
-    Ok((Mesh::new(positions, triangles, parts, None).check(path)?, libraries))
+    if corner_texcoords.iter().flatten().all(Option::is_none) {
+        corner_texcoords.clear();
+    }
+    let mesh = Mesh::new(positions, triangles, parts, None).check(path)?;
+    Ok(ObjFile { mesh, libraries, texcoords, corner_texcoords })
 }
 
 /// Only the vertex positions of an OBJ (a blendshape of a known topology).

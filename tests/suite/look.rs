@@ -230,6 +230,68 @@ fn a_gltf_base_colour_texture_is_rendered() {
     assert!(brightest_black < 0.35 * darkest_white, "black texels stay dark: {black:?} vs {white:?}");
 }
 
+/// A square (2 units, facing +z) of two triangles that meet on the diagonal from (−1, −1) to
+/// (1, 1), textured from a 2 × 2 image (red, green on top; blue, white below): the lower-right
+/// triangle straight, the upper-left one mirrored left to right, so the diagonal's two corners
+/// have two texture coordinates each (a seam).
+fn seamed_obj(dir: &Path, map: &str) -> PathBuf {
+    let texture = image::RgbaImage::from_fn(2, 2, |i, j| {
+        image::Rgba(match (i, j) {
+            (0, 0) => [255, 0, 0, 255],
+            (1, 0) => [0, 255, 0, 255],
+            (0, 1) => [0, 0, 255, 255],
+            _ => [255, 255, 255, 255],
+        })
+    });
+    texture.save(dir.join("quad.png")).unwrap();
+    std::fs::write(dir.join("t.mtl"), format!("newmtl painted\nKd 1 1 1\n{map}\n")).unwrap();
+    let obj = "mtllib t.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\n\
+        vt 0 0\nvt 1 0\nvt 1 1\nvt 1 0\nvt 0 1\nvt 1 1\n\
+        usemtl painted\nf 1/1 2/2 3/3\nf 1/4 3/5 4/6\n";
+    std::fs::write(dir.join("t.obj"), obj).unwrap();
+    dir.join("t.obj")
+}
+
+#[test]
+fn an_obj_texture_is_rendered_across_its_seam() {
+    let dir = tempdir();
+    let path = seamed_obj(dir.path(), "map_Kd -s 1 1 1 -clamp off quad.png");
+    let mesh = rig::read_mesh(&path).unwrap();
+    assert!(mesh.material("painted").unwrap().texture.is_some());
+    // The diagonal's corners (file vertices 1 and 3) are copied for the mirrored triangle.
+    assert_eq!((mesh.vertex_count(), mesh.file_vertex_count()), (6, 4));
+    assert_eq!(mesh.copied_from, vec![0, 2]);
+    assert_eq!(mesh.positions[4], mesh.positions[0]);
+    // OBJ's v grows upward, glTF's (and the renderer's) downward.
+    assert_eq!((mesh.uvs[0], mesh.uvs[4]), ([0.0, 1.0], [1.0, 1.0]));
+    assert_eq!(mesh.extend_to_copies(vec![10, 11, 12, 13]), vec![10, 11, 12, 13, 10, 12]);
+    let gpu = gpu();
+    let size = CHECKER_SIZE;
+    let (image, camera) = render_plain(&gpu, &mesh, 1.5, size);
+    let at = |x: f32, y: f32| {
+        let (px, py) = project(&camera, size, glam::Vec3::new(x, y, 0.0));
+        image.get_pixel(px, py).0.map(|c| c as f32)
+    };
+    // Texel centres: (0.5, −0.5) in the straight triangle is the white texel; (−0.5, 0.5) in the
+    // mirrored one is the green texel (red, were the seam ignored).
+    let white = at(0.5, -0.5);
+    assert!(white[..3].iter().all(|&c| c > 90.0), "white texel: {white:?}");
+    let green = at(-0.5, 0.5);
+    assert!(green[1] > 2.0 * green[0] && green[1] > 2.0 * green[2], "green texel: {green:?}");
+    // Without a texture the vertices are the file's, and carry no coordinates.
+    std::fs::write(dir.path().join("t.mtl"), "newmtl painted\nKd 1 1 1\n").unwrap();
+    let plain = rig::read_mesh(&path).unwrap();
+    assert_eq!((plain.vertex_count(), plain.uvs.len()), (4, 0));
+}
+
+#[test]
+fn a_missing_obj_texture_names_its_mtl_line() {
+    let dir = tempdir();
+    let path = seamed_obj(dir.path(), "map_Kd missing skin.png");
+    let err = rig::read_mesh(&path).unwrap_err().to_string();
+    assert!(err.contains("t.mtl:3") && err.contains("missing skin.png"), "{err}");
+}
+
 #[test]
 fn a_texture_seen_small_is_its_average() {
     // A 256 × 256 checker drawn about 100 pixels wide: two to three texels a pixel, which sampled
