@@ -224,11 +224,10 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<ObjFile, RigEr
                 let mut t = [0f32; 2];
                 for (a, c) in t.iter_mut().enumerate() {
                     let w = words.next().ok_or_else(|| err(line_no, format!("`vt` needs 2 coordinates, has {a}")))?;
-                    *c = w
-                        .parse::<f32>()
-                        .ok()
-                        .filter(|c| c.is_finite())
-                        .ok_or_else(|| err(line_no, format!("texture coordinate {} `{w}` is not a number", a + 1)))?;
+                    *c =
+                        w.parse::<f32>().ok().filter(|c| c.is_finite()).ok_or_else(|| {
+                            err(line_no, format!("texture coordinate {} `{w}` is not a number", a + 1))
+                        })?;
                 }
                 texcoords.push(t);
             }

@@ -59,7 +59,6 @@ fn bump(x: f64, y: f64, cx: f64, cy: f64, sx: f64, sy: f64) -> f64 {
     (-((x - cx) / sx).powi(2) / 2.0 - ((y - cy) / sy).powi(2) / 2.0).exp()
 }
 
-
 /// How far the lips' bulge reaches at lateral position x (1 at the midline, 0 at the corners).
 fn lip_taper(x: f64) -> f64 {
     (1.0 - (x / MOUTH_HALF_WIDTH).powi(2)).max(0.0)
