@@ -1,6 +1,6 @@
 //! The face commands: rig evaluation and rendering.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -36,8 +36,7 @@ fn shape_name(path: &Path) -> String {
 
 pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
     let rig = load_rig(&args.mesh, &args.binding)?;
-    let mut shapes = Vec::new();
-    for path in &args.shape {
+    let read_shape = |path: &Path| -> Result<Vec<[f32; 3]>> {
         let positions = rig::read_obj_positions(path)?;
         if positions.len() != rig.mesh.file_vertex_count() {
             anyhow::bail!(
@@ -47,20 +46,89 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
                 rig.mesh.file_vertex_count()
             );
         }
-        let positions = rig.mesh.extend_to_copies(positions);
-        shapes.push(eval::evaluate(&rig, &shape_name(path), &positions, args.method));
+        Ok(rig.mesh.extend_to_copies(positions))
+    };
+    if !(args.prior_ridge.is_finite() && args.prior_ridge >= 0.0) {
+        anyhow::bail!("--prior-ridge must be a number ≥ 0, not {}", args.prior_ridge);
     }
+    let mut prior_shapes = Vec::new();
+    for path in shape_files(&args.prior)? {
+        prior_shapes.push((shape_name(&path), read_shape(&path)?));
+    }
+    let prior = (!prior_shapes.is_empty()).then(|| eval::ShapePrior::new(&rig, prior_shapes, args.prior_ridge));
+    let mut rows = Vec::new();
+    for path in &args.shape {
+        let positions = read_shape(path)?;
+        let name = shape_name(path);
+        let plain = eval::evaluate(&rig, &name, &positions, args.method, None);
+        let with_prior = prior.as_ref().map(|p| eval::evaluate(&rig, &name, &positions, args.method, Some(p)));
+        rows.push((plain, with_prior));
+    }
+    let units = rig.binding.units.symbol();
     if args.json {
-        let out = serde_json::json!({ "method": args.method, "shapes": shapes });
+        let shapes: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(plain, with_prior)| {
+                let mut s = serde_json::to_value(plain).expect("plain data");
+                if let Some(p) = with_prior {
+                    s["with_prior"] = serde_json::json!({ "relative_rms": p.relative_rms, "max_error": p.max_error });
+                }
+                s
+            })
+            .collect();
+        let mut out = serde_json::json!({ "method": args.method, "shapes": shapes });
+        if let Some(p) = &prior {
+            out["prior"] = serde_json::json!({ "shapes": p.names, "ridge": p.ridge });
+        }
         println!("{out}");
+    } else if prior.is_some() {
+        println!(
+            "{:<20} {:>12} {:>14} {:>12} {:>14}",
+            "shape",
+            "relative RMS",
+            format!("max error {units}"),
+            "with prior",
+            format!("max error {units}")
+        );
+        for (s, p) in &rows {
+            let p = p.as_ref().expect("scored with the prior");
+            println!(
+                "{:<20} {:>12.3} {:>14.3} {:>12.3} {:>14.3}",
+                s.name, s.relative_rms, s.max_error, p.relative_rms, p.max_error
+            );
+        }
     } else {
-        let units = rig.binding.units.symbol();
         println!("{:<20} {:>12} {:>14}", "shape", "relative RMS", format!("max error {units}"));
-        for s in &shapes {
+        for (s, _) in &rows {
             println!("{:<20} {:>12.3} {:>14.3}", s.name, s.relative_rms, s.max_error);
         }
     }
     Ok(())
+}
+
+/// The shape files named, a folder standing for its `.obj` and `.obj.gz` files (sorted by name).
+fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for path in paths {
+        if path.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(path)
+                .with_context(|| format!("reading the folder {}", path.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+                    name.ends_with(".obj") || name.ends_with(".obj.gz")
+                })
+                .collect();
+            if found.is_empty() {
+                anyhow::bail!("{}: no shapes (.obj or .obj.gz) in the folder", path.display());
+            }
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(path.clone());
+        }
+    }
+    Ok(out)
 }
 
 /// The model from its file, or the built-in speaker's.

@@ -213,7 +213,18 @@ pub struct RigEvalArgs {
     /// Interpolation: the rig's surface weights, or straight-line (Euclidean) for comparison.
     #[arg(long, value_enum, default_value_t = facefactor::rig::eval::Interpolation::Surface)]
     pub method: facefactor::rig::eval::Interpolation,
-    /// Print one JSON object {"shapes": [{"name", "relative_rms", "max_error"}]} on stdout.
+    /// Also score each shape with a shape prior: the mesh's own shapes (OBJ or OBJ.gz files, or
+    /// folders of them) explain the marker displacements first by a ridge-regularised mix, and
+    /// only the residual is interpolated. The scored shape and its left/right twin (`_L`/`_R`,
+    /// `Left`/`Right`) are left out of the mix, so no shape explains itself.
+    #[arg(long, num_args = 1.., value_name = "SHAPES")]
+    pub prior: Vec<PathBuf>,
+    /// The prior's ridge, as a share of the mean diagonal of its normal equations.
+    #[arg(long, default_value_t = 1e-3)]
+    pub prior_ridge: f64,
+    /// Print one JSON object {"shapes": [{"name", "relative_rms", "max_error"}]} on stdout (with
+    /// --prior each shape also has "with_prior": {"relative_rms", "max_error"}, and the object
+    /// "prior": {"shapes", "ridge"}).
     #[arg(long)]
     pub json: bool,
 }

@@ -242,6 +242,9 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
         "--shape",
         &ict.join("jawOpen.obj").display().to_string(),
         &ict.join("blendshapes/mouthPucker.obj.gz").display().to_string(),
+        "--prior",
+        &ict.join("blendshapes").display().to_string(),
+        &ict.join("jawOpen.obj").display().to_string(),
         "--json",
     ]);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
@@ -252,6 +255,11 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
         let (rms, max) = (s["relative_rms"].as_f64().unwrap(), s["max_error"].as_f64().unwrap());
         assert!(rms > 0.0 && rms < 1.0 && max > 0.0, "{s}");
     }
+    // ICT's other shapes explain the pucker's markers first (leave-one-out): within the goal.
+    assert_eq!(json["prior"]["shapes"].as_array().unwrap().len(), 27);
+    let pucker =
+        (shapes[1]["relative_rms"].as_f64().unwrap(), shapes[1]["with_prior"]["relative_rms"].as_f64().unwrap());
+    assert!(pucker.1 < 0.15 && pucker.1 < 0.6 * pucker.0, "mouthPucker without and with the prior: {pucker:?}");
 }
 
 /// Runs a command that must fail cleanly (exit 1, not a panic's 101 or an abort) with a message

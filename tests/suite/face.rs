@@ -272,14 +272,59 @@ fn rig_eval_on_the_ict_shapes_beats_euclidean_interpolation() {
     let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
     let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
     let shape = rig::read_obj_positions(&ict.join("jawOpen.obj")).unwrap();
-    let surface = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Surface);
-    let euclid = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Euclidean);
+    let surface = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Surface, None);
+    let euclid = eval::evaluate(&rig, "jawOpen", &shape, eval::Interpolation::Euclidean, None);
     eprintln!("jawOpen: surface {:.3}, euclidean {:.3}", surface.relative_rms, euclid.relative_rms);
     assert!(surface.relative_rms < 0.2, "{surface:?}");
     assert!(euclid.relative_rms > 2.0 * surface.relative_rms, "{euclid:?}");
     // Independent check of the metric: the rest shape itself is reproduced with no error.
-    let rest = eval::evaluate(&rig, "rest", &rig.mesh.positions.clone(), eval::Interpolation::Surface);
+    let rest = eval::evaluate(&rig, "rest", &rig.mesh.positions.clone(), eval::Interpolation::Surface, None);
     assert!(rest.max_error == 0.0 && rest.relative_rms.is_nan());
+}
+
+#[test]
+fn a_shape_prior_reproduces_a_shape_in_its_span_and_never_uses_the_shape_itself() {
+    // A 21 × 21 grid bound at seven vertices. Two smooth shapes (a bump out of the plane, a shear
+    // in it) and a third that mixes them: with the first two in the prior the third is reproduced
+    // exactly, which the surface's interpolation of seven markers alone cannot do.
+    let mesh = grid(21);
+    let markers = [0u32, 20, 210, 430, 440, 115, 325];
+    let rig = Rig::new(mesh.clone(), &bound(&markers, vec![]), Path::new("b.json")).unwrap();
+    let moved = |f: &dyn Fn([f32; 3]) -> [f32; 3]| -> Vec<[f32; 3]> {
+        mesh.positions
+            .iter()
+            .map(|&p| f(p).iter().zip(p).map(|(d, c)| c + d).collect::<Vec<_>>().try_into().unwrap())
+            .collect()
+    };
+    let bump = |p: [f32; 3]| [0.0, 0.0, 3.0 * (-((p[0] - 6.0).powi(2) + (p[1] - 13.0).powi(2)) / 20.0).exp()];
+    let shear = |p: [f32; 3]| [0.01 * p[1] * p[1], 0.0, 0.0];
+    let mix = |p: [f32; 3]| {
+        let (b, s) = (bump(p), shear(p));
+        [0, 1, 2].map(|a| 0.7 * b[a] - 1.3 * s[a])
+    };
+    let target = moved(&mix);
+    let shapes = vec![
+        ("bump".to_string(), moved(&bump)),
+        ("shear".to_string(), moved(&shear)),
+        ("lift_L".to_string(), target.clone()),
+        ("lift_R".to_string(), moved(&|p| bump(p).map(|c| -c))),
+    ];
+    let mut prior = eval::ShapePrior::new(&rig, shapes, 0.0);
+    // Scoring lift_L leaves out itself and its twin.
+    assert_eq!(prior.without("lift_L"), vec![0, 1]);
+    assert_eq!(prior.without("bump"), vec![1, 2, 3]);
+    let plain = eval::evaluate(&rig, "lift_L", &target, eval::Interpolation::Surface, None);
+    let with = eval::evaluate(&rig, "lift_L", &target, eval::Interpolation::Surface, Some(&prior));
+    assert!(plain.relative_rms > 0.05, "{plain:?}");
+    assert!(with.relative_rms < 1e-6, "{with:?}");
+    // A ridge shrinks the mix toward nothing: the error grows with it, toward the plain one.
+    prior.ridge = 10.0;
+    let ridged = eval::evaluate(&rig, "lift_L", &target, eval::Interpolation::Surface, Some(&prior));
+    eprintln!(
+        "plain {:.3}, with the prior {:.1e}, ridged {:.3}",
+        plain.relative_rms, with.relative_rms, ridged.relative_rms
+    );
+    assert!(ridged.relative_rms > 1e-3 && ridged.relative_rms < plain.relative_rms, "{ridged:?} vs {plain:?}");
 }
 
 #[test]
