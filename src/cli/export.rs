@@ -27,6 +27,8 @@ pub struct ExportArgs {
     /// The mesh's binding (JSON). Without --mesh, a binding for the default face.
     #[arg(long)]
     pub binding: Option<PathBuf>,
+    #[command(flatten)]
+    pub prior: super::PriorArgs,
     /// A track to carry as the glTF's animation: keyframes (`.json`; their times and step/linear/
     /// smooth kept exactly) or a scores CSV (keyed at its own rows' times).
     #[arg(long, visible_alias = "scores")]
@@ -89,7 +91,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let track = args.track.as_deref().map(Track::read).transpose()?;
     let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
 
-    let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
     let basis = rig.drive_from_closed_lips(&model)?;
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };

@@ -12,7 +12,7 @@ use facefactor::rig::{self, Binding, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::{builtin, synth};
 
-use super::{RenderArgs, RigEvalArgs};
+use super::{PriorArgs, RenderArgs, RigEvalArgs};
 
 /// Reads a mesh and a binding and computes the rig's weights.
 fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
@@ -34,31 +34,40 @@ fn shape_name(path: &Path) -> String {
     name.trim_end_matches(".gz").trim_end_matches(".obj").to_string()
 }
 
+/// A shape of the rig's mesh, as positions of its vertices (seam copies included).
+fn read_shape(rig: &Rig, path: &Path) -> Result<Vec<[f32; 3]>> {
+    let positions = rig::read_obj_positions(path)?;
+    if positions.len() != rig.mesh.file_vertex_count() {
+        anyhow::bail!(
+            "{}: {} vertices, the mesh has {} (a shape must have the mesh's topology)",
+            path.display(),
+            positions.len(),
+            rig.mesh.file_vertex_count()
+        );
+    }
+    Ok(rig.mesh.extend_to_copies(positions))
+}
+
+/// The named shapes of the files and folders given, each by its file's name.
+fn read_shapes(rig: &Rig, paths: &[PathBuf]) -> Result<Vec<(String, Vec<[f32; 3]>)>> {
+    shape_files(paths)?.iter().map(|path| Ok((shape_name(path), read_shape(rig, path)?))).collect()
+}
+
+fn checked_ridge(ridge: f64) -> Result<f64> {
+    if !(ridge.is_finite() && ridge >= 0.0) {
+        anyhow::bail!("--prior-ridge must be a number ≥ 0, not {ridge}");
+    }
+    Ok(ridge)
+}
+
 pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
     let rig = load_rig(&args.mesh, &args.binding)?;
-    let read_shape = |path: &Path| -> Result<Vec<[f32; 3]>> {
-        let positions = rig::read_obj_positions(path)?;
-        if positions.len() != rig.mesh.file_vertex_count() {
-            anyhow::bail!(
-                "{}: {} vertices, the mesh has {} (a shape must have the mesh's topology)",
-                path.display(),
-                positions.len(),
-                rig.mesh.file_vertex_count()
-            );
-        }
-        Ok(rig.mesh.extend_to_copies(positions))
-    };
-    if !(args.prior_ridge.is_finite() && args.prior_ridge >= 0.0) {
-        anyhow::bail!("--prior-ridge must be a number ≥ 0, not {}", args.prior_ridge);
-    }
-    let mut prior_shapes = Vec::new();
-    for path in shape_files(&args.prior)? {
-        prior_shapes.push((shape_name(&path), read_shape(&path)?));
-    }
-    let prior = (!prior_shapes.is_empty()).then(|| eval::ShapePrior::new(&rig, prior_shapes, args.prior_ridge));
+    let ridge = checked_ridge(args.prior_ridge)?;
+    let prior_shapes = read_shapes(&rig, &args.prior)?;
+    let prior = (!prior_shapes.is_empty()).then(|| rig::ShapePrior::new(&rig.mesh, prior_shapes, ridge));
     let mut rows = Vec::new();
     for path in &args.shape {
-        let positions = read_shape(path)?;
+        let positions = read_shape(&rig, path)?;
         let name = shape_name(path);
         let plain = eval::evaluate(&rig, &name, &positions, args.method, None);
         let with_prior = prior.as_ref().map(|p| eval::evaluate(&rig, &name, &positions, args.method, Some(p)));
@@ -139,11 +148,19 @@ pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
     }
 }
 
-/// The rig from a mesh and binding; a binding alone binds the default face; neither, the default
-/// face with its own binding.
-pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>) -> Result<Rig> {
+/// The rig from a mesh and binding (and the mesh's shapes as a prior); a binding alone binds the
+/// default face; neither, the default face with its own binding.
+pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>, prior: &PriorArgs) -> Result<Rig> {
     match (mesh, binding) {
-        (Some(m), Some(b)) => load_rig(m, b),
+        (Some(m), Some(b)) => {
+            let mut rig = load_rig(m, b)?;
+            if !prior.prior.is_empty() {
+                let prior_shapes = read_shapes(&rig, &prior.prior)?;
+                eprintln!("prior: {} shapes", prior_shapes.len());
+                rig.prior = Some(rig::ShapePrior::new(&rig.mesh, prior_shapes, checked_ridge(prior.prior_ridge)?));
+            }
+            Ok(rig)
+        }
         (None, Some(b)) => {
             let bound = Binding::read(b)?;
             Ok(Rig::new(synth::default_face(), &bound, b)?)
@@ -217,7 +234,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let model = load_model(args.model.as_deref())?;
     let values = parse_factor_values(&args.set, &model)?;
     let overlay = args.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
-    let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
     let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, || Ok(gpu.is_cpu()))?;
@@ -234,7 +251,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
 /// The demo's stills: the default face at ±2σ of each factor, front and three-quarter.
 pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
-    let rig = load_or_default_rig(None, None)?;
+    let rig = load_or_default_rig(None, None, &PriorArgs { prior: Vec::new(), prior_ridge: 0.0 })?;
     let gpu = Gpu::new()?;
     let (msaa, fxaa) = super::antialiasing(None, false, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa)?;

@@ -100,6 +100,19 @@ pub enum Command {
     },
 }
 
+/// A mesh's own expression shapes as a prior on how the model deforms it.
+#[derive(Args, Clone, Debug)]
+pub struct PriorArgs {
+    /// The mesh's own expression shapes (OBJ or OBJ.gz files of its topology, or folders of them,
+    /// e.g. ICT's blendshapes) as a shape prior: each factor's marker motion is first a
+    /// ridge-regularised mix of them, and only what the mix leaves is interpolated over the surface.
+    #[arg(long, num_args = 1.., value_name = "SHAPES", requires = "mesh")]
+    pub prior: Vec<PathBuf>,
+    /// The prior's ridge, as a share of the mean diagonal of its normal equations.
+    #[arg(long, default_value_t = 1e-3)]
+    pub prior_ridge: f64,
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
@@ -111,6 +124,8 @@ pub struct RenderArgs {
     /// for the default face (e.g. assets/bindings/default-face-hprc.json).
     #[arg(long)]
     pub binding: Option<PathBuf>,
+    #[command(flatten)]
+    pub prior: PriorArgs,
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,

@@ -56,6 +56,8 @@ pub struct SequenceArgs {
     #[arg(long)]
     pub binding: Option<PathBuf>,
     #[command(flatten)]
+    pub prior: super::PriorArgs,
+    #[command(flatten)]
     pub manipulations: ManipulationArgs,
     /// Draw over the face: `markers`, or `vectors:f4`.
     #[arg(long)]
@@ -262,7 +264,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     };
     let range = frame_range(args.frames, count)?;
 
-    let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
     // The manifest comes before the device, which a folder with every frame never opens.
     let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, Gpu::preferred_is_cpu)?;

@@ -17,6 +17,8 @@ pub struct ViewArgs {
     /// The mesh's binding (JSON). Without --mesh, a binding for the default face.
     #[arg(long)]
     pub binding: Option<PathBuf>,
+    #[command(flatten)]
+    pub prior: super::PriorArgs,
     /// A track to open: keyframe JSON (as saved here) or a scores CSV (one key per row).
     #[arg(long, value_name = "TRACK")]
     pub track: Option<PathBuf>,
@@ -77,7 +79,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         (None, Some(shot)) => Some(("--screenshot".to_string(), Script::screenshot_only(shot.clone()))),
         (None, None) => None,
     };
-    let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref())?;
+    let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let basis = rig.drive_from_closed_lips(&model)?;
     let options = viewer::Options {
         window: args.window,

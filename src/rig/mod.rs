@@ -7,6 +7,7 @@ mod gltf_file;
 mod jaw;
 mod material;
 mod mesh;
+mod prior;
 mod register;
 mod skin;
 
@@ -17,6 +18,7 @@ pub use gltf_file::read_gltf;
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
 pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions, vertex_normals};
+pub use prior::ShapePrior;
 pub use register::{Similarity, umeyama};
 pub use skin::{SkinWeights, skin_weights};
 
@@ -44,6 +46,9 @@ pub struct Rig {
     pub mesh: Mesh,
     pub binding: ResolvedBinding,
     pub weights: SkinWeights,
+    /// The mesh's own expression shapes, when given: each factor's marker motion is first a mix of
+    /// them, and the weights interpolate only what the mix leaves.
+    pub prior: Option<ShapePrior>,
 }
 
 impl Rig {
@@ -51,7 +56,28 @@ impl Rig {
     pub fn new(mesh: Mesh, binding: &Binding, binding_path: &Path) -> Result<Rig, RigError> {
         let binding = binding.resolve(&mesh, binding_path)?;
         let weights = skin_weights(&mesh.positions, &mesh.triangles, &binding)?;
-        Ok(Rig { mesh, binding, weights })
+        Ok(Rig { mesh, binding, weights, prior: None })
+    }
+
+    /// Every vertex's displacement for the bound markers' displacements: the prior's mix of
+    /// shapes (if any) plus the surface interpolation of what it leaves at the markers.
+    pub fn interpolate(&self, at_markers: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        let Some(prior) = &self.prior else {
+            return self.weights.interpolate(at_markers);
+        };
+        let all: Vec<usize> = (0..prior.names.len()).collect();
+        let mut field = prior.explain(&self.binding.vertices, at_markers, &all);
+        let left: Vec<[f64; 3]> = at_markers
+            .iter()
+            .zip(&self.binding.vertices)
+            .map(|(d, &v)| [0, 1, 2].map(|a| d[a] - field[v as usize][a]))
+            .collect();
+        for (f, r) in field.iter_mut().zip(self.weights.interpolate(&left)) {
+            for a in 0..3 {
+                f[a] += r[a];
+            }
+        }
+        field
     }
 
     /// Bound marker positions on the mesh.
@@ -114,7 +140,10 @@ impl Rig {
         })?;
         let motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
         let mut fields: Vec<Vec<[f64; 3]>> = (0..k)
-            .map(|f| self.weights.interpolate(&(0..on_mesh.len()).map(|m| motion[m * k + f]).collect::<Vec<_>>()))
+            .map(|f| {
+                let at_markers: Vec<[f64; 3]> = (0..on_mesh.len()).map(|m| motion[m * k + f]).collect();
+                self.interpolate(&at_markers)
+            })
             .collect();
         // What the jaw carries moves with the bone's rigid motion, fitted to its markers.
         if let Some(jaw) = &self.binding.jaw {

@@ -230,6 +230,9 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
     assert!(err.contains("no factor `f9`") && err.contains("f1, f2, f3, f4, f5"), "{err}");
     let bad = facefactor(&["render", "--size", "96by64", "-o", &png_s]);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("WIDTHxHEIGHT"));
+    // A shape prior belongs to a mesh: the default face has none.
+    let bad = facefactor(&["render", "--prior", "shapes", "-o", &png_s]);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--mesh"));
 
     let Some(ict) = crate::util::ict_dir() else { return };
     let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
@@ -255,6 +258,22 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
         let (rms, max) = (s["relative_rms"].as_f64().unwrap(), s["max_error"].as_f64().unwrap());
         assert!(rms > 0.0 && rms < 1.0 && max > 0.0, "{s}");
     }
+    let empty = dir.path().join("no-shapes");
+    std::fs::create_dir(&empty).unwrap();
+    refused(
+        &[
+            "rig-eval",
+            "--mesh",
+            &ict.join("generic_neutral_mesh.obj").display().to_string(),
+            "--binding",
+            &binding.display().to_string(),
+            "--shape",
+            &ict.join("jawOpen.obj").display().to_string(),
+            "--prior",
+            &empty.display().to_string(),
+        ],
+        &["no-shapes", "no shapes"],
+    );
     // ICT's other shapes explain the pucker's markers first (leave-one-out): within the goal.
     assert_eq!(json["prior"]["shapes"].as_array().unwrap().len(), 27);
     let pucker =

@@ -309,7 +309,7 @@ fn a_shape_prior_reproduces_a_shape_in_its_span_and_never_uses_the_shape_itself(
         ("lift_L".to_string(), target.clone()),
         ("lift_R".to_string(), moved(&|p| bump(p).map(|c| -c))),
     ];
-    let mut prior = eval::ShapePrior::new(&rig, shapes, 0.0);
+    let mut prior = rig::ShapePrior::new(&rig.mesh, shapes, 0.0);
     // Scoring lift_L leaves out itself and its twin.
     assert_eq!(prior.without("lift_L"), vec![0, 1]);
     assert_eq!(prior.without("bump"), vec![1, 2, 3]);
@@ -325,6 +325,20 @@ fn a_shape_prior_reproduces_a_shape_in_its_span_and_never_uses_the_shape_itself(
         plain.relative_rms, with.relative_rms, ridged.relative_rms
     );
     assert!(ridged.relative_rms > 1e-3 && ridged.relative_rms < plain.relative_rms, "{ridged:?} vs {plain:?}");
+    // Driving: a rig with the prior moves every vertex as the shape whose marker motion it is given.
+    let mut driven = rig.clone();
+    prior.ridge = 0.0;
+    driven.prior = Some(prior);
+    let truth: Vec<[f64; 3]> = mesh.positions.iter().map(|&p| mix(p).map(f64::from)).collect();
+    let at_markers: Vec<[f64; 3]> = markers.iter().map(|&v| truth[v as usize]).collect();
+    let field = driven.interpolate(&at_markers);
+    let worst = field
+        .iter()
+        .zip(&truth)
+        .map(|(f, t)| (0..3).map(|a| (f[a] - t[a]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "the driven field is off the shape by {worst}");
+    assert_eq!(rig.interpolate(&at_markers), rig.weights.interpolate(&at_markers), "no prior, the weights alone");
 }
 
 #[test]
