@@ -29,7 +29,7 @@ fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
     Ok(rig)
 }
 
-fn shape_name(path: &Path) -> String {
+pub(super) fn shape_name(path: &Path) -> String {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     name.trim_end_matches(".gz").trim_end_matches(".obj").to_string()
 }
@@ -116,7 +116,7 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
 }
 
 /// The shape files named, a folder standing for its `.obj` and `.obj.gz` files (sorted by name).
-fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub(super) fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for path in paths {
         if path.is_dir() {

@@ -174,6 +174,23 @@ pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Source> 
     }
 }
 
+/// The identity of the shapes given as a prior, if any.
+pub fn prior_source(prior: &super::PriorArgs) -> Result<Option<output::PriorSource>> {
+    if prior.prior.is_empty() {
+        return Ok(None);
+    }
+    let files = face::shape_files(&prior.prior)?;
+    let mut hashes = String::new();
+    for file in &files {
+        hashes.push_str(&file_source(file)?.sha256);
+    }
+    Ok(Some(output::PriorSource {
+        shapes: files.iter().map(|f| face::shape_name(f)).collect(),
+        ridge: prior.prior_ridge,
+        sha256: sha256_hex(hashes.as_bytes()),
+    }))
+}
+
 /// The identities of the mesh and the binding (files, or the default face's).
 pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Source, Source)> {
     let mesh = match mesh {
@@ -285,6 +302,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         model: model_source,
         mesh: mesh_source,
         binding: binding_source,
+        prior: prior_source(&args.prior)?,
         track: track_source,
         speech: speech_source,
         audio: audio.as_ref().map(|a| a.2.clone()),

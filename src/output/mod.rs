@@ -5,8 +5,8 @@ mod sequence;
 mod video;
 
 pub use sequence::{
-    FRAME_PATTERN, FrameSource, FrameStats, Manifest, SequenceError, Source, SpeechSource, frame_path, pending_frames,
-    prepare_dir, write_frames,
+    FRAME_PATTERN, FrameSource, FrameStats, Manifest, PriorSource, SequenceError, Source, SpeechSource, frame_path,
+    pending_frames, prepare_dir, write_frames,
 };
 pub use video::{VideoError, encode_video, ffmpeg_available, wav_duration};
 

@@ -34,6 +34,15 @@ pub struct SpeechSource {
     pub voice: crate::speech::Voice,
 }
 
+/// The mesh's shapes that drove it as a prior (`--prior`): their names, the ridge, and one
+/// SHA-256 over their files' contents in order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PriorSource {
+    pub shapes: Vec<String>,
+    pub ridge: f64,
+    pub sha256: String,
+}
+
 /// What a sequence folder holds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -64,6 +73,9 @@ pub struct Manifest {
     pub model: Source,
     pub mesh: Source,
     pub binding: Source,
+    /// Set when the mesh's own shapes were a prior on its deformation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior: Option<PriorSource>,
     pub track: Source,
     /// Set when the track was said from phone labels (`--labels`): what said it, and how.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -120,6 +120,36 @@ fn ranges_rendered_apart_land_in_one_folder_identical_to_one_run() {
 }
 
 #[test]
+fn a_shape_prior_is_part_of_what_a_folder_holds() {
+    let Some(ict) = crate::util::ict_dir() else { return };
+    let dir = tempdir();
+    let track = write_track(dir.path());
+    let out = dir.path().join("frames");
+    let mesh = ict.join("generic_neutral_mesh.obj").display().to_string();
+    let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let binding = binding.display().to_string();
+    let pucker = ict.join("blendshapes/mouthPucker.obj.gz").display().to_string();
+    let rig = ["--mesh", mesh.as_str(), "--binding", binding.as_str(), "--frames", "0..1"];
+    sequence(&track, &out, &rig);
+    let mut with_prior = rig.to_vec();
+    with_prior.extend(["--prior", pucker.as_str()]);
+    let out_s = out.display().to_string();
+    let mut args = vec!["sequence", "--track", &track, "--fps", "10", "--size", "96x64", "-o", &out_s];
+    args.extend(&with_prior);
+    let refused = facefactor(&args);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("holds another sequence") && stderr.contains("prior"),
+        "{stderr}"
+    );
+    args.push("--force");
+    ok(&args);
+    let prior = &manifest(&out)["prior"];
+    assert_eq!(prior["shapes"], serde_json::json!(["mouthPucker"]));
+    assert_eq!(prior["ridge"], 1e-3);
+}
+
+#[test]
 fn a_folder_holding_another_sequence_is_refused_unless_forced() {
     let dir = tempdir();
     let track = write_track(dir.path());
