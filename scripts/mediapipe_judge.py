@@ -3,7 +3,8 @@ photographs of real faces) reads facefactor's renders as it would read a person.
 
     pip install mediapipe==0.10.14 && python3 scripts/mediapipe_judge.py [--bin target/release/facefactor] [--shadows]
 
-Per head (the default head; the ICT FaceKit head when ../shared/data has it) it reports
+Per head (the default head; the ICT FaceKit head when ../shared/data has it, and ICT driven with
+its own jaw and mouth shapes as a prior, `ict_prior`) it reports
 - the inner-lip aperture (landmarks 13–14) over the eye-corner distance (33–263) at f1 = +2 … −3σ
   from the front, which should grow as the jaw opens;
 - on the HPRC F01 resynthesis (640×480 frames, the README's worked example), the Pearson r of that
@@ -73,6 +74,10 @@ def main():
             ["--mesh", ict, "--binding", os.path.join(ROOT, "assets", "bindings", "ict-facekit.json")],
             ["--mesh", ict, "--binding", os.path.join(ROOT, "assets", "bindings", "ict-facekit-hprc.json")],
         )
+        shapes = os.path.join(DATA, "ict-facekit", "blendshapes")
+        if os.path.isdir(shapes):
+            prior = ["--prior", shapes, os.path.join(DATA, "ict-facekit", "jawOpen.obj")]
+            heads["ict_prior"] = (heads["ict"][0] + prior, heads["ict"][1] + prior)
     take = os.path.join(DATA, "hprc-ema", "F01_B01_S01_R01_N")
     report = {}
     with tempfile.TemporaryDirectory() as tmp, mp.solutions.face_mesh.FaceMesh(
