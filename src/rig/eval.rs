@@ -37,33 +37,33 @@ pub fn evaluate(
 ) -> ShapeError {
     let rest = &rig.mesh.positions;
     let delta = super::prior::displacement(&rig.mesh, shape);
-    let mut at_markers: Vec<[f64; 3]> = rig.binding.vertices.iter().map(|&v| delta[v as usize]).collect();
-    let explained = prior.map(|p| p.explain(&rig.binding.vertices, &at_markers, &p.without(name)));
-    if let Some(e) = &explained {
-        for (d, &v) in at_markers.iter_mut().zip(&rig.binding.vertices) {
-            for a in 0..3 {
-                d[a] -= e[v as usize][a];
-            }
-        }
-    }
+    let at_markers: Vec<[f64; 3]> = rig.binding.vertices.iter().map(|&v| delta[v as usize]).collect();
     let region = rig.binding.face.clone();
-    let mut interpolated = match method {
-        Interpolation::Surface => rig.weights.interpolate(&at_markers),
-        Interpolation::Euclidean => {
+    let interpolated = match (method, prior) {
+        (Interpolation::Surface, None) => rig.weights.interpolate(&at_markers),
+        (Interpolation::Surface, Some(p)) => rig.interpolate_with(p, &p.without(name), &at_markers),
+        (Interpolation::Euclidean, prior) => {
+            // The prior's mix as it is, the spline through what it leaves at the markers.
+            let mix = prior.map(|p| p.explain(&rig.binding.vertices, &at_markers, &p.without(name)));
+            let left: Vec<[f64; 3]> = match &mix {
+                None => at_markers.clone(),
+                Some(e) => at_markers
+                    .iter()
+                    .zip(&rig.binding.vertices)
+                    .map(|(d, &v)| [0, 1, 2].map(|a| d[a] - e[v as usize][a]))
+                    .collect(),
+            };
             let centers = rig.marker_positions();
             let points: Vec<[f64; 3]> = rest[region.clone()].iter().map(|p| p.map(|c| c as f64)).collect();
-            let mut out = vec![[0.0; 3]; rest.len()];
-            out[region.clone()].copy_from_slice(&polyharmonic(&centers, &at_markers, &points));
+            let mut out = mix.unwrap_or_else(|| vec![[0.0; 3]; rest.len()]);
+            for (o, s) in out[region.clone()].iter_mut().zip(polyharmonic(&centers, &left, &points)) {
+                for a in 0..3 {
+                    o[a] += s[a];
+                }
+            }
             out
         }
     };
-    if let Some(e) = &explained {
-        for (d, x) in interpolated.iter_mut().zip(e) {
-            for a in 0..3 {
-                d[a] += x[a];
-            }
-        }
-    }
     let (mut err2, mut true2, mut max_error) = (0.0f64, 0.0f64, 0.0f64);
     for v in region {
         let e: f64 = (0..3).map(|a| (interpolated[v][a] - delta[v][a]).powi(2)).sum();

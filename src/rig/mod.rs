@@ -59,14 +59,24 @@ impl Rig {
         Ok(Rig { mesh, binding, weights, prior: None })
     }
 
-    /// Every vertex's displacement for the bound markers' displacements: the prior's mix of
-    /// shapes (if any) plus the surface interpolation of what it leaves at the markers.
+    /// Every vertex's displacement for the bound markers' displacements: the prior's mix of all
+    /// its shapes (if any) plus the surface interpolation of what it leaves at the markers.
     pub fn interpolate(&self, at_markers: &[[f64; 3]]) -> Vec<[f64; 3]> {
-        let Some(prior) = &self.prior else {
-            return self.weights.interpolate(at_markers);
-        };
-        let all: Vec<usize> = (0..prior.names.len()).collect();
-        let mut field = prior.explain(&self.binding.vertices, at_markers, &all);
+        match &self.prior {
+            None => self.weights.interpolate(at_markers),
+            Some(prior) => self.interpolate_with(prior, &(0..prior.names.len()).collect::<Vec<_>>(), at_markers),
+        }
+    }
+
+    /// [`Rig::interpolate`] with the mix of `using` (of `prior`'s shapes). The mix fades toward the
+    /// parts the binding holds still as the markers' weights do (their sum: 1 at the markers, 0 on
+    /// the still parts), so what is held still stays still and nothing tears at its edge.
+    pub fn interpolate_with(&self, prior: &ShapePrior, using: &[usize], at_markers: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        let mut field = prior.explain(&self.binding.vertices, at_markers, using);
+        for (v, f) in field.iter_mut().enumerate() {
+            let reach: f32 = self.weights.vertex(v).iter().sum();
+            *f = f.map(|c| c * reach.clamp(0.0, 1.0) as f64);
+        }
         let left: Vec<[f64; 3]> = at_markers
             .iter()
             .zip(&self.binding.vertices)

@@ -44,7 +44,8 @@ impl ShapePrior {
         let row = |i: usize, s: usize| self.displacements[using[s]][markers[i / 3] as usize][i % 3];
         let rows = 3 * markers.len();
         let mut normal = Mat::<f64>::from_fn(k, k, |a, b| (0..rows).map(|i| row(i, a) * row(i, b)).sum());
-        let lambda = self.ridge * (0..k).map(|a| normal[(a, a)]).sum::<f64>() / k as f64;
+        // A ridge of 0 is taken as 10⁻¹², which keeps shapes that depend on each other solvable.
+        let lambda = self.ridge.max(1e-12) * (0..k).map(|a| normal[(a, a)]).sum::<f64>() / k as f64;
         for a in 0..k {
             normal[(a, a)] += lambda.max(f64::MIN_POSITIVE);
         }

@@ -332,6 +332,7 @@ fn a_shape_prior_reproduces_a_shape_in_its_span_and_never_uses_the_shape_itself(
     let truth: Vec<[f64; 3]> = mesh.positions.iter().map(|&p| mix(p).map(f64::from)).collect();
     let at_markers: Vec<[f64; 3]> = markers.iter().map(|&v| truth[v as usize]).collect();
     let field = driven.interpolate(&at_markers);
+    assert!(field.iter().flatten().all(|c| c.is_finite()), "shapes that depend on each other still mix");
     let worst = field
         .iter()
         .zip(&truth)
@@ -339,6 +340,15 @@ fn a_shape_prior_reproduces_a_shape_in_its_span_and_never_uses_the_shape_itself(
         .fold(0.0, f64::max);
     assert!(worst < 1e-4, "the driven field is off the shape by {worst}");
     assert_eq!(rig.interpolate(&at_markers), rig.weights.interpolate(&at_markers), "no prior, the weights alone");
+    // What the binding holds still stays still under the prior's mix too (row 1 of the grid).
+    let mut held = Rig::new(mesh.clone(), &bound(&markers, vec![Still::Range([21, 41])]), Path::new("b.json")).unwrap();
+    held.prior = driven.prior.clone();
+    let field = held.interpolate(&at_markers);
+    assert!(field.iter().flatten().all(|c| c.is_finite()));
+    let moved = (21..=41).map(|v| field[v].iter().fold(0.0f64, |m, c| m.max(c.abs()))).fold(0.0, f64::max);
+    let reach = (21..=41).map(|v| held.weights.vertex(v).iter().sum::<f32>()).fold(0.0, f32::max);
+    assert!(moved == 0.0, "a held vertex moved by {moved} (weights sum to {reach})");
+    assert!(field[326].iter().any(|c| c.abs() > 1e-3), "the free grid still moves");
 }
 
 #[test]
