@@ -251,7 +251,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
 /// The demo's stills: the default face at ±2σ of each factor, front and three-quarter.
 pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
-    let rig = load_or_default_rig(None, None, &PriorArgs { prior: Vec::new(), prior_ridge: 0.0 })?;
+    let rig = load_or_default_rig(None, None, &PriorArgs::default())?;
     let gpu = Gpu::new()?;
     let (msaa, fxaa) = super::antialiasing(None, false, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa)?;

@@ -101,7 +101,7 @@ pub enum Command {
 }
 
 /// A mesh's own expression shapes as a prior on how the model deforms it.
-#[derive(Args, Clone, Debug)]
+#[derive(Args, Clone, Debug, Default)]
 pub struct PriorArgs {
     /// The mesh's own expression shapes (OBJ or OBJ.gz files of its topology, or folders of them,
     /// e.g. ICT's blendshapes) as a shape prior: each factor's marker motion is first a

@@ -45,13 +45,9 @@ pub fn evaluate(
         (Interpolation::Euclidean, prior) => {
             // The prior's mix as it is, the spline through what it leaves at the markers.
             let mix = prior.map(|p| p.explain(&rig.binding.vertices, &at_markers, &p.without(name)));
-            let left: Vec<[f64; 3]> = match &mix {
+            let left = match &mix {
                 None => at_markers.clone(),
-                Some(e) => at_markers
-                    .iter()
-                    .zip(&rig.binding.vertices)
-                    .map(|(d, &v)| [0, 1, 2].map(|a| d[a] - e[v as usize][a]))
-                    .collect(),
+                Some(e) => super::prior::left_at(&rig.binding.vertices, &at_markers, e),
             };
             let centers = rig.marker_positions();
             let points: Vec<[f64; 3]> = rest[region.clone()].iter().map(|p| p.map(|c| c as f64)).collect();

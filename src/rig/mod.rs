@@ -77,11 +77,7 @@ impl Rig {
             let reach: f32 = self.weights.vertex(v).iter().sum();
             *f = f.map(|c| c * reach.clamp(0.0, 1.0) as f64);
         }
-        let left: Vec<[f64; 3]> = at_markers
-            .iter()
-            .zip(&self.binding.vertices)
-            .map(|(d, &v)| [0, 1, 2].map(|a| d[a] - field[v as usize][a]))
-            .collect();
+        let left = prior::left_at(&self.binding.vertices, at_markers, &field);
         for (f, r) in field.iter_mut().zip(self.weights.interpolate(&left)) {
             for a in 0..3 {
                 f[a] += r[a];

@@ -62,6 +62,11 @@ impl ShapePrior {
     }
 }
 
+/// What `field` leaves of the markers' displacements at their vertices.
+pub(super) fn left_at(markers: &[u32], at_markers: &[[f64; 3]], field: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    at_markers.iter().zip(markers).map(|(d, &v)| [0, 1, 2].map(|a| d[a] - field[v as usize][a])).collect()
+}
+
 /// The shape's name with its side swapped, if it names one.
 fn twin(name: &str) -> Option<String> {
     if let Some(stem) = name.strip_suffix("_L") {

@@ -236,20 +236,18 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
 
     let Some(ict) = crate::util::ict_dir() else { return };
     let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
-    let out = ok(&[
-        "rig-eval",
-        "--mesh",
-        &ict.join("generic_neutral_mesh.obj").display().to_string(),
-        "--binding",
-        &binding.display().to_string(),
-        "--shape",
-        &ict.join("jawOpen.obj").display().to_string(),
-        &ict.join("blendshapes/mouthPucker.obj.gz").display().to_string(),
-        "--prior",
-        &ict.join("blendshapes").display().to_string(),
-        &ict.join("jawOpen.obj").display().to_string(),
-        "--json",
-    ]);
+    let (mesh, binding) = (ict.join("generic_neutral_mesh.obj").display().to_string(), binding.display().to_string());
+    let jaw_open = ict.join("jawOpen.obj").display().to_string();
+    let rig_eval = |rest: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> =
+            ["rig-eval", "--mesh", &mesh, "--binding", &binding, "--shape", &jaw_open].map(String::from).to_vec();
+        args.extend(rest.iter().map(|s| s.to_string()));
+        args
+    };
+    let pucker = ict.join("blendshapes/mouthPucker.obj.gz").display().to_string();
+    let shapes_dir = ict.join("blendshapes").display().to_string();
+    let args = rig_eval(&[&pucker, "--prior", &shapes_dir, &jaw_open, "--json"]);
+    let out = ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
     let shapes = json["shapes"].as_array().unwrap();
     let names: Vec<&str> = shapes.iter().map(|s| s["name"].as_str().unwrap()).collect();
@@ -260,20 +258,8 @@ fn render_writes_a_png_of_the_asked_size_and_rig_eval_keeps_its_json_contract() 
     }
     let empty = dir.path().join("no-shapes");
     std::fs::create_dir(&empty).unwrap();
-    refused(
-        &[
-            "rig-eval",
-            "--mesh",
-            &ict.join("generic_neutral_mesh.obj").display().to_string(),
-            "--binding",
-            &binding.display().to_string(),
-            "--shape",
-            &ict.join("jawOpen.obj").display().to_string(),
-            "--prior",
-            &empty.display().to_string(),
-        ],
-        &["no-shapes", "no shapes"],
-    );
+    let args = rig_eval(&["--prior", &empty.display().to_string()]);
+    refused(&args.iter().map(String::as_str).collect::<Vec<_>>(), &["no-shapes", "no shapes"]);
     // ICT's other shapes explain the pucker's markers first (leave-one-out): within the goal.
     assert_eq!(json["prior"]["shapes"].as_array().unwrap().len(), 27);
     let pucker =
