@@ -19,8 +19,9 @@ const COARSE: [f64; 2] = [1.6, 1.8];
 const FINE_BAND: [f64; 2] = [32.0, 14.0];
 /// Above this height the skin is skull-fixed (held still).
 const FOREHEAD_Y: f64 = 56.0;
-/// Half the lips' resting gap at the slit (mm).
-const LIP_GAP: f64 = 0.25;
+/// How far each lip's edge reaches past the slit at rest (mm): closed lips are sealed. A resting
+/// gap (it was 0.5 mm) showed the upper incisors through the slit as a white line.
+const LIP_SEAL: f64 = 0.1;
 /// The right eyeball's centre (the left one mirrors it in x) and radius, mm.
 pub const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 pub const EYE_RADIUS: f64 = 11.5;
@@ -238,7 +239,7 @@ fn build() -> Built {
             let r = head::radius(u, y, &skin_depth);
             let x = r * u.sin();
             let slit = j == slit_row && x.abs() < MOUTH_HALF_WIDTH - 0.1 && u.cos() > 0.0;
-            let lift = if slit { LIP_GAP * lip_taper(x).sqrt() } else { 0.0 };
+            let lift = if slit { -LIP_SEAL * lip_taper(x).sqrt() } else { 0.0 };
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;
             mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });

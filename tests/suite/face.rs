@@ -249,8 +249,9 @@ fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
     // The face is built on the layout's own surface: registration is near the identity.
     assert!((basis.registration.scale - 1.0).abs() < 0.05, "scale {}", basis.registration.scale);
     assert!(basis.registration.rms_residual < 4.0, "residual {} mm", basis.registration.rms_residual);
-    // The lips are apart: at the slit's midpoint the lower lip's marker moves the lower copy of
-    // the vertex, not the upper one (distances go over the surface, around the mouth corners).
+    // The lips are split: at the slit's midpoint the lower lip's marker moves the lower copy of
+    // the vertex (made right after the upper one), not the upper one (distances go over the
+    // surface, around the mouth corners).
     let slit: Vec<usize> = (0..rig.binding.face.end)
         .filter(|&v| {
             let p = rig.mesh.positions[v];
@@ -258,8 +259,7 @@ fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
         })
         .collect();
     assert_eq!(slit.len(), 2, "{slit:?}");
-    let y = |v: usize| rig.mesh.positions[v][1];
-    let (up, down) = if y(slit[0]) > y(slit[1]) { (slit[0], slit[1]) } else { (slit[1], slit[0]) };
+    let (up, down) = (slit[0].min(slit[1]), slit[0].max(slit[1]));
     let l10 = rig.binding.index_of("L10").unwrap();
     let (w_up, w_down) = (rig.weights.vertex(up)[l10], rig.weights.vertex(down)[l10]);
     assert!(w_down > 0.5 && w_up < 0.25 * w_down, "L10's weight: upper lip {w_up}, lower lip {w_down}");
