@@ -6,7 +6,8 @@ photographs of real faces) reads facefactor's renders as it would read a person.
 Per head (the default head; the ICT FaceKit head when ../shared/data has it, and ICT driven with
 its own jaw and mouth shapes as a prior, `ict_prior`) it reports
 - the inner-lip aperture (landmarks 13–14) over the eye-corner distance (33–263) at f1 = +2 … −3σ
-  from the front, which should grow as the jaw opens;
+  from the front, which should grow as the jaw opens (`monotone`), and the same signed, negative
+  where 14 lies above 13 as lips pressed together put it (`monotone_signed`);
 - on the HPRC F01 resynthesis (640×480 frames, the README's worked example), the Pearson r of that
   aperture with the EMA lip aperture (UL.z − LL.z), and of the chin drop (landmarks 1–152, over the
   eye-corner distance) with the EMA jaw height (JAW.z).
@@ -44,11 +45,14 @@ def landmarks(mesh, path):
 
 
 def measures(points):
-    """(inner-lip aperture, chin drop), both over the eye-corner distance; None if no face."""
+    """(inner-lip aperture, chin drop, signed aperture), all over the eye-corner distance; None if
+    no face. The signed aperture is negative where landmark 14 lies above 13 (lips pressed
+    together, which the unsigned distance reads as a little open)."""
     if points is None:
         return None
     eyes = math.dist(points[33], points[263])
-    return math.dist(points[13], points[14]) / eyes, math.dist(points[1], points[152]) / eyes
+    signed = math.copysign(math.dist(points[13], points[14]), points[14][1] - points[13][1])
+    return math.dist(points[13], points[14]) / eyes, math.dist(points[1], points[152]) / eyes, signed / eyes
 
 
 def pearson(a, b):
@@ -91,14 +95,16 @@ def main():
             run(args.bin, *fit, "--markers", "UL,LL,ML,JAW,JAWL", "-o", model)
             run(args.bin, "scores", model, take + ".ema.csv", "-o", scores)
         for name, (layout_rig, hprc_rig) in heads.items():
-            entry = {"aperture_by_f1": {}}
+            entry = {"aperture_by_f1": {}, "signed_aperture_by_f1": {}}
             for f1 in F1_VALUES:
                 still = os.path.join(tmp, f"{name}_{f1}.png")
                 run(args.bin, "render", *layout_rig, *light, "--set", f"f1={f1}", "--size", "640x640", "-o", still)
                 m = measures(landmarks(mesh, still))
                 entry["aperture_by_f1"][f"{f1:+g}"] = None if m is None else round(m[0], 4)
-            values = [entry["aperture_by_f1"][f"{f:+g}"] for f in F1_VALUES]
-            entry["monotone"] = all(a is not None and b is not None and a <= b for a, b in zip(values, values[1:]))
+                entry["signed_aperture_by_f1"][f"{f1:+g}"] = None if m is None else round(m[2], 4)
+            for key, flag in (("aperture_by_f1", "monotone"), ("signed_aperture_by_f1", "monotone_signed")):
+                values = [entry[key][f"{f:+g}"] for f in F1_VALUES]
+                entry[flag] = all(a is not None and b is not None and a <= b for a, b in zip(values, values[1:]))
             if have_take:
                 frames = os.path.join(tmp, f"{name}_frames")
                 run(args.bin, "sequence", model, "--track", scores, *hprc_rig, *light, "--audio", take + ".wav",

@@ -31,10 +31,14 @@ const MOUND: f64 = 0.3;
 /// mound.
 const LID_OFF: [f64; 2] = [0.6, 0.1];
 /// The eye opening, on the lid shell: its half-width round the eyeball, and its edges' latitude
-/// at the corners and (as a height on the shell) over the middle of the upper and lower lid.
+/// at the corners and (as a height on the shell) over the middle of the upper and lower lid: the
+/// upper lid over the iris's top 2 mm, the lower one at its bottom edge (an 8 mm fissure).
 const OPENING_SPREAD: f64 = 95.0;
 const OPENING_CORNER: f64 = -4.0;
-const OPENING_HEIGHT: [f64; 2] = [2.6, -4.4];
+const OPENING_HEIGHT: [f64; 2] = [3.2, -5.0];
+/// How full each lid's arch stays toward the corners (see `opening_edge`): the lower lid's is
+/// flatter than the upper's.
+const OPENING_FULLNESS: [f64; 2] = [0.3, 0.8];
 /// The fine rows reach this far above the mouth's band, over the nostrils.
 const NOSE_BAND: f64 = 22.0;
 /// Where the neck's end is closed (the fan's centre, z).
@@ -418,7 +422,12 @@ fn opening_edge(phi: f64, lid: usize) -> f64 {
     let r = EYE_RADIUS + LID_OFF[0];
     let middle = (OPENING_HEIGHT[lid] / r).asin();
     let corner = OPENING_CORNER.to_radians();
-    middle + (corner - middle) * (phi / OPENING_SPREAD.to_radians()).powi(2).min(1.0)
+    // Seen from the front, an edge's height over the corner falls as (1 − u²)(1 + f u²) in
+    // u = x / radius: the lids meet at a point at the eyeball's side, almond-shaped. Falling
+    // with the angle round the eyeball instead, it fell over the last millimetre of x, where
+    // the shell turns away, and the opening's ends were blunt, a pill's.
+    let u2 = phi.abs().min(std::f64::consts::FRAC_PI_2).sin().powi(2);
+    corner + (middle - corner) * (1.0 - u2) * (1.0 + OPENING_FULLNESS[lid] * u2)
 }
 
 /// How far (mm over the eyeball, negative inside) a point seen from the front at (dx, dy) from the
