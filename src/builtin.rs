@@ -1,6 +1,7 @@
 //! The built-in default model: the synthetic speaker prepared and fitted as `facefactor demo` fits
-//! it (aligned on the skull markers, neck excluded, jaw factors guided by E7, two lip factors), so a
-//! command without a model, the tests and the benchmarks share one recipe.
+//! it (aligned on the skull markers, neck excluded, jaw factors guided by E7, two lip factors, the
+//! lips' closure from L4 and L10), so a command without a model, the tests and the benchmarks share
+//! one recipe.
 
 use crate::model::{self, EigenMethod, FactorModel, FitConfig, FitError, Metric, Variable};
 use crate::prep::{self, PrepConfig, PrepError, Prepared, Selection};
@@ -41,7 +42,11 @@ pub fn speaker_model(config: &SpeakerConfig) -> Result<(FactorModel, Prepared), 
     let set = synth::generate(config).observed;
     let resolved = speaker_prep_config().resolve(&set)?;
     let prepared = prep::prepare(set, &resolved)?;
-    let model = model::fit(&prepared, &resolved, None, &speaker_fit_config())?;
+    let mut model = model::fit(&prepared, &resolved, None, &speaker_fit_config())?;
+    // The default head is built with its lips meeting, as the speaker's rest has them; its mean
+    // posture has them 4.6 mm further apart, and drawn as the mesh's own shape every closing
+    // movement pushed the lower lip through the upper one.
+    model.lip_closure = model::lips::closure(&model, &prepared, synth::LIPS[0], synth::LIPS[1]);
     Ok((model, prepared))
 }
 

@@ -284,6 +284,7 @@ fn demo_fit_args(input: PathBuf, output: PathBuf) -> Vec<String> {
     a.extend(["--exclude".into(), synth::NECK.join(",")]);
     a.extend(["--jaw".into(), synth::JAW_MARKER.into()]);
     a.extend(["--proxy-test".into(), synth::CHIN.join(",")]);
+    a.extend(["--lips".into(), synth::LIPS.join(",")]);
     a
 }
 

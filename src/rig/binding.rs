@@ -52,7 +52,8 @@ impl Still {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JawBinding {
-    /// Markers on the jaw bone (chin, lower incisors): at least two.
+    /// Markers on the jaw bone (chin, lower incisors): at least two. The bone's rigid motion is
+    /// fitted to those the model measures; those it does not measure move with the bone.
     pub markers: Vec<String>,
     /// The vertices carried by the jaw: single vertices or inclusive ranges.
     pub vertices: Vec<Still>,

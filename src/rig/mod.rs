@@ -105,7 +105,8 @@ impl Rig {
     }
 
     /// Registers `model` to the mesh and interpolates each factor's marker displacements to every
-    /// vertex. Bound markers the model does not analyse (skull references, neck) stay still.
+    /// vertex. Bound markers the model does not analyse (skull references, neck) stay still; jaw
+    /// markers it does not analyse move with the bone.
     pub fn drive(&self, model: &FactorModel) -> Result<FaceBasis, RigError> {
         let missing: Vec<String> =
             model.markers.iter().filter(|m| self.binding.index_of(m).is_none()).cloned().collect();
@@ -119,10 +120,12 @@ impl Rig {
         let on_mesh = self.marker_positions();
         // Per bound marker: its mean (mm) where known, and its loadings (mm per σ).
         let mut mean: Vec<[f64; 3]> = vec![[f64::NAN; 3]; on_mesh.len()];
+        let mut measured = vec![false; on_mesh.len()];
         let mut load = vec![[0.0f64; 3]; on_mesh.len() * k];
         let loadings: Vec<Vec<f64>> = (0..k).map(|f| model.loading_mm(f)).collect();
         for (i, var) in model.variables.iter().enumerate() {
             let m = self.binding.index_of(&var.marker).expect("checked above");
+            measured[m] = true;
             mean[m][var.axis] = model.mean[i];
             for f in 0..k {
                 load[m * k + f][var.axis] = loadings[f][i];
@@ -144,19 +147,36 @@ impl Rig {
                 pairs.len()
             ))
         })?;
-        let motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
+        let mut motion: Vec<[f64; 3]> = load.iter().map(|d| registration.apply_vector(*d)).collect();
+        // The jaw bone's rigid motion per factor, fitted to the jaw markers the model measures.
+        // The jaw markers it does not measure ride on the bone and then guide the skin like any
+        // marker: the chin, under sensors only on the incisors (HPRC's), sagged to two thirds of
+        // their motion where it followed the skin toward the still neck.
+        let bone: Vec<RigidMotion> = match &self.binding.jaw {
+            Some(jaw) => {
+                let fitted: Vec<usize> = jaw.markers.iter().copied().filter(|&m| measured[m]).collect();
+                let at: Vec<[f64; 3]> = fitted.iter().map(|&m| on_mesh[m]).collect();
+                let bone: Vec<RigidMotion> = (0..k)
+                    .map(|f| RigidMotion::fit(&at, &fitted.iter().map(|&m| motion[m * k + f]).collect::<Vec<_>>()))
+                    .collect();
+                for &m in jaw.markers.iter().filter(|&&m| !measured[m] && !fitted.is_empty()) {
+                    for (f, rigid) in bone.iter().enumerate() {
+                        motion[m * k + f] = rigid.displacement(on_mesh[m]);
+                    }
+                }
+                bone
+            }
+            None => Vec::new(),
+        };
         let mut fields: Vec<Vec<[f64; 3]>> = (0..k)
             .map(|f| {
                 let at_markers: Vec<[f64; 3]> = (0..on_mesh.len()).map(|m| motion[m * k + f]).collect();
                 self.interpolate(&at_markers)
             })
             .collect();
-        // What the jaw carries moves with the bone's rigid motion, fitted to its markers.
+        // What the jaw carries moves with the bone.
         if let Some(jaw) = &self.binding.jaw {
-            let at: Vec<[f64; 3]> = jaw.markers.iter().map(|&m| on_mesh[m]).collect();
-            for (f, field) in fields.iter_mut().enumerate() {
-                let moved: Vec<[f64; 3]> = jaw.markers.iter().map(|&m| motion[m * k + f]).collect();
-                let rigid = RigidMotion::fit(&at, &moved);
+            for (field, rigid) in fields.iter_mut().zip(&bone) {
                 for &v in &jaw.carried {
                     field[v as usize] = rigid.displacement(self.mesh.positions[v as usize].map(|c| c as f64));
                 }

@@ -565,16 +565,21 @@ pub fn default_face_hprc_binding() -> Binding {
 const SKULL_FIXED: f64 = 0.03;
 
 /// A binding to the synthetic speaker's layout turned into one for the HPRC sensors: each sensor
-/// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw on JAW and JAWL, and the layout's
+/// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw fitted to JAW and JAWL and carrying
+/// the layout's chin markers on the bone (E5–E9, which the sensors do not measure), and the layout's
 /// lip contour kept for the vermilion (the five sensors do not outline the lips). The vertices of
 /// the layout's skull-fixed markers ([`SKULL_FIXED`]) are held still: the sensors, corrected
 /// for head motion, say nothing of the upper face, and interpolated from the lips alone the nose
 /// and cheekbones moved with the upper lip.
 pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
     let on = |name: &str| layout_binding.markers.iter().find(|m| m.name == name).expect("a layout marker");
-    let markers =
+    let mut markers: Vec<BoundMarker> =
         HPRC_ON_LAYOUT.iter().map(|&(sensor, at)| BoundMarker { name: sensor.into(), ..on(at).clone() }).collect();
-    let jaw = layout_binding.jaw.clone().map(|jaw| JawBinding { markers: vec!["JAW".into(), "JAWL".into()], ..jaw });
+    markers.extend(JAW_ON_LAYOUT.iter().map(|name| on(name).clone()));
+    let jaw = layout_binding.jaw.clone().map(|jaw| JawBinding {
+        markers: ["JAW", "JAWL"].iter().chain(&JAW_ON_LAYOUT).map(|m| m.to_string()).collect(),
+        ..jaw
+    });
     let lip_contour = layout_binding
         .lip_contour
         .clone()

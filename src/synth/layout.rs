@@ -85,6 +85,9 @@ pub fn layout() -> Vec<MarkerSpec> {
 pub const REFERENCE: [&str; 6] = ["A1", "A2", "A3", "A4", "A5", "B5"];
 /// Markers not analysed (they do not move with speech on the face).
 pub const NECK: [&str; 4] = ["F1", "F2", "F3", "F4"];
+/// The upper and lower lip's midline markers, whose distance says where the lips meet: the mesh
+/// is built with them meeting, the speaker's mean posture has them apart.
+pub const LIPS: [&str; 2] = ["L4", "L10"];
 /// The chin marker that guides the jaw factors.
 pub const JAW_MARKER: &str = "E7";
 /// Chin markers for the jaw-proxy test.

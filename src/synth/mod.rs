@@ -18,7 +18,7 @@ use crate::mocap::MarkerSet;
 pub use face::{
     EYE, EYE_RADIUS, HPRC_ON_LAYOUT, default_face, default_face_hprc_binding, default_face_with_binding, hprc_binding,
 };
-pub use layout::{CHIN, JAW_MARKER, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
+pub use layout::{CHIN, JAW_MARKER, LIPS, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
 pub use motion::{Gestures, HeadPose};
 pub use speech::SENTENCES;
 

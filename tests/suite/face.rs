@@ -418,3 +418,78 @@ fn a_mesh_with_closed_lips_takes_the_speakers_closure_posture() {
     let expected = (closure.mean_mm - closure.contact_mm) * basis.registration.scale;
     assert!((opened as f64 - expected).abs() < 0.2 * expected, "opened {opened} mm, expected {expected} mm");
 }
+
+#[test]
+fn jaw_markers_the_model_does_not_measure_ride_on_the_bone() {
+    // HPRC's F01 with the left canine sensor JAWL made a fixed offset from JAW: the two jaw sensors
+    // then move by one translation, which is the only rigid motion that takes both where they go.
+    // The HPRC binding's chin markers (E5–E9, on the bone, not measured) must move by exactly it.
+    let Some(dir) = crate::util::hprc_dir() else { return };
+    let text = std::fs::read_to_string(dir.join("F01_B01_S01_R01_N.ema.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let pairs: Vec<(usize, usize)> =
+        ["px", "py", "pz"].iter().map(|a| (column(&format!("JAW_{a}")), column(&format!("JAWL_{a}")))).collect();
+    let mut csv = header.join(",") + "\n";
+    for line in lines {
+        let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+        for (axis, &(jaw, jawl)) in pairs.iter().enumerate() {
+            cells[jawl] = match cells[jaw].parse::<f64>() {
+                Ok(v) if v.is_finite() => format!("{:.4}", v + [-25.0, 3.0, 2.0][axis]),
+                _ => String::new(),
+            };
+        }
+        csv += &(cells.join(",") + "\n");
+    }
+    let out = tempdir();
+    let (take, model_path) = (out.path().join("f01.ema.csv"), out.path().join("f01.json"));
+    std::fs::write(&take, csv).unwrap();
+    crate::util::ok(&[
+        "fit",
+        take.to_str().unwrap(),
+        "--axes",
+        "x=-y,y=x,z=z",
+        "--no-align",
+        "--jaw",
+        "JAW",
+        "--markers",
+        "UL,LL,ML,JAW,JAWL",
+        "-o",
+        model_path.to_str().unwrap(),
+    ]);
+    let model = facefactor::model::FactorModel::load(&model_path).unwrap();
+    let rig = Rig::new(synth::default_face(), &synth::default_face_hprc_binding(), Path::new("hprc")).unwrap();
+    let basis = rig.drive(&model).unwrap();
+    let k = basis.factors;
+    let at = |name: &str| rig.binding.index_of(name).unwrap();
+    let jaw_motion = |f: usize| glam::Vec3::from(basis.marker_motion[at("JAW") * k + f]);
+    for f in 0..k {
+        assert!(
+            (jaw_motion(f) - glam::Vec3::from(basis.marker_motion[at("JAWL") * k + f])).length()
+                < 1e-3 * jaw_motion(f).length().max(1e-3)
+        );
+        for chin in ["E5", "E7", "E9"] {
+            let v = rig.binding.vertices[at(chin)] as usize;
+            let moved = glam::Vec3::from(basis.basis[v * k + f]);
+            assert!(
+                (moved - jaw_motion(f)).length() <= 1e-3 * jaw_motion(f).length().max(1e-3),
+                "f{}: {chin} moves {moved}, the bone {}",
+                f + 1,
+                jaw_motion(f)
+            );
+        }
+    }
+    // The still neck's end does not (the chin is not glued to a rigid lower face).
+    let f1 = jaw_motion(0).length();
+    let neck_end = rig
+        .mesh
+        .positions
+        .iter()
+        .enumerate()
+        .filter(|(v, _)| *v < rig.binding.face.end)
+        .min_by(|a, b| a.1[1].total_cmp(&b.1[1]))
+        .unwrap()
+        .0;
+    assert!(glam::Vec3::from(basis.basis[neck_end * k]).length() < 0.2 * f1);
+}

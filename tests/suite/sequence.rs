@@ -318,8 +318,9 @@ fn the_hprc_binding_holds_the_upper_face_still() {
         .collect();
     assert!(under_eyes.len() > 100, "{} vertices under the eyes", under_eyes.len());
     let rig = facefactor::rig::Rig::new(mesh, &binding, Path::new("hprc.json")).unwrap();
-    // All five sensors moving down by 1 mm together, as the whole mouth does when the jaw drops.
-    let field = rig.weights.interpolate(&[[0.0, -1.0, 0.0]; 5]);
+    // All five sensors moving down by 1 mm together, as the whole mouth does when the jaw drops,
+    // and with them the chin's markers on the bone.
+    let field = rig.weights.interpolate(&vec![[0.0, -1.0, 0.0]; rig.binding.names.len()]);
     assert_eq!(field[nose], [0.0; 3]);
     let worst = under_eyes.iter().map(|&v| field[v][1].abs()).fold(0.0, f64::max);
     // Held by the layout's still markers alone it followed by 0.34 (and the nose by 0.52); the

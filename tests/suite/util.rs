@@ -7,8 +7,10 @@ use facefactor::mocap::MarkerSet;
 use facefactor::synth::SpeakerConfig;
 use facefactor::{builtin, model, prep};
 
-/// How `fit` is told the synthetic speaker's layout: skull markers, neck markers left out, chin.
-pub const SPEAKER_FIT: [&str; 6] = ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7"];
+/// How `fit` is told the synthetic speaker's layout: skull markers, neck markers left out, chin,
+/// lips.
+pub const SPEAKER_FIT: [&str; 8] =
+    ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7", "--lips", "L4,L10"];
 
 /// Owned copies of command-line words, for argument lists built and reused.
 pub fn strings(args: &[&str]) -> Vec<String> {
