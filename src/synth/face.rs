@@ -182,10 +182,11 @@ struct Built {
     skin: std::ops::Range<usize>,
     /// Skin vertices held still: the forehead and crown, the back of the head.
     still_skin: Vec<u32>,
-    /// Parts after the skin that do not move: eyes, lids, brows, ears, mouth, upper teeth and gums.
-    still_parts: std::ops::Range<usize>,
-    /// What the jaw carries: the lower teeth and gums, the tongue.
-    jaw: std::ops::Range<usize>,
+    /// Parts after the skin that do not move: eyes, lids, brows, ears, the mouth's upper walls,
+    /// upper teeth and gums.
+    still_parts: Vec<std::ops::Range<usize>>,
+    /// What the jaw carries: the mouth's lower walls, the lower teeth and gums, the tongue.
+    jaw: Vec<std::ops::Range<usize>>,
 }
 
 /// Skin spacing (mm) by height: fine around the mouth and nose, coarser on the face, coarsest on
@@ -315,13 +316,19 @@ fn build() -> Built {
         let cheek = skin_depth(x, y).min(skin_depth(x, MOUTH_Z)) - CHEEK_CLEARANCE;
         [x, y, back + side * (cheek - back).max(0.0)]
     };
+    // Its rows below the lower teeth's roots ride on the jaw: left still, their corners stood out
+    // through the cheeks as the jaw opened and the skin went back with it.
+    let mouth_start = mesh.positions.len();
+    const MOUTH_GRID: [usize; 2] = [24, 16];
+    const MOUTH_JAW_ROWS: usize = 8;
     patch(
         &mut mesh,
         "mouth",
-        [24, 16],
+        MOUTH_GRID,
         [[-MOUTH_HALF_WIDTH - 6.0, MOUTH_HALF_WIDTH + 6.0], [MOUTH_Z - 24.0, MOUTH_Z + 12.0]],
         cavity,
     );
+    let mouth_split = mouth_start + (MOUTH_GRID[0] + 1) * (MOUTH_JAW_ROWS + 1);
     let arch = |dy: f64, back: f64| {
         move |x: f64, y: f64| {
             [x, y + dy, skin_depth(x, MOUTH_Z) - back - 0.035 * x * x - 0.08 * (y.abs() - 2.0).max(0.0)]
@@ -366,7 +373,13 @@ fn build() -> Built {
         alpha_mode: crate::rig::AlphaMode::Blend,
         double_sided: Some(true),
     });
-    Built { mesh, skin: 0..skin_end, still_skin, still_parts: still_start..still_end, jaw }
+    Built {
+        mesh,
+        skin: 0..skin_end,
+        still_skin,
+        still_parts: vec![still_start..mouth_start, mouth_split..still_end],
+        jaw: vec![mouth_start..mouth_split, jaw],
+    }
 }
 
 /// One arch's front teeth from the midline outward (central and lateral incisor, canine, first
@@ -534,12 +547,12 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
         mesh_units: Units::Mm,
         markers,
         still: Still::runs(
-            built.still_skin.iter().copied().chain(built.still_parts.start as u32..built.still_parts.end as u32),
+            built.still_skin.iter().copied().chain(built.still_parts.iter().flat_map(|r| r.start as u32..r.end as u32)),
         ),
         face: Some([0, built.skin.end as u32 - 1]),
         jaw: Some(JawBinding {
             markers: JAW_ON_LAYOUT.iter().map(|m| m.to_string()).collect(),
-            vertices: vec![Still::Range([built.jaw.start as u32, built.jaw.end as u32 - 1])],
+            vertices: built.jaw.iter().map(|r| Still::Range([r.start as u32, r.end as u32 - 1])).collect(),
         }),
         lip_contour: None,
     };
