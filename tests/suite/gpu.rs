@@ -39,10 +39,12 @@ pub fn speaker() -> model::FactorModel {
     crate::util::speaker_model(2400, 9).0
 }
 
+/// The default head driven by `model` as the commands drive it (the mesh's closed lips at the
+/// model's lip closure, so f = 0 is the speaker's mean posture).
 pub fn default_scene(gpu: &Gpu, model: &model::FactorModel) -> Scene {
     let (mesh, binding) = synth::default_face_with_binding();
-    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
-    let basis = rig.drive(model).unwrap();
+    let mut rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive_from_closed_lips(model).unwrap();
     Scene::new(gpu, rig, basis, 4)
 }
 
