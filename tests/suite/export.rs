@@ -14,7 +14,7 @@ use facefactor::scene;
 use facefactor::synth;
 
 use crate::gpu::{gpu, speaker};
-use crate::util::{Lcg, hprc_dir, ict_dir, ok, tempdir, write_wav};
+use crate::util::{HPRC_FIT, Lcg, hprc_dir, ict_dir, ok, tempdir, write_wav};
 
 fn metres(units: Units) -> f32 {
     match units {
@@ -323,8 +323,7 @@ fn the_khronos_validator_passes_every_export() {
     if let Some(hprc) = hprc_dir() {
         let take = text(&hprc.join("F01_B01_S01_R01_N.ema.csv"));
         let (model, scores) = (text(&d("f01.json")), text(&d("f01-scores.csv")));
-        let fit = ["fit", &take, "--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW"];
-        ok(&[&fit[..], &["--markers", "UL,LL,ML,JAW,JAWL", "-o", &model]].concat());
+        ok(&[&["fit", take.as_str()][..], &HPRC_FIT, &["--markers", "UL,LL,ML,JAW,JAWL", "-o", &model]].concat());
         ok(&["scores", &model, &take, "-o", &scores]);
         let binding = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/default-face-hprc.json");
         files.push(d("f01.glb"));

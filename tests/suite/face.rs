@@ -6,7 +6,7 @@ use std::path::Path;
 use facefactor::rig::{self, Binding, BoundMarker, Mesh, Part, Rig, Still, Units, eval};
 use facefactor::synth;
 
-use crate::util::{ict_dir, tempdir};
+use crate::util::{HPRC_FIT, ict_dir, tempdir};
 
 #[test]
 fn obj_faces_of_every_form_are_triangulated_into_groups() {
@@ -385,7 +385,8 @@ fn a_mesh_with_closed_lips_takes_the_speakers_closure_posture() {
     let take = dir.join("F01_B01_S01_R01_N.ema.csv");
     let take = take.to_str().unwrap();
     let fit = |extra: &[&str]| {
-        let mut args = vec!["fit", take, "--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW"];
+        let mut args = vec!["fit", take];
+        args.extend_from_slice(&HPRC_FIT);
         args.extend_from_slice(&["--markers", "UL,LL,ML,JAW,JAWL", "-o", model_path.to_str().unwrap()]);
         args.extend_from_slice(extra);
         crate::util::facefactor(&args)
@@ -445,19 +446,8 @@ fn jaw_markers_the_model_does_not_measure_ride_on_the_bone() {
     let out = tempdir();
     let (take, model_path) = (out.path().join("f01.ema.csv"), out.path().join("f01.json"));
     std::fs::write(&take, csv).unwrap();
-    crate::util::ok(&[
-        "fit",
-        take.to_str().unwrap(),
-        "--axes",
-        "x=-y,y=x,z=z",
-        "--no-align",
-        "--jaw",
-        "JAW",
-        "--markers",
-        "UL,LL,ML,JAW,JAWL",
-        "-o",
-        model_path.to_str().unwrap(),
-    ]);
+    let markers = ["--markers", "UL,LL,ML,JAW,JAWL", "-o", model_path.to_str().unwrap()];
+    crate::util::ok(&[&["fit", take.to_str().unwrap()][..], &HPRC_FIT, &markers].concat());
     let model = facefactor::model::FactorModel::load(&model_path).unwrap();
     let rig = Rig::new(synth::default_face(), &synth::default_face_hprc_binding(), Path::new("hprc")).unwrap();
     let basis = rig.drive(&model).unwrap();

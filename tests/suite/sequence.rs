@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::util::{facefactor, hprc_dir, ok, tempdir, write_wav};
+use crate::util::{HPRC_FIT, facefactor, hprc_dir, ok, tempdir, write_wav};
 
 /// f1 (jaw) moves, f4 (lips) moves, over 0.5 s.
 const TRACK: &str = r#"{"keys": [
@@ -339,19 +339,7 @@ fn an_hprc_utterance_is_resynthesised_on_the_default_face_with_its_audio() {
     let wav = hprc.join(format!("{id}.wav"));
     let model = dir.path().join("model.json").display().to_string();
     let scores = dir.path().join("scores.csv").display().to_string();
-    ok(&[
-        "fit",
-        &ema,
-        "--axes",
-        "x=-y,y=x,z=z",
-        "--no-align",
-        "--jaw",
-        "JAW",
-        "--markers",
-        "UL,LL,ML,JAW,JAWL",
-        "-o",
-        &model,
-    ]);
+    ok(&[&["fit", ema.as_str()][..], &HPRC_FIT, &["--markers", "UL,LL,ML,JAW,JAWL", "-o", &model]].concat());
     ok(&["scores", &model, &ema, "-o", &scores]);
     let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/default-face-hprc.json");
     let out = dir.path().join("frames");

@@ -12,7 +12,7 @@ use facefactor::speech::phoneset::map_labels;
 use facefactor::speech::{self, PhoneSet, SpeechModel, Take, Voice, inventory, orient, pearson};
 use facefactor::{builtin, synth};
 
-use crate::util::{facefactor, hprc_dir, ok, tempdir};
+use crate::util::{HPRC_FIT, facefactor, hprc_dir, ok, tempdir};
 
 fn iv(s: f64, e: f64, l: &str) -> Interval {
     Interval { start_s: s, end_s: e, label: l.into() }
@@ -371,19 +371,8 @@ fn hprc_a_speaker_held_out_is_said_from_the_other_two() {
     let fit = |id: &str, markers: &str| {
         let out = tmp.path().join(format!("{}.json", &id[..3]));
         let input = dir.join(format!("{id}.ema.csv"));
-        ok(&[
-            "fit",
-            input.to_str().unwrap(),
-            "--axes",
-            "x=-y,y=x,z=z",
-            "--no-align",
-            "--jaw",
-            "JAW",
-            "--markers",
-            markers,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        ok(&[&["fit", input.to_str().unwrap()][..], &HPRC_FIT, &["--markers", markers, "-o", out.to_str().unwrap()]]
+            .concat());
         out
     };
     let (f01, m01, m04) = (
