@@ -203,8 +203,10 @@ impl Scene {
     }
 
     /// Hands the factor values to the renderer and builds the overlay drawn at them.
+    /// Sets the factors as drawn: with the lips held at their contact ([`FaceBasis::held`]).
     fn set_factors(&self, gpu: &Gpu, values: &[f32], size: (u32, u32), overlay: Option<&OverlayKind>) -> Overlay {
-        self.renderer.set_factors(gpu, values);
-        overlay.map(|k| self.overlay(k, values, size.1)).unwrap_or_default()
+        let values = self.basis.held(values);
+        self.renderer.set_factors(gpu, &values);
+        overlay.map(|k| self.overlay(k, &values, size.1)).unwrap_or_default()
     }
 }

@@ -85,6 +85,9 @@ const LIMBUS: f32 = 0.86;
 const IRIS_DISC: f32 = 0.55;
 /// Width of the vermilion border's blend, in millimetres.
 const VERMILION_EDGE_MM: f32 = 0.7;
+/// How far the vermilion's corners reach past the contour's corner points along the mouth's width,
+/// in millimetres: past the end of the opening and the soft border's half-width.
+const CORNER_REACH_MM: f32 = 1.5;
 /// How far behind the lip contour the vermilion reaches (the inner lip), in millimetres.
 const VERMILION_DEPTH_MM: f32 = 9.0;
 
@@ -224,13 +227,51 @@ fn mm(binding: &ResolvedBinding) -> f32 {
     }
 }
 
-/// A closed Catmull–Rom curve through `points`, `per` samples a segment (the lip outline is round
-/// between its twelve markers, not a polygon).
-fn closed_spline(points: &[Vec2], per: usize) -> Vec<Vec2> {
+/// The lips' outline seen from the front, through the contour's points: round along each lip
+/// (a Catmull–Rom curve, not a polygon) and pointed at the two corners (the points furthest left
+/// and right), where the upper and lower lip meet at an angle. Each corner reaches `reach` past
+/// its point along the mouth's width, so the red runs to the end of the opening instead of
+/// fading (by its soft border) just short of it: round there, the opening's last millimetre showed
+/// as a dark cut in the skin.
+fn lip_outline(points: &[Vec2], per: usize, reach: f32) -> Vec<Vec2> {
     let n = points.len();
-    let mut out = Vec::with_capacity(n * per);
-    for i in 0..n {
-        let [p0, p1, p2, p3] = [n - 1, 0, 1, 2].map(|k| points[(i + k) % n]);
+    let by_x = |a: &usize, b: &usize| points[*a].x.total_cmp(&points[*b].x);
+    let (Some(left), Some(right)) = ((0..n).min_by(by_x), (0..n).max_by(by_x)) else {
+        return Vec::new();
+    };
+    let mut tips = points.to_vec();
+    tips[left].x -= reach;
+    tips[right].x += reach;
+    // The two lips, each from one corner round to the other.
+    let chain = |from: usize, to: usize| -> Vec<Vec2> {
+        let len = (to + n - from) % n;
+        (0..=len).map(|k| tips[(from + k) % n]).collect()
+    };
+    let mut out = open_spline(&chain(left, right), per);
+    out.pop();
+    let mut other = open_spline(&chain(right, left), per);
+    other.pop();
+    out.extend(other);
+    out
+}
+
+/// A Catmull–Rom curve through `points` from the first to the last (included), `per` samples a
+/// segment; its ends leave along their chords (the phantom end points are mirrored).
+fn open_spline(points: &[Vec2], per: usize) -> Vec<Vec2> {
+    let n = points.len();
+    if n < 2 {
+        return points.to_vec();
+    }
+    let at = |i: isize| -> Vec2 {
+        match i {
+            -1 => 2.0 * points[0] - points[1],
+            i if i as usize >= n => 2.0 * points[n - 1] - points[n - 2],
+            i => points[i as usize],
+        }
+    };
+    let mut out = Vec::with_capacity((n - 1) * per + 1);
+    for i in 0..n as isize - 1 {
+        let [p0, p1, p2, p3] = [i - 1, i, i + 1, i + 2].map(at);
         for s in 0..per {
             let t = s as f32 / per as f32;
             let (t2, t3) = (t * t, t * t * t);
@@ -242,6 +283,7 @@ fn closed_spline(points: &[Vec2], per: usize) -> Vec<Vec2> {
             );
         }
     }
+    out.push(points[n - 1]);
     out
 }
 
@@ -268,7 +310,8 @@ fn paint_vermilion(mesh: &Mesh, binding: &ResolvedBinding, tissue: &[Option<Tiss
         return;
     };
     let contour: Vec<Vec3> = contour.iter().map(|&v| Vec3::from(mesh.positions[v as usize])).collect();
-    let outline = closed_spline(&contour.iter().map(|p| p.truncate()).collect::<Vec<_>>(), 8);
+    let outline =
+        lip_outline(&contour.iter().map(|p| p.truncate()).collect::<Vec<_>>(), 8, CORNER_REACH_MM * mm(binding));
     let front = contour.iter().map(|p| p.z).fold(f32::MAX, f32::min);
     let unit = mm(binding);
     let (lips, lips_roughness, lips_specular) = Tissue::Lips.look();

@@ -29,6 +29,8 @@ pub struct ExportArgs {
     pub binding: Option<PathBuf>,
     #[command(flatten)]
     pub prior: super::PriorArgs,
+    #[command(flatten)]
+    pub contact: super::ContactArgs,
     /// A track to carry as the glTF's animation: keyframes (`.json`; their times and step/linear/
     /// smooth kept exactly) or a scores CSV (keyed at its own rows' times).
     #[arg(long, visible_alias = "scores")]
@@ -93,11 +95,13 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
 
     let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
-    let basis = rig.drive_from_closed_lips(&model)?;
+    let basis = face::driven(&mut rig, &model, args.contact)?;
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);
-    let animation =
-        values_at.as_ref().map(|t| export::animation::weights(t, &manipulate, names.len(), args.fps, args.resample));
+    let contact = basis.lip_contact.as_ref();
+    let animation = values_at
+        .as_ref()
+        .map(|t| export::animation::weights(t, &manipulate, names.len(), args.fps, args.resample, contact));
     // The pose shown when nothing plays: the rest pose as manipulated (a frozen factor's value).
     let mut pose = vec![0.0; names.len()];
     manipulate.apply(&mut pose);
@@ -161,7 +165,11 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
             Sampling::Linear => "linear",
             Sampling::CubicSpline => "cubic spline",
         };
-        let how = if a.resampled { format!("sampled at {} fps", args.fps) } else { "the track's own keys".into() };
+        let how = match (a.resampled, a.lips_held) {
+            (_, true) => format!("sampled at {} fps, the lips held where the track presses them together", args.fps),
+            (true, false) => format!("sampled at {} fps", args.fps),
+            (false, false) => "the track's own keys".into(),
+        };
         eprintln!("animation: {} keys, {kind} ({how}), {:.3} s", a.times.len(), a.times.last().copied().unwrap_or(0.0));
     }
     Ok(())

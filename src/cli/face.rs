@@ -8,11 +8,11 @@ use anyhow::{Context, Result};
 use facefactor::fsutil::write_atomically;
 use facefactor::gpu::{Gpu, View};
 use facefactor::model::FactorModel;
-use facefactor::rig::{self, Binding, Rig, eval};
+use facefactor::rig::{self, Binding, FaceBasis, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::{builtin, synth};
 
-use super::{PriorArgs, RenderArgs, RigEvalArgs};
+use super::{ContactArgs, PriorArgs, RenderArgs, RigEvalArgs};
 
 /// Reads a mesh and a binding and computes the rig's weights.
 fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
@@ -211,15 +211,24 @@ pub fn check_renderable(model: &FactorModel) -> Result<()> {
 }
 
 /// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).
-pub fn scene(gpu: &Gpu, model: &FactorModel, mut rig: Rig, samples: u32) -> Result<Scene> {
+pub fn scene(gpu: &Gpu, model: &FactorModel, mut rig: Rig, samples: u32, contact: ContactArgs) -> Result<Scene> {
     check_renderable(model)?;
-    let basis = rig.drive_from_closed_lips(model)?;
+    let basis = driven(&mut rig, model, contact)?;
     let units = rig.binding.units.symbol();
     eprintln!(
         "model → mesh: scale {:.4} {units}/mm, marker RMS residual {:.2} {units}",
         basis.registration.scale, basis.registration.rms_residual
     );
     Ok(Scene::new(gpu, rig, basis, samples))
+}
+
+/// The rig driven by `model` from the lips' closure, holding their contact unless told not to.
+pub fn driven(rig: &mut Rig, model: &FactorModel, contact: ContactArgs) -> Result<FaceBasis> {
+    let mut basis = rig.drive_from_closed_lips(model)?;
+    if contact.no_lip_contact {
+        basis.lip_contact = None;
+    }
+    Ok(basis)
 }
 
 pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {
@@ -238,7 +247,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
     let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, || Ok(gpu.is_cpu()))?;
-    let mut scene = scene(&gpu, &model, rig, msaa)?;
+    let mut scene = scene(&gpu, &model, rig, msaa, args.contact)?;
     scene.renderer.set_fxaa(&gpu, fxaa);
     scene.renderer.set_key_shadow(&gpu, args.shadows);
     scene.gaze = args.gaze;
@@ -254,7 +263,7 @@ pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let rig = load_or_default_rig(None, None, &PriorArgs::default())?;
     let gpu = Gpu::new()?;
     let (msaa, fxaa) = super::antialiasing(None, false, || Ok(gpu.is_cpu()))?;
-    let mut scene = scene(&gpu, &model, rig, msaa)?;
+    let mut scene = scene(&gpu, &model, rig, msaa, ContactArgs::default())?;
     scene.renderer.set_fxaa(&gpu, fxaa);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let background = super::parse_background(super::DEFAULT_BACKGROUND).expect("a valid colour");

@@ -113,6 +113,17 @@ pub struct PriorArgs {
     pub prior_ridge: f64,
 }
 
+/// Whether the lips may pass through each other.
+#[derive(Args, Clone, Copy, Debug, Default)]
+pub struct ContactArgs {
+    /// Use the scores exactly, even where they press the lips through each other (pressed
+    /// bilabials, a jaw closed past the lips' closure). By default such a posture is drawn (and
+    /// exported) with the lips just meeting: the lip factors move as little as that takes, the jaw
+    /// stays as scored. A model without a recorded lip closure is always used exactly.
+    #[arg(long)]
+    pub no_lip_contact: bool,
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
@@ -126,6 +137,8 @@ pub struct RenderArgs {
     pub binding: Option<PathBuf>,
     #[command(flatten)]
     pub prior: PriorArgs,
+    #[command(flatten)]
+    pub contact: ContactArgs,
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,

@@ -11,7 +11,7 @@ use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Tr
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame, View};
 use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Source, sha256_hex};
-use facefactor::rig::Rig;
+use facefactor::rig::{LipContact, Rig};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::synth;
 
@@ -57,6 +57,8 @@ pub struct SequenceArgs {
     pub binding: Option<PathBuf>,
     #[command(flatten)]
     pub prior: super::PriorArgs,
+    #[command(flatten)]
+    pub contact: super::ContactArgs,
     #[command(flatten)]
     pub manipulations: ManipulationArgs,
     /// Draw over the face: `markers`, or `vectors:f4`.
@@ -298,6 +300,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         overlay: args.overlay.clone(),
         fxaa,
         shadows: args.shadows,
+        lip_contact: !args.contact.no_lip_contact && LipContact::of(&model).is_some(),
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
@@ -318,7 +321,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     if !pending.is_empty() {
         let gpu = Gpu::new()?;
         eprintln!("GPU: {}", gpu.describe());
-        let mut scene = face::scene(&gpu, &model, rig, msaa)?;
+        let mut scene = face::scene(&gpu, &model, rig, msaa, args.contact)?;
         scene.renderer.set_fxaa(&gpu, fxaa);
         scene.renderer.set_key_shadow(&gpu, args.shadows);
         scene.gaze = args.gaze;

@@ -19,6 +19,8 @@ pub struct ViewArgs {
     pub binding: Option<PathBuf>,
     #[command(flatten)]
     pub prior: super::PriorArgs,
+    #[command(flatten)]
+    pub contact: super::ContactArgs,
     /// A track to open: keyframe JSON (as saved here) or a scores CSV (one key per row).
     #[arg(long, value_name = "TRACK")]
     pub track: Option<PathBuf>,
@@ -80,7 +82,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         (None, None) => None,
     };
     let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
-    let basis = rig.drive_from_closed_lips(&model)?;
+    let basis = super::face::driven(&mut rig, &model, args.contact)?;
     let options = viewer::Options {
         window: args.window,
         msaa: args.msaa,

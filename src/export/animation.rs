@@ -6,9 +6,12 @@
 //! Hermite segments) become CUBICSPLINE with each key's one-sided slopes as its tangents (a cubic
 //! cut at an extra key is reproduced by its value and slopes there; corners of linear curves keep
 //! their two slopes). Only steps mixed with other kinds cannot share one sampler: those tracks,
-//! and any on request, are sampled at the frame rate instead.
+//! and any on request, are sampled at the frame rate instead. So is a track that presses the lips
+//! through each other somewhere, each sample held at their contact as facefactor draws it (see
+//! `rig::LipContact`): held, the curve between keys is no longer the keys' curve.
 
 use crate::anim::{FactorTrack, Interpolation, Manipulations};
+use crate::rig::LipContact;
 
 /// glTF's sampler interpolations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,16 +31,20 @@ pub struct WeightsAnimation {
     pub outputs: Vec<f32>,
     /// Whether the track was sampled at a frame rate rather than keyed exactly.
     pub resampled: bool,
+    /// Whether some samples were held at the lips' contact.
+    pub lips_held: bool,
 }
 
-/// The track after `manipulate`, as one sampler of `factors` weights. `resample`: sample it at
-/// `fps` even where the keys could be kept (the rate is also used where they cannot).
+/// The track after `manipulate`, as one sampler of `factors` weights, with the lips held at
+/// `contact` where given. `resample`: sample it at `fps` even where the keys could be kept (the
+/// rate is also used where they cannot).
 pub fn weights(
     track: &FactorTrack,
     manipulate: &Manipulations,
     factors: usize,
     fps: f64,
     resample: bool,
+    contact: Option<&LipContact>,
 ) -> WeightsAnimation {
     let affine = manipulate.affine(factors);
     let curves = track.curves();
@@ -52,15 +59,27 @@ pub fn weights(
         let v = curves[k].as_ref().map_or(0.0, |c| c.value_at(t));
         affine[k].0 * v + affine[k].1
     };
-    if resample || mixed_steps {
-        let count = (end * fps + 1e-9).floor() as usize + 1;
-        let times: Vec<f64> = (0..count).map(|i| i as f64 / fps).collect();
-        let outputs = times.iter().flat_map(|&t| (0..factors).map(move |k| value(k, t) as f32)).collect();
+    let frames: Vec<f64> = (0..(end * fps + 1e-9).floor() as usize + 1).map(|i| i as f64 / fps).collect();
+    let pose = |t: f64| -> Vec<f32> { (0..factors).map(|k| value(k, t) as f32).collect() };
+    let keys = curves.iter().flatten().flat_map(|c| c.key_times());
+    let pressed = contact.is_some_and(|c| frames.iter().copied().chain(keys).any(|t| c.past(&pose(t)) > 0.0));
+    if resample || mixed_steps || pressed {
+        let outputs = frames
+            .iter()
+            .flat_map(|&t| {
+                let mut values = pose(t);
+                if let Some(c) = contact {
+                    c.hold(&mut values);
+                }
+                values
+            })
+            .collect();
         return WeightsAnimation {
             sampling: Sampling::Linear,
-            times: times.iter().map(|&t| t as f32).collect(),
+            times: frames.iter().map(|&t| t as f32).collect(),
             outputs,
             resampled: true,
+            lips_held: pressed,
         };
     }
 
@@ -88,5 +107,11 @@ pub fn weights(
             }
         }
     }
-    WeightsAnimation { sampling, times: times.iter().map(|&t| t as f32).collect(), outputs, resampled: false }
+    WeightsAnimation {
+        sampling,
+        times: times.iter().map(|&t| t as f32).collect(),
+        outputs,
+        resampled: false,
+        lips_held: false,
+    }
 }

@@ -69,6 +69,10 @@ pub struct Manifest {
     /// Shadows from the key light.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub shadows: bool,
+    /// Postures that press the lips through each other drawn with the lips just meeting
+    /// (`rig::LipContact`; drawn exactly in manifests written before there was one).
+    #[serde(default)]
+    pub lip_contact: bool,
     pub manipulations: Vec<Manipulation>,
     pub model: Source,
     pub mesh: Source,

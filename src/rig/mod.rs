@@ -2,6 +2,7 @@
 //! turns factor values into vertex displacements. Knows models and meshes, nothing of the GPU.
 
 mod binding;
+mod contact;
 pub mod eval;
 mod gltf_file;
 mod jaw;
@@ -14,6 +15,7 @@ mod skin;
 use std::path::{Path, PathBuf};
 
 pub use binding::{Binding, BoundMarker, JawBinding, LIP_CONTOUR, ResolvedBinding, ResolvedJaw, Still};
+pub use contact::LipContact;
 pub use gltf_file::read_gltf;
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
@@ -100,6 +102,7 @@ impl Rig {
             let mean: Vec<f32> = closure.scores.iter().map(|s| -*s as f32).collect();
             self.mesh.positions = basis.deform(&self.mesh.positions, &mean);
             basis.marker_rest = basis.markers_at(&mean);
+            basis.lip_contact = LipContact::of(model);
         }
         Ok(basis)
     }
@@ -191,6 +194,7 @@ impl Rig {
             marker_rest: on_mesh.iter().map(|p| p.map(|c| c as f32)).collect(),
             marker_motion: motion.iter().map(|d| d.map(|c| c as f32)).collect(),
             registration,
+            lip_contact: None,
         })
     }
 }
@@ -206,12 +210,25 @@ pub struct FaceBasis {
     /// `marker_motion[m * factors + k]`: the model's displacement of marker m per σ of factor k.
     pub marker_motion: Vec<[f32; 3]>,
     pub registration: Similarity,
+    /// Where the lips meet, when the rig knows (`drive_from_closed_lips`): postures past it are
+    /// drawn with the lips just meeting ([`FaceBasis::held`]).
+    pub lip_contact: Option<LipContact>,
 }
 
 impl FaceBasis {
     /// p' = p + Σ f_k B[v][k], on the CPU (the reference for the compute shader).
     pub fn deform(&self, rest: &[[f32; 3]], values: &[f32]) -> Vec<[f32; 3]> {
         displaced(rest, &self.basis, self.factors, values)
+    }
+
+    /// `values` as drawn: moved back onto the lips' contact where they press the lips through
+    /// each other (unchanged without a contact).
+    pub fn held(&self, values: &[f32]) -> Vec<f32> {
+        let mut held = values.to_vec();
+        if let Some(contact) = &self.lip_contact {
+            contact.hold(&mut held);
+        }
+        held
     }
 
     /// The markers moved by the model itself.

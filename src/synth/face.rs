@@ -22,6 +22,11 @@ const FOREHEAD_Y: f64 = 56.0;
 /// How far each lip's edge reaches past the slit at rest (mm): closed lips are sealed. A resting
 /// gap (it was 0.5 mm) showed the upper incisors through the slit as a white line.
 const LIP_SEAL: f64 = 0.1;
+/// Over this length (mm) at each end of the slit the lips stay joined, as at a mouth's corners
+/// (the commissures), so the opening ends inside the red. Open out to the contour's corner points,
+/// its last millimetres drew a thin dark spike past the vermilion whenever the lips rounded or
+/// nearly closed.
+const CORNER_WELD: f64 = 2.5;
 /// The right eyeball's centre (the left one mirrors it in x) and radius, mm.
 pub const EYE: [f64; 3] = [32.0, 40.0, 55.0];
 pub const EYE_RADIUS: f64 = 11.5;
@@ -243,7 +248,7 @@ fn build() -> Built {
             let u = column.u;
             let r = head::radius(u, y, &skin_depth);
             let x = r * u.sin();
-            let slit = j == slit_row && x.abs() < MOUTH_HALF_WIDTH - 0.1 && u.cos() > 0.0;
+            let slit = j == slit_row && x.abs() < MOUTH_HALF_WIDTH - CORNER_WELD && u.cos() > 0.0;
             let lift = if slit { -LIP_SEAL * lip_taper(x).sqrt() } else { 0.0 };
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;

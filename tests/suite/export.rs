@@ -167,7 +167,7 @@ fn animation_matches_the_track(
     let track = Track::read(track_path).unwrap().for_factors(&names).unwrap();
     let manipulate = Manipulations::resolve(manipulations, &model).unwrap();
     let fps = 30.0;
-    let animation = export::animation::weights(&track, &manipulate, names.len(), fps, resample);
+    let animation = export::animation::weights(&track, &manipulate, names.len(), fps, resample, None);
     let (mesh, binding) = synth::default_face_with_binding();
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(&model).unwrap();
@@ -412,7 +412,7 @@ fn blenders_importer_plays_the_factors_as_facefactor_does() {
     );
     let track = Track::read(&keys).unwrap().for_factors(&names).unwrap();
     let manipulate = Manipulations::default();
-    let animation = export::animation::weights(&track, &manipulate, names.len(), 30.0, false);
+    let animation = export::animation::weights(&track, &manipulate, names.len(), 30.0, false, None);
     let (mesh, binding) = synth::default_face_with_binding();
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(&model).unwrap();
@@ -546,6 +546,7 @@ fn a_texture_travels_with_its_uvs() {
             to: [0.0; 3],
             rms_residual: 0.0,
         },
+        lip_contact: None,
     };
     let face = Face { mesh: &mesh, look: &look, basis: &still, units: Units::M, factor_names: &[] };
     let document = export::build(&face, None, serde_json::json!({}), &Options::default()).unwrap();
@@ -569,4 +570,48 @@ fn a_texture_travels_with_its_uvs() {
         assert_eq!(*uv, [(p[0] + 1.0) / 2.0, (1.0 - p[1]) / 2.0], "each corner keeps its UV");
     }
     validate(&[out]);
+}
+
+#[test]
+fn a_track_that_presses_the_lips_together_is_exported_held_at_their_contact() {
+    let model = speaker();
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let contact = rig::LipContact::of(&model).expect("the built-in speaker's lips meet");
+    let c: Vec<f32> = model.lip_closure.as_ref().unwrap().scores.iter().map(|&s| s as f32).collect();
+    let dir = tempdir();
+    // An /m/ pressed past contact at 0.5 s between two open vowels; and the same with the lips apart.
+    let keys = |f5: f32| {
+        format!(
+            r#"{{"keys":[{{"time":0,"values":{{"f1":-1.5,"f5":0}}}},{{"time":0.5,"values":{{"f1":{},"f5":{f5}}}}},{{"time":1,"values":{{"f1":-1.5,"f5":0}}}}]}}"#,
+            c[0]
+        )
+    };
+    let read = |name: &str, f5: f32| {
+        Track::read(&write_keys(dir.path(), name, &keys(f5))).unwrap().for_factors(&names).unwrap()
+    };
+    let (pressed, apart) = (read("pressed.json", -4.0), read("apart.json", 0.5));
+    let manipulate = Manipulations::default();
+    let held = export::animation::weights(&pressed, &manipulate, names.len(), 30.0, false, Some(&contact));
+    assert!(held.resampled && held.lips_held, "sampled at the frame rate, held");
+    assert_eq!(held.times.len(), 31);
+    let k = names.len();
+    let mut touched = 0;
+    for (i, sample) in held.outputs.chunks(k).enumerate() {
+        let t = i as f64 / 30.0;
+        let scored: Vec<f32> =
+            (0..k).map(|f| pressed.curves()[f].as_ref().map_or(0.0, |c| c.value_at(t)) as f32).collect();
+        assert!(contact.past(sample) < 1e-4, "{t} s: past the contact by {}", contact.past(sample));
+        assert_eq!(sample[..3], scored[..3], "{t} s: the jaw as scored");
+        if contact.past(&scored) > 0.0 {
+            touched += 1;
+        } else {
+            assert_eq!(sample, &scored[..], "{t} s: lips apart, as scored");
+        }
+    }
+    assert!(touched >= 3, "{touched} samples pressed the lips");
+    // Lips apart throughout: the track's own keys; without a contact too.
+    let kept = export::animation::weights(&apart, &manipulate, k, 30.0, false, Some(&contact));
+    assert!(!kept.resampled && !kept.lips_held && kept.times.len() == 3);
+    let exact = export::animation::weights(&pressed, &manipulate, k, 30.0, false, None);
+    assert!(!exact.resampled && exact.times.len() == 3);
 }

@@ -483,3 +483,54 @@ fn jaw_markers_the_model_does_not_measure_ride_on_the_bone() {
         .0;
     assert!(glam::Vec3::from(basis.basis[neck_end * k]).length() < 0.2 * f1);
 }
+
+#[test]
+fn lips_pressed_past_their_contact_are_drawn_just_meeting() {
+    // The built-in speaker on the default head: its mesh has the lips meeting at the closure's
+    // scores c, and the first-order lip distance along the mean gap reaches contact there.
+    let (model, _) = crate::util::speaker_model(1200, 4);
+    let closure = model.lip_closure.clone().expect("the speaker's lips meet");
+    let (mesh, binding) = synth::default_face_with_binding();
+    let mut rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let basis = rig.drive_from_closed_lips(&model).unwrap();
+    let [up, low] = synth::LIPS.map(|m| rig.binding.index_of(m).unwrap());
+    let rest = basis.markers_at(&vec![0.0; basis.factors]);
+    let normal = (glam::Vec3::from(rest[up]) - glam::Vec3::from(rest[low])).normalize();
+    let gap = |values: &[f32]| {
+        let at = basis.markers_at(values);
+        (glam::Vec3::from(at[up]) - glam::Vec3::from(at[low])).dot(normal)
+    };
+    let c: Vec<f32> = closure.scores.iter().map(|&s| s as f32).collect();
+    let contact = gap(&c);
+    // An /m/ pressed 4σ on the second lip factor, the jaw at its closure: the lips overlap by mm.
+    let mut pressed = c.clone();
+    pressed[4] = -4.0;
+    assert!(gap(&pressed) < contact - 2.0, "{} against contact {contact}", gap(&pressed));
+    let held = basis.held(&pressed);
+    assert!((gap(&held) - contact).abs() < 0.02, "held at {} mm, contact {contact} mm", gap(&held));
+    assert_eq!(held[..3], pressed[..3], "the jaw stays as scored");
+    // The lip factors move the least that reaches contact: brute force along the contact line in
+    // (f4, f5), where the gap is linear in each.
+    let line = |f4: f32| {
+        let with = |f5: f32| {
+            let mut v = pressed.clone();
+            (v[3], v[4]) = (f4, f5);
+            v
+        };
+        let (g0, g1) = (gap(&with(0.0)), gap(&with(1.0)));
+        with((contact - g0) / (g1 - g0))
+    };
+    let nearest = (-4000..4000)
+        .map(|i| line(i as f32 * 1e-3))
+        .min_by(|a, b| {
+            let d = |v: &Vec<f32>| (v[3] - pressed[3]).hypot(v[4] - pressed[4]);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    assert!((nearest[3] - held[3]).abs() < 5e-3 && (nearest[4] - held[4]).abs() < 5e-3, "{nearest:?} vs {held:?}");
+    // Lips apart are drawn as scored; without a contact everything is.
+    let apart = [0.0, 0.5, -0.5, 1.0, 1.0];
+    assert_eq!(basis.held(&apart), apart);
+    let exact = facefactor::rig::FaceBasis { lip_contact: None, ..basis.clone() };
+    assert_eq!(exact.held(&pressed), pressed);
+}

@@ -560,3 +560,45 @@ fn the_eyes_turn_in_their_sockets_to_look_at_the_camera() {
         "only pixels round the eyes change"
     );
 }
+
+#[test]
+fn the_default_mouth_opens_inside_the_red() {
+    // Every vertex on the edge of the default head's mouth opening is painted vermilion (the
+    // opening's two ends, where the red narrows to its points, 0.7 of the way from skin; the rest
+    // above 0.9), and the opening stops short of the lip contour's corners (L1, L7): the lips stay
+    // joined there, as at a mouth's commissures, so no dark cut runs past the red.
+    let (mesh, binding) = facefactor::synth::default_face_with_binding();
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
+    let skin_parts: Vec<_> = rig.mesh.parts.iter().filter(|p| p.material == "skin").collect();
+    let mut edges = std::collections::HashMap::new();
+    for part in skin_parts {
+        for t in &rig.mesh.triangles[part.first..part.first + part.count] {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+        }
+    }
+    let mouth_z = facefactor::synth::MOUTH_Z as f32;
+    let mut opening: Vec<u32> = edges
+        .iter()
+        .filter(|(_, n)| **n == 1)
+        .flat_map(|((a, b), _)| [*a, *b])
+        .filter(|&v| {
+            let p = rig.mesh.positions[v as usize];
+            (p[1] - mouth_z).abs() < 5.0 && p[2] > 0.0 && p[0].abs() < 40.0
+        })
+        .collect();
+    opening.sort_unstable();
+    opening.dedup();
+    assert!(opening.len() > 60, "{} vertices on the opening's edge", opening.len());
+    let (skin, lips) = (Tissue::Skin.look().0, Tissue::Lips.look().0);
+    // How far each vertex's albedo has gone from skin to lips (by green, where they differ most).
+    let red = |v: u32| (look.surface[v as usize].albedo[1] - skin[1]) / (lips[1] - skin[1]);
+    let palest = opening.iter().map(|&v| red(v)).fold(f32::MAX, f32::min);
+    assert!(palest > 0.6, "a vertex on the opening's edge is only {palest:.2} of the way to vermilion");
+    let corner = |name: &str| rig.mesh.positions[rig.binding.vertices[rig.binding.index_of(name).unwrap()] as usize][0];
+    let widest = opening.iter().map(|&v| rig.mesh.positions[v as usize][0].abs()).fold(0.0, f32::max);
+    let contour = corner("L1").abs().min(corner("L7").abs());
+    assert!(widest < contour - 0.5, "the opening reaches {widest} mm, the contour's corners {contour} mm");
+}
