@@ -44,7 +44,7 @@ pub fn speaker_model(config: &SpeakerConfig) -> Result<(FactorModel, Prepared), 
     let prepared = prep::prepare(set, &resolved)?;
     let mut model = model::fit(&prepared, &resolved, None, &speaker_fit_config())?;
     // The default head is built with its lips meeting, as the speaker's rest has them; its mean
-    // posture has them 4.6 mm further apart, and drawn as the mesh's own shape every closing
+    // posture has them 5.6 mm further apart, and drawn as the mesh's own shape every closing
     // movement pushed the lower lip through the upper one.
     model.lip_closure = model::lips::closure(&model, &prepared, synth::LIPS[0], synth::LIPS[1]);
     Ok((model, prepared))
