@@ -78,6 +78,7 @@ fn a_sequence_writes_its_frames_and_manifest_and_a_rerun_resumes() {
     assert_eq!(ops, ["scale:f1", "freeze:-", "offset:f1", "offset:f4"], "in command-line order");
     assert_eq!(m["track"]["sha256"], sha256(&track));
     assert!(m["model"]["path"].is_null() && m["model"]["sha256"].as_str().unwrap().len() == 64);
+    assert_eq!(m["lip_contact"], true, "the built-in model's lips are held at their contact");
 
     // A rerun skips every frame; with one frame deleted it renders only that one.
     let before = std::fs::metadata(out.join("frame_000002.png")).unwrap().modified().unwrap();
@@ -90,6 +91,15 @@ fn a_sequence_writes_its_frames_and_manifest_and_a_rerun_resumes() {
     let stderr = String::from_utf8_lossy(&again.stderr);
     assert!(stderr.contains("5 of frames 0..6 already there") && stderr.contains("1 frames"), "{stderr}");
     assert!(out.join("frame_000004.png").exists());
+    // The scores drawn exactly make another sequence: refused, naming what differs.
+    let (out, manipulations) =
+        (out.display().to_string(), ["--scale", "f1=2", "--freeze", "f5", "--offset", "f1=1,f4=-0.5"]);
+    let mut exact =
+        vec!["sequence", "--track", &track, "--fps", "10", "--size", "96x64", "-o", &out, "--no-lip-contact"];
+    exact.extend(manipulations);
+    let refused = crate::util::facefactor(&exact);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success() && stderr.contains("lip_contact"), "{stderr}");
 }
 
 #[test]
