@@ -328,6 +328,8 @@ impl App {
 
         let input = running.egui_state.take_egui_input(&running.window);
         let touched = !input.events.is_empty();
+        let held = running.scene.basis.held(&running.state.values);
+        running.state.drawn = (held != running.state.values).then_some(held);
         let mut ui_output = None;
         let mut output = running.egui_ctx.run_ui(input, |ui| {
             ui_output = Some(ui::draw(ui, &mut running.state, &mut running.panel));

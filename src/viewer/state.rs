@@ -71,6 +71,9 @@ pub struct ViewerState {
     pub track_path: PathBuf,
     /// The last thing done or gone wrong, for the status line.
     pub status: String,
+    /// The values as drawn where they differ from `values`: the lips held at their contact
+    /// (`FaceBasis::held`), so the sliders can say so.
+    pub drawn: Option<Vec<f32>>,
     keys: TrackFile,
     /// The keys evaluated per factor; `None` without keys.
     track: Option<FactorTrack>,
@@ -107,6 +110,7 @@ impl ViewerState {
             overlay: None,
             track_path: PathBuf::from("track.json"),
             status: String::new(),
+            drawn: None,
             keys: TrackFile::default(),
             track: None,
         }

@@ -130,6 +130,16 @@ fn factor_sliders(ui: &mut egui::Ui, state: &mut ViewerState) {
                 .on_hover_text("the slider's range, σ");
         });
     }
+    if let Some(drawn) = &state.drawn {
+        let moved: Vec<String> = (0..drawn.len())
+            .filter(|&k| drawn[k] != state.values[k])
+            .map(|k| format!("{} {:.2}", state.factors[k].name, drawn[k]))
+            .collect();
+        ui.weak(format!("lips held at their contact: drawn with {}", moved.join(", "))).on_hover_text(
+            "these values press the lips through each other; the lip factors are drawn as little \
+             changed as lets them just meet (view --no-lip-contact draws the values exactly)",
+        );
+    }
     if ui.button("Reset all").clicked() {
         state.reset_all();
     }
