@@ -102,7 +102,8 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let animation = values_at
         .as_ref()
         .map(|t| export::animation::weights(t, &manipulate, names.len(), args.fps, args.resample, contact));
-    // The pose shown when nothing plays: the rest pose as manipulated (a frozen factor's value).
+    // The pose shown when nothing plays: the rest pose as manipulated (a frozen factor's value),
+    // the lips held at their contact.
     let mut pose = vec![0.0; names.len()];
     manipulate.apply(&mut pose);
 
@@ -125,7 +126,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         morph_normals: args.morph_normals,
         sparse: args.sparse,
         parts: args.part.clone(),
-        pose: pose.iter().map(|&v| v as f32).collect(),
+        pose: basis.held(&pose.iter().map(|&v| v as f32).collect::<Vec<_>>()),
     };
     let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let document = export::build(&face, animation.as_ref(), extras, &options)?;
