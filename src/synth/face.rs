@@ -22,6 +22,10 @@ const FOREHEAD_Y: f64 = 56.0;
 /// How far each lip's edge reaches past the slit at rest (mm): closed lips are sealed. A resting
 /// gap (it was 0.5 mm) showed the upper incisors through the slit as a white line.
 const LIP_SEAL: f64 = 0.1;
+/// Toward the corners (from 6 to 14 mm out) each lip's edge reaches this far past the slit
+/// instead. There the jaw parts the lips that the lip factors close mostly at the midline: held
+/// at their contact in a bilabial, they stood 0.7 mm apart 17 mm out, a thin dark line.
+const LIP_SEAL_SIDES: f64 = 0.35;
 /// Over this length (mm) at each end of the slit the lips stay joined, as at a mouth's corners
 /// (the commissures), so the opening ends inside the red. Open out to the contour's corner points,
 /// its last millimetres drew a thin dark spike past the vermilion whenever the lips rounded or
@@ -249,7 +253,8 @@ fn build() -> Built {
             let r = head::radius(u, y, &skin_depth);
             let x = r * u.sin();
             let slit = j == slit_row && x.abs() < MOUTH_HALF_WIDTH - CORNER_WELD && u.cos() > 0.0;
-            let lift = if slit { -LIP_SEAL * lip_taper(x).sqrt() } else { 0.0 };
+            let seal = (LIP_SEAL * lip_taper(x).sqrt()).max(LIP_SEAL_SIDES * head::smoothstep(6.0, 14.0, x.abs()));
+            let lift = if slit { -seal } else { 0.0 };
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;
             mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });
