@@ -202,8 +202,8 @@ impl Scene {
         }
     }
 
-    /// Hands the factor values to the renderer and builds the overlay drawn at them.
-    /// Sets the factors as drawn: with the lips held at their contact ([`FaceBasis::held`]).
+    /// Hands the factor values as drawn (the lips held at their contact, [`FaceBasis::held`]) to
+    /// the renderer and builds the overlay drawn at them.
     fn set_factors(&self, gpu: &Gpu, values: &[f32], size: (u32, u32), overlay: Option<&OverlayKind>) -> Overlay {
         let values = self.basis.held(values);
         self.renderer.set_factors(gpu, &values);
