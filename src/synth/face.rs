@@ -9,7 +9,7 @@
 use crate::rig::{Binding, BoundMarker, JawBinding, Mesh, Part, Still, Units};
 
 use super::head::{self, AXIS_Z, smoothstep};
-use super::layout::{self, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
+use super::layout::{self, JAW_HALF_WIDTH, JAW_RISE, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
 /// Grid spacing of the skin (mm): fine across the mouth's band, coarse elsewhere. lavapipe's time
 /// goes by the triangle, so detail is spent only where the lips need it.
@@ -19,6 +19,10 @@ const COARSE: [f64; 2] = [1.6, 1.8];
 const FINE_BAND: [f64; 2] = [32.0, 14.0];
 /// Above this height the skin is skull-fixed (held still).
 const FOREHEAD_Y: f64 = 56.0;
+/// The neck below this height (mm) is held still, well below the neck's markers (F1–F4), and the
+/// face the cameras frame and the rig scores ends 10 mm above it: the neck goes on below the
+/// frame, as in a portrait.
+const NECK_STILL_Y: f64 = -110.0;
 /// How far each lip's edge reaches past the slit at rest (mm): closed lips are sealed. A resting
 /// gap (it was 0.5 mm) showed the upper incisors through the slit as a white line.
 const LIP_SEAL: f64 = 0.1;
@@ -50,8 +54,11 @@ const OPENING_HEIGHT: [f64; 2] = [3.2, -5.0];
 const OPENING_FULLNESS: [f64; 2] = [0.3, 0.8];
 /// The fine rows reach this far above the mouth's band, over the nostrils.
 const NOSE_BAND: f64 = 22.0;
-/// Where the neck's end is closed (the fan's centre, z).
-const NECK_END_Z: f64 = -30.0;
+/// How fast the lower face's sides turn back (mm⁻¹).
+const LOWER_TAPER: f64 = 0.035;
+/// How far the chin stands out (mm): with 4 mm it receded in profile, and the outside judge
+/// (MediaPipe) found its lower edge less surely as the jaw moved.
+const CHIN: f64 = 10.0;
 /// The eyebrows' opacity over the skin along their middle (they thin out to their edges).
 const BROW_OPACITY: f32 = 0.8;
 /// How far behind the skin the mouth's side walls stay (mm), clear of the corners as they spread.
@@ -86,13 +93,15 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     let temple = smoothstep(20.0, 60.0, y);
     z -= (0.03 - 0.005 * temple) * (x.abs() - 58.0 + 2.0 * temple).max(0.0).powi(2);
     z -= 44.0 * smoothstep(-62.0, -92.0, y) * (1.0 - 0.3 * (x / 50.0).powi(2)).max(0.0);
+    // Below the cheekbones the face narrows to the jaw's angles and the chin.
+    z -= LOWER_TAPER * smoothstep(-5.0, -40.0, y) * (x.abs() - 36.0).max(0.0).powi(2);
     // Below the jaw line (through the layout's E markers) the skin turns under the jaw, more at
     // the sides. The line rises toward the ears with a finite slope, and the turn is
     // curvature-continuous and wider there: the markers' circle rises vertically at its ends,
     // which folded the skin as seen from the head's axis and drew a crease from the jaw's angle
     // back under the ear.
-    let side = (x.abs() / 66.0).min(1.0).powi(2);
-    let jaw_line = -62.0 + 32.5 * (x.abs() / 66.0).powf(2.75);
+    let side = (x.abs() / JAW_HALF_WIDTH).min(1.0).powi(2);
+    let jaw_line = -62.0 + 0.82 * JAW_RISE * (x.abs() / JAW_HALF_WIDTH).powf(2.75);
     z -= 0.02 * x * x * head::smootherstep(jaw_line - 2.0, jaw_line - 25.0 - 20.0 * side, y);
     // The forehead rounds into the vault more gently than the layout's surface.
     z += 0.0015 * (y - 40.0).max(0.0).powi(2) * smoothstep(55.0, 80.0, y);
@@ -120,7 +129,7 @@ fn skin_depth(x: f64, y: f64) -> f64 {
     z += 4.5 * t * bump(0.0, y, 0.0, MOUTH_Z - 4.5, 1.0, 3.6);
     z -= 3.0 * t * bump(0.0, y, 0.0, MOUTH_Z, 1.0, 1.0);
     z -= 2.5 * bump(x, y, 0.0, -36.0, 14.0, 3.0);
-    z += 4.0 * bump(x, y, 0.0, -55.0, 14.0, 7.0);
+    z += CHIN * bump(x, y, 0.0, -55.0, 14.0, 7.0);
     z
 }
 
@@ -189,6 +198,8 @@ struct Built {
     mesh: Mesh,
     /// The skin (crown first, the neck's end last).
     skin: std::ops::Range<usize>,
+    /// The skin down to the top of the neck: what the cameras frame.
+    framed: std::ops::Range<usize>,
     /// Skin vertices held still: the forehead and crown, the back of the head.
     still_skin: Vec<u32>,
     /// Parts after the skin that do not move: eyes, lids, brows, ears, the mouth's upper walls,
@@ -220,7 +231,7 @@ fn build() -> Built {
     let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::Mm));
     // Rows from the crown down, so the still forehead comes first. The slit's row is split into an
     // upper and a lower copy so the lips part.
-    let (y_top, y_bottom) = (98.0, -112.0);
+    let (y_top, y_bottom) = (98.0, -150.0);
     let mut ys = head::crown_rows(y_top, 3.2);
     let face_rows =
         grid_lines(y_top, y_bottom, (MOUTH_Z + FINE_BAND[1] + NOSE_BAND, MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
@@ -240,8 +251,12 @@ fn build() -> Built {
     let apex = mesh.positions.len() as u32;
     mesh.positions.push(head::apex().map(|c| c as f32));
     still_skin.push(apex);
+    let mut framed_end = None;
     for j in 0..ys.len() {
         let y = y_at(j);
+        if y < NECK_STILL_Y + 10.0 && framed_end.is_none() {
+            framed_end = Some(mesh.positions.len());
+        }
         let loop_radius = head::radius(std::f64::consts::FRAC_PI_2, y, &skin_depth).max(8.0);
         let spacing = row_spacing(y);
         let mut row = Vec::new();
@@ -258,7 +273,7 @@ fn build() -> Built {
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;
             mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });
-            if y > FOREHEAD_Y || u.abs() > BACK_STILL {
+            if y > FOREHEAD_Y || y < NECK_STILL_Y || u.abs() > BACK_STILL {
                 still_skin.push(v);
             }
             row.push((c, v));
@@ -273,7 +288,8 @@ fn build() -> Built {
         upper.push(row);
     }
     let bottom = mesh.positions.len() as u32;
-    mesh.positions.push([0.0, y_at(ys.len() - 1) as f32, NECK_END_Z as f32]);
+    let neck_end = y_at(ys.len() - 1);
+    mesh.positions.push([0.0, neck_end as f32, head::neck_centre(neck_end) as f32]);
     still_skin.push(bottom);
     let skin_end = mesh.positions.len();
 
@@ -386,6 +402,7 @@ fn build() -> Built {
     Built {
         mesh,
         skin: 0..skin_end,
+        framed: 0..framed_end.unwrap_or(skin_end),
         still_skin,
         still_parts: vec![still_start..mouth_start, mouth_split..still_end],
         jaw: vec![mouth_start..mouth_split, jaw],
@@ -559,7 +576,7 @@ pub fn default_face_with_binding() -> (Mesh, Binding) {
         still: Still::runs(
             built.still_skin.iter().copied().chain(built.still_parts.iter().flat_map(|r| r.start as u32..r.end as u32)),
         ),
-        face: Some([0, built.skin.end as u32 - 1]),
+        face: Some([0, built.framed.end as u32 - 1]),
         jaw: Some(JawBinding {
             markers: JAW_ON_LAYOUT.iter().map(|m| m.to_string()).collect(),
             vertices: built.jaw.iter().map(|r| Still::Range([r.start as u32, r.end as u32 - 1])).collect(),

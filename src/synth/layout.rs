@@ -24,6 +24,11 @@ fn spec(name: String, x: f64, z: f64, jaw_weight: f64, lip_weight: f64, bump: f6
     MarkerSpec { name, rest: [x, surface_depth(x, z) + bump, z], jaw_weight, lip_weight }
 }
 
+/// The jaw line E1–E13: a half-ellipse under the chin (half-width, and rise from the chin to its
+/// ends at the jaw's angles), 112 mm across at the angles like an adult's bigonial width.
+pub const JAW_HALF_WIDTH: f64 = 56.0;
+pub const JAW_RISE: f64 = 38.0;
+
 /// Mouth centre height and half-width.
 pub const MOUTH_Z: f64 = -20.0;
 pub const MOUTH_HALF_WIDTH: f64 = 25.0;
@@ -61,13 +66,13 @@ pub fn layout() -> Vec<MarkerSpec> {
         let side = x.abs() / 55.0;
         out.push(spec(format!("D{}", i + 1), x, -38.0, 0.85 - 0.35 * side, 0.4 * (1.0 - side), 1.0));
     }
-    for (i, (x, z)) in [(-62.0, -22.0), (-50.0, 2.0), (50.0, 2.0), (62.0, -22.0)].into_iter().enumerate() {
+    for (i, (x, z)) in [(-56.0, -22.0), (-50.0, 2.0), (50.0, 2.0), (56.0, -22.0)].into_iter().enumerate() {
         let jaw = if z < -10.0 { 0.5 } else { 0.25 };
         out.push(spec(format!("G{}", i + 1), x, z, jaw, 0.15, 0.0));
     }
     for i in 0..13 {
         let theta = (-80.0 + 160.0 * i as f64 / 12.0_f64).to_radians();
-        let (x, z) = (66.0 * theta.sin(), -62.0 + 40.0 * (1.0 - theta.cos()));
+        let (x, z) = (JAW_HALF_WIDTH * theta.sin(), -62.0 + JAW_RISE * (1.0 - theta.cos()));
         // The chin (E5–E9) is on the bone; toward the ears the skin follows the jaw less.
         let side = ((theta.abs() - 27f64.to_radians()).max(0.0) / 53f64.to_radians()).min(1.0);
         let jaw = 1.0 - 0.45 * side * side;
