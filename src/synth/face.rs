@@ -54,6 +54,8 @@ const OPENING_HEIGHT: [f64; 2] = [3.2, -5.0];
 const OPENING_FULLNESS: [f64; 2] = [0.3, 0.8];
 /// The fine rows reach this far above the mouth's band, over the nostrils.
 const NOSE_BAND: f64 = 22.0;
+/// Skin spacing (mm) on the crown and the neck, across and between rows.
+const COARSEST: f64 = 3.2;
 /// How fast the lower face's sides turn back (mm⁻¹).
 const LOWER_TAPER: f64 = 0.035;
 /// How far the chin stands out (mm): with 4 mm it receded in profile, and the outside judge
@@ -215,7 +217,7 @@ fn row_spacing(y: f64) -> f64 {
     if (MOUTH_Z - FINE_BAND[1]..=MOUTH_Z + FINE_BAND[1] + NOSE_BAND).contains(&y) {
         FINE[0]
     } else if y > 98.0 || y < -86.0 {
-        3.2
+        COARSEST
     } else {
         COARSE[0]
     }
@@ -231,10 +233,13 @@ fn build() -> Built {
     let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::Mm));
     // Rows from the crown down, so the still forehead comes first. The slit's row is split into an
     // upper and a lower copy so the lips part.
-    let (y_top, y_bottom) = (98.0, -150.0);
-    let mut ys = head::crown_rows(y_top, 3.2);
-    let face_rows =
-        grid_lines(y_top, y_bottom, (MOUTH_Z + FINE_BAND[1] + NOSE_BAND, MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
+    let (y_top, y_neck, y_bottom) = (98.0, -90.0, -150.0);
+    let mut ys = head::crown_rows(y_top, COARSEST);
+    let mut face_rows =
+        grid_lines(y_top, y_neck, (MOUTH_Z + FINE_BAND[1] + NOSE_BAND, MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
+    // The neck's rows are as far apart as its columns: nothing there needs finer rows.
+    let neck_rows = ((y_neck - y_bottom) / COARSEST).ceil() as usize;
+    face_rows.extend((1..=neck_rows).map(|k| y_neck + (y_bottom - y_neck) * k as f64 / neck_rows as f64));
     let slit_row = ys.len()
         + (0..face_rows.len())
             .min_by(|&a, &b| (face_rows[a] - MOUTH_Z).abs().total_cmp(&(face_rows[b] - MOUTH_Z).abs()))
