@@ -265,6 +265,44 @@ fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
     assert!(w_down > 0.5 && w_up < 0.25 * w_down, "L10's weight: upper lip {w_up}, lower lip {w_down}");
 }
 
+/// The default head narrows from the cranium to its jaw's angles as an adult's does (Farkas:
+/// head width about 151 mm, bigonial width about 97 mm of bone), its chin stands out in front of
+/// the groove under the lower lip, and its neck runs on below the face the cameras frame.
+#[test]
+fn the_default_head_narrows_to_a_chin_over_a_neck() {
+    let (mesh, binding) = synth::default_face_with_binding();
+    let [first, last] = binding.face.unwrap();
+    let framed = &mesh.positions[first as usize..=last as usize];
+    // Mesh axes: x lateral, y up, z forward (mm).
+    let widest =
+        |y: f32| framed.iter().filter(|p| (p[1] - y).abs() < 2.0).map(|p| 2.0 * p[0].abs()).fold(0.0, f32::max);
+    let (head, jaw) = (widest(40.0), widest(-40.0));
+    eprintln!("default head: {head:.0} mm wide at the eyes, {jaw:.0} mm at the jaw's angles");
+    assert!((140.0..=160.0).contains(&head), "head width {head:.0} mm");
+    assert!(jaw < 0.8 * head, "the jaw ({jaw:.0} mm) is nearly as wide as the head ({head:.0} mm)");
+    let front = |y: std::ops::Range<f32>| {
+        framed.iter().filter(|p| p[0].abs() < 1.0 && y.contains(&p[1])).map(|p| p[2]).fold(f32::MIN, f32::max)
+    };
+    let (chin, groove) = (front(-60.0..-50.0), front(-40.0..-35.0));
+    eprintln!("chin {:.1} mm in front of the groove under the lower lip", chin - groove);
+    assert!(chin - groove > 6.0, "chin {chin:.1} mm, groove {groove:.1} mm");
+    // The neck goes on below the framed face, and that part of it is held still.
+    let lowest_framed = framed.iter().map(|p| p[1]).fold(f32::MAX, f32::min);
+    let still: std::collections::HashSet<u32> = binding
+        .still
+        .iter()
+        .flat_map(|s| match *s {
+            Still::Vertex(v) => v..=v,
+            Still::Range([a, b]) => a..=b,
+        })
+        .collect();
+    let below: Vec<u32> = (last + 1..mesh.vertex_count() as u32)
+        .filter(|&v| mesh.positions[v as usize][1] < lowest_framed - 30.0)
+        .collect();
+    assert!(!below.is_empty(), "no neck 30 mm below the framed face (its lowest point {lowest_framed:.0} mm)");
+    assert!(below.iter().all(|v| still.contains(v)), "the neck below the frame moves");
+}
+
 #[test]
 fn rig_eval_on_the_ict_shapes_beats_euclidean_interpolation() {
     let Some(ict) = ict_dir() else { return };
