@@ -21,17 +21,13 @@ const SKULL_FRONT: [f64; 2] = [50.0, 84.0];
 const SKULL_FRONT_Y: [f64; 2] = [70.0, 112.0];
 /// How far round the face reaches (radians from the front) on the face and on the crown.
 const FACE_REACH: [f64; 2] = [1.66, 1.2];
-/// The neck: an elliptic cylinder (centre z, semi-axes x and z), below the occiput, leaning
-/// forward below the jaw (mm of z per mm down) as a neck does toward the chest.
+/// The neck: an elliptic cylinder (centre z, semi-axes x and z), below the occiput.
 const NECK: [f64; 3] = [-30.0, 55.0, 50.0];
+/// How far the neck leans forward below the jaw, as a neck does toward the chest (mm of z per mm
+/// down).
 const NECK_LEAN: f64 = 0.2;
-
-/// The neck's centre (z) at height `y`.
-pub fn neck_centre(y: f64) -> f64 {
-    // The lean eases in over 40 mm (a kink drew a line round the neck).
-    let d = (-70.0 - y).max(0.0);
-    NECK[0] + NECK_LEAN * if d < 40.0 { d * d / 80.0 } else { d - 20.0 }
-}
+/// How much narrower the skull is below the ears, where it gives way to the jaw.
+const SKULL_NARROWING: f64 = 0.15;
 /// Blend widths (mm) of the face into the skull and of the head into the neck.
 const FACE_BLEND: f64 = 14.0;
 const NECK_BLEND: f64 = 18.0;
@@ -84,8 +80,7 @@ fn skull_radius(u: f64, y: f64) -> f64 {
     let s = if t > 0.0 { (1.0 - t.powf(2.5)).powf(0.4) } else { (1.0 - t * t).sqrt() };
     let front = SKULL_FRONT[0] + (SKULL_FRONT[1] - SKULL_FRONT[0]) * smoothstep(SKULL_FRONT_Y[0], SKULL_FRONT_Y[1], y);
     // Two half-ellipses sharing the widest section: the front one where the ray meets z ≥ centre.
-    // Below the ears the skull gives way to the narrower jaw.
-    let ax = SKULL_AXES[0] * s * (1.0 - 0.15 * smoothstep(0.0, -45.0, y));
+    let ax = SKULL_AXES[0] * s * (1.0 - SKULL_NARROWING * smoothstep(0.0, -45.0, y));
     let r = ellipse_radius(u, ax, front * s, SKULL_CENTRE[1]);
     if AXIS_Z + r * u.cos() >= SKULL_CENTRE[1] { r } else { ellipse_radius(u, ax, SKULL_AXES[2] * s, SKULL_CENTRE[1]) }
 }
@@ -95,6 +90,13 @@ fn skull_radius(u: f64, y: f64) -> f64 {
 /// (growing in there drew a ring round the nape).
 fn neck_radius(u: f64, y: f64) -> f64 {
     ellipse_radius(u, NECK[1], NECK[2], neck_centre(y)) * smootherstep(50.0, 5.0, y)
+}
+
+/// The neck's centre (z) at height `y`.
+pub fn neck_centre(y: f64) -> f64 {
+    // The lean eases in over 40 mm (a kink drew a line round the neck).
+    let d = (-70.0 - y).max(0.0);
+    NECK[0] + NECK_LEAN * if d < 40.0 { d * d / 80.0 } else { d - 20.0 }
 }
 
 /// Where the ray leaves the face's height field `depth` (first exit from the axis), or far away
