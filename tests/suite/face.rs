@@ -271,8 +271,8 @@ fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
 #[test]
 fn the_default_head_narrows_to_a_chin_over_a_neck() {
     let (mesh, binding) = synth::default_face_with_binding();
-    let [first, last] = binding.face.unwrap();
-    let framed = &mesh.positions[first as usize..=last as usize];
+    let resolved = binding.resolve(&mesh, Path::new("default")).unwrap();
+    let framed = &mesh.positions[resolved.face.clone()];
     // Mesh axes: x lateral, y up, z forward (mm).
     let widest =
         |y: f32| framed.iter().filter(|p| (p[1] - y).abs() < 2.0).map(|p| 2.0 * p[0].abs()).fold(0.0, f32::max);
@@ -288,19 +288,10 @@ fn the_default_head_narrows_to_a_chin_over_a_neck() {
     assert!(chin - groove > 6.0, "chin {chin:.1} mm, groove {groove:.1} mm");
     // The neck goes on below the framed face, and that part of it is held still.
     let lowest_framed = framed.iter().map(|p| p[1]).fold(f32::MAX, f32::min);
-    let still: std::collections::HashSet<u32> = binding
-        .still
-        .iter()
-        .flat_map(|s| match *s {
-            Still::Vertex(v) => v..=v,
-            Still::Range([a, b]) => a..=b,
-        })
-        .collect();
-    let below: Vec<u32> = (last + 1..mesh.vertex_count() as u32)
-        .filter(|&v| mesh.positions[v as usize][1] < lowest_framed - 30.0)
-        .collect();
+    let below: Vec<usize> =
+        (resolved.face.end..mesh.vertex_count()).filter(|&v| mesh.positions[v][1] < lowest_framed - 30.0).collect();
     assert!(!below.is_empty(), "no neck 30 mm below the framed face (its lowest point {lowest_framed:.0} mm)");
-    assert!(below.iter().all(|v| still.contains(v)), "the neck below the frame moves");
+    assert!(below.iter().all(|&v| resolved.still[v]), "the neck below the frame moves");
 }
 
 #[test]
