@@ -10,7 +10,12 @@ its own jaw and mouth shapes as a prior, `ict_prior`) it reports
   where 14 lies above 13 as lips pressed together put it (`monotone_signed`);
 - on the HPRC F01 resynthesis (640×480 frames, the README's worked example), the Pearson r of that
   aperture with the EMA lip aperture (UL.z − LL.z), and of the chin drop (landmarks 1–152, over the
-  eye-corner distance) with the EMA jaw height (JAW.z).
+  eye-corner distance) with the EMA jaw height (JAW.z);
+- beside them, what bounds those readings independently of MediaPipe: the same correlations for
+  the model's own reconstruction of UL.z − LL.z and JAW.z from the scores the frames were drawn
+  with (`r_aperture_model`, `r_jaw_model`: no head can follow the EMA more closely than its
+  driver does), and for the lips' opening measured in the frames' pixels, the longest run of
+  pixels that are neither skin nor lip in the mouth's centre column (`r_aperture_pixels`).
 It prints one JSON object. Not part of the test command (MediaPipe is a Python tool).
 """
 
@@ -53,6 +58,41 @@ def measures(points):
     eyes = math.dist(points[33], points[263])
     signed = math.copysign(math.dist(points[13], points[14]), points[14][1] - points[13][1])
     return math.dist(points[13], points[14]) / eyes, math.dist(points[1], points[152]) / eyes, signed / eyes
+
+
+def lip_gap(path, points):
+    """The opening between the lips in the frame's pixels, over the eye-corner distance: the
+    longest run of rows between the outer-lip landmarks 0 and 17, in a 5-pixel column through the
+    inner-lip landmarks, that are neither skin nor lip: teeth (red not well above green, as it is
+    on skin and lips in these renders) or the dark mouth. None if no face."""
+    if points is None:
+        return None
+    image = np.asarray(Image.open(path).convert("RGB")).astype(float)
+    x = int(round((points[13][0] + points[14][0]) / 2))
+    top, bottom = max(int(points[0][1]), 0), int(points[17][1]) + 1
+    column = image[top:bottom, max(x - 2, 0):x + 3].mean(axis=1)
+    best = run = 0
+    for opening in (column[:, 0] - column[:, 1] < 30) | (column[:, 0] < 100):
+        run = run + 1 if opening else 0
+        best = max(best, run)
+    return best / math.dist(points[33], points[263])
+
+
+def model_at(model_path, scores_path, times):
+    """The model's own UL.z − LL.z and JAW.z (mm) from the scores, linearly interpolated at `times`."""
+    model = json.load(open(model_path))
+    with open(scores_path) as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["time"]) for r in rows])
+    scores = np.array([[float(r[f"f{k + 1}"]) for k in range(len(model["factors"]))] for r in rows])
+    index = {(v["marker"], v["axis"]): i for i, v in enumerate(model["variables"])}
+    loading = np.array([f["loading"] for f in model["factors"]]).T * np.array(model["scale"])[:, None]
+
+    def height(marker):
+        i = index[(marker, 2)]
+        return model["mean"][i] + scores @ loading[i]
+
+    return np.interp(times, t, height("UL") - height("LL")), np.interp(times, t, height("JAW"))
 
 
 def pearson(a, b):
@@ -110,15 +150,21 @@ def main():
                 run(args.bin, "sequence", model, "--track", scores, *hprc_rig, *light, "--audio", take + ".wav",
                     "--size", "640x480", "--msaa", "1", "-o", frames)
                 manifest = json.load(open(os.path.join(frames, "manifest.json")))
-                judged = [measures(landmarks(mesh, os.path.join(frames, f"frame_{i:06d}.png")))
-                          for i in range(manifest["frame_count"])]
+                paths = [os.path.join(frames, f"frame_{i:06d}.png") for i in range(manifest["frame_count"])]
+                found = [landmarks(mesh, p) for p in paths]
+                judged = [measures(points) for points in found]
+                gaps = [lip_gap(p, points) for p, points in zip(paths, found)]
                 aperture, chin = ema_at(take + ".ema.csv", manifest["times_s"])
+                model_aperture, model_jaw = model_at(model, scores, manifest["times_s"])
                 seen = [j for j in judged if j is not None]
                 entry["hprc_frames"] = len(judged)
                 entry["hprc_frames_with_a_face"] = len(seen)
                 entry["r_aperture"] = round(pearson([j[0] if j else np.nan for j in judged], aperture), 3)
                 # The chin drops as the jaw height falls: the correlation is negative; report its size.
                 entry["r_chin_drop"] = round(-pearson([j[1] if j else np.nan for j in judged], chin), 3)
+                entry["r_aperture_model"] = round(pearson(model_aperture, aperture), 3)
+                entry["r_jaw_model"] = round(pearson(model_jaw, chin), 3)
+                entry["r_aperture_pixels"] = round(pearson([np.nan if g is None else g for g in gaps], aperture), 3)
             report[name] = entry
     json.dump(report, sys.stdout, indent=2)
     print()
