@@ -147,8 +147,10 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     color += vec3<f32>(0.50, 0.58, 0.72) * 0.35 * shadow * lit(n, view, fill, albedo, roughness, f0);
     // The rim light catches only the last few degrees before the silhouette (a high power of the
     // grazing term, no wrap): broader, it drew a bright line down every fold that turns from the
-    // camera, such as the jaw's back edge under the ear.
+    // camera. It has no shadow map, so it reaches only skin that sees nearly all the sky (baked
+    // occlusion 0.85 to 1): the crown's outline, not the jaw's back edge over the neck, which
+    // the ear, the skull and the neck half hide and where it drew a thin grey line.
     let rim_amount = pow(1.0 - max(dot(n, view), 0.0), 6.0) * max(dot(n, rim) + 0.2, 0.0);
-    color += vec3<f32>(0.45, 0.43, 0.42) * rim_amount * ao;
+    color += vec3<f32>(0.45, 0.43, 0.42) * rim_amount * smoothstep(0.85, 1.0, ao);
     return vec4<f32>(color, alpha);
 }
