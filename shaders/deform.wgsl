@@ -1,4 +1,5 @@
-// Pass 1: p'[v] = p[v] + Σ_k f_k B[v][k].
+// Pass 1: p'[v] = p[v] + Σ_k f_k B[v][k], the occlusion (w) deformed with the position: it
+// follows how far the lips are apart, which is linear in the factors too.
 
 struct Params {
     vertex_count: u32,
@@ -10,8 +11,10 @@ struct Params {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
+// xyz: position; w: occlusion.
 @group(0) @binding(1) var<storage, read> rest: array<vec4<f32>>;
-// basis[v * factor_count + k]: displacement of vertex v per σ of factor k.
+// basis[v * factor_count + k]: displacement of vertex v per σ of factor k (xyz), and the change of
+// its occlusion (w).
 @group(0) @binding(2) var<storage, read> basis: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> deformed: array<vec4<f32>>;
 
@@ -21,10 +24,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if v >= params.vertex_count {
         return;
     }
-    var p = rest[v].xyz;
+    var p = rest[v];
     let first = v * params.factor_count;
     for (var k = 0u; k < params.factor_count; k++) {
-        p += params.values[k / 4u][k % 4u] * basis[first + k].xyz;
+        p += params.values[k / 4u][k % 4u] * basis[first + k];
     }
-    deformed[v] = vec4<f32>(p, 1.0);
+    deformed[v] = vec4<f32>(p.xyz, clamp(p.w, 0.0, 1.0));
 }

@@ -35,7 +35,7 @@ struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
-    // rgb: albedo; a: ambient occlusion.
+    // rgb: albedo; a: ambient occlusion (as deformed).
     @location(2) surface: vec4<f32>,
     // xy: uv; z: roughness; w: specular reflectance.
     @location(3) gloss: vec4<f32>,
@@ -55,7 +55,8 @@ fn vs_main(
     out.clip = camera.view_proj * vec4<f32>(position.xyz, 1.0);
     out.world = position.xyz;
     out.normal = normal.xyz;
-    out.surface = surface;
+    // The occlusion is the deformed position's w (`deform.wgsl`); the surface's own a is unused.
+    out.surface = vec4<f32>(surface.rgb, position.w);
     out.gloss = gloss;
     out.key_seen = key_seen;
     return out;

@@ -13,7 +13,11 @@ use crate::rig::{FaceBasis, Mesh, Rig};
 
 /// The jaw opening the occlusion is also baked at (σ of the first factor; negative opens), so
 /// the teeth and the mouth's walls are lit as they are when the mouth is open.
-const OPEN_JAW_SD: f32 = -2.5;
+pub const OPEN_JAW_SD: f32 = -2.5;
+
+/// Above this share of the contact's `c·c`, the open jaw holds the lips apart enough to blend the
+/// occlusion between the closed and the open pose by how far apart they are.
+const MIN_OPENING: f32 = 0.05;
 
 /// What to draw over the face.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,8 +44,15 @@ impl OverlayKind {
     }
 }
 
-/// A mesh, its look and its basis (`factors` per vertex; empty for none) as the renderer takes them.
-pub fn face_buffers<'a>(mesh: &'a Mesh, look: &'a Look, basis: &'a [[f32; 3]], factors: usize) -> FaceBuffers<'a> {
+/// A mesh, its look and its basis (`factors` per vertex; empty for none) as the renderer takes
+/// them; `occlusion_motion` (as `basis`, or empty) is the change of each vertex's occlusion per σ.
+pub fn face_buffers<'a>(
+    mesh: &'a Mesh,
+    look: &'a Look,
+    basis: &'a [[f32; 3]],
+    occlusion_motion: &'a [f32],
+    factors: usize,
+) -> FaceBuffers<'a> {
     FaceBuffers {
         positions: &mesh.positions,
         triangles: &mesh.triangles,
@@ -49,17 +60,54 @@ pub fn face_buffers<'a>(mesh: &'a Mesh, look: &'a Look, basis: &'a [[f32; 3]], f
         materials: &look.materials,
         parts: &look.parts,
         basis,
+        occlusion_motion,
         factors,
     }
 }
 
-/// The poses the occlusion is baked over: at rest, and with the jaw open.
+/// The poses the occlusion is baked over: with the lips just meeting (where the rig knows that
+/// posture; at rest otherwise), and with the jaw open.
 pub fn occlusion_poses(rig: &Rig, basis: &FaceBasis) -> Vec<Vec<[f32; 3]>> {
-    let mut poses = vec![rig.mesh.positions.clone()];
+    let closed = match &basis.lip_contact {
+        Some(contact) => basis.deform(&rig.mesh.positions, contact.closure()),
+        None => rig.mesh.positions.clone(),
+    };
+    let mut poses = vec![closed];
     if basis.factors > 0 {
         poses.push(basis.deform(&rig.mesh.positions, &[OPEN_JAW_SD]));
     }
     poses
+}
+
+/// Makes the occlusion follow the mouth: between the closed and the open pose it moves with how
+/// far the lips are apart (linear in the scores, so per σ of each factor, as the basis moves the
+/// vertices), so the teeth and the mouth darken as the lips close round them. Sets `look`'s
+/// occlusion to the one at rest and returns the change per σ (`[v * factors + k]`), or nothing
+/// (the largest over the poses, as baked) where the lips have no contact or the open jaw does not
+/// part them.
+pub fn occlusion_motion(look: &mut Look, basis: &FaceBasis) -> Vec<f32> {
+    let (Some(contact), [closed, open]) = (&basis.lip_contact, look.pose_occlusion.as_slice()) else {
+        return Vec::new();
+    };
+    let k = basis.factors;
+    let mut open_values = vec![0.0; k];
+    open_values[0] = OPEN_JAW_SD;
+    // `apart` is 0 at the closed pose; scaled so that it is 1 at the open one.
+    let opening = contact.apart(&open_values);
+    let at_rest = contact.apart(&vec![0.0; k]);
+    if opening < MIN_OPENING * at_rest {
+        return Vec::new();
+    }
+    let per_sigma: Vec<f32> = contact.closure().iter().map(|c| -c / opening).collect();
+    let mut motion = vec![0.0; closed.len() * k];
+    for (v, s) in look.surface.iter_mut().enumerate() {
+        let change = open[v] - closed[v];
+        s.occlusion = (closed[v] + change * at_rest / opening).clamp(0.0, 1.0);
+        for (m, d) in motion[v * k..(v + 1) * k].iter_mut().zip(&per_sigma) {
+            *m = change * d;
+        }
+    }
+    motion
 }
 
 /// A rigged, model-driven face on the GPU.
@@ -82,8 +130,10 @@ impl Scene {
     /// `samples`: 4 (4× MSAA) or 1.
     pub fn new(gpu: &Gpu, rig: Rig, basis: FaceBasis, samples: u32) -> Scene {
         let mesh = &rig.mesh;
-        let look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
-        let renderer = FaceRenderer::new(gpu, &face_buffers(mesh, &look, &basis.basis, basis.factors), samples);
+        let mut look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
+        let motion = occlusion_motion(&mut look, &basis);
+        let renderer =
+            FaceRenderer::new(gpu, &face_buffers(mesh, &look, &basis.basis, &motion, basis.factors), samples);
         let face = &mesh.positions[rig.binding.face.clone()];
         let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
             let p = Vec3::from(*p);

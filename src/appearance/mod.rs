@@ -98,6 +98,9 @@ pub struct Look {
     pub parts: Vec<PartDraw>,
     /// The tissue of each material (as `materials`).
     pub tissues: Vec<Tissue>,
+    /// Per baked pose, each vertex's occlusion as drawn; `surface` has the largest over the poses
+    /// (so teeth baked with the mouth both closed and open are not black when it opens).
+    pub pose_occlusion: Vec<Vec<f32>>,
 }
 
 /// Resolves the mesh's materials, colours its vertices and bakes occlusion over `poses` (vertex
@@ -203,17 +206,26 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
             occluders[p.first as usize..(p.first + p.count) as usize].fill(false);
         }
     }
-    let ao = occlusion::bake(poses, &mesh.triangles, &occluders);
-    for ((s, a), t) in surface.iter_mut().zip(ao).zip(&vertex_tissue) {
-        s.occlusion = if matches!(t, Some(Tissue::Gums | Tissue::Mouth)) { a.powf(INTERIOR_FALLOFF) } else { a };
+    let mut pose_occlusion = occlusion::bake(poses, &mesh.triangles, &occluders);
+    for ao in &mut pose_occlusion {
+        for (a, t) in ao.iter_mut().zip(&vertex_tissue) {
+            if matches!(t, Some(Tissue::Gums | Tissue::Mouth)) {
+                *a = a.powf(INTERIOR_FALLOFF);
+            }
+        }
     }
-    Look { surface, materials, parts, tissues }
+    if let Some((first, rest)) = pose_occlusion.split_first() {
+        for (v, s) in surface.iter_mut().enumerate() {
+            s.occlusion = rest.iter().fold(first[v], |best, ao| best.max(ao[v]));
+        }
+    }
+    Look { surface, materials, parts, tissues, pose_occlusion }
 }
 
-/// The mouth's soft tissue (gums, tongue, walls) takes its baked occlusion to this power. The bake
-/// keeps each vertex's best over the mouth closed and open, which suits the teeth (lit when the
-/// mouth opens) but leaves the tongue and floor as open as the opening lets them be at its widest;
-/// light that gets in is lost on the wet walls at every bounce. With the shader's cavity light
+/// The mouth's soft tissue (gums, tongue, walls) takes its baked occlusion to this power. Each
+/// bake sees only the sky that reaches a vertex directly, which suits the teeth but leaves the
+/// tongue and floor as open as the opening lets them be; light that gets in is lost on the wet
+/// walls at every bounce. With the shader's cavity light
 /// (direct light as often seen as the sky), squared keeps a faint tongue and a gradient into depth;
 /// cubed turned the inside black.
 const INTERIOR_FALLOFF: f32 = 2.0;

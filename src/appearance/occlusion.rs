@@ -10,21 +10,12 @@ use glam::Vec3;
 const DIRECTIONS: usize = 96;
 const MAP: usize = 384;
 
-/// Per vertex, the cosine-weighted share of the hemisphere it sees (1 = open sky, 0 = enclosed),
-/// for the mesh at each of `poses`, the largest over the poses (so teeth baked with the mouth
-/// both closed and open are not black when it opens). Only `occluders` cast shadows. A vertex is
-/// judged on the better of its two sides, so shells drawn from both sides and meshes with mixed
-/// winding bake the side that faces out.
-pub fn bake(poses: &[Vec<[f32; 3]>], triangles: &[[u32; 3]], occluders: &[bool]) -> Vec<f32> {
-    let n = poses.first().map_or(0, Vec::len);
-    let mut best = vec![0.0f32; n];
-    for positions in poses {
-        let ao = bake_pose(positions, triangles, occluders);
-        for (b, a) in best.iter_mut().zip(ao) {
-            *b = b.max(a);
-        }
-    }
-    best
+/// Per pose (the mesh's vertex positions in each of `poses`) and per vertex, the cosine-weighted
+/// share of the hemisphere the vertex sees (1 = open sky, 0 = enclosed). Only `occluders` cast
+/// shadows. A vertex is judged on the better of its two sides, so shells drawn from both sides and
+/// meshes with mixed winding bake the side that faces out.
+pub fn bake(poses: &[Vec<[f32; 3]>], triangles: &[[u32; 3]], occluders: &[bool]) -> Vec<Vec<f32>> {
+    poses.iter().map(|positions| bake_pose(positions, triangles, occluders)).collect()
 }
 
 /// Evenly spread unit vectors (a Fibonacci lattice).

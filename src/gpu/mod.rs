@@ -14,7 +14,7 @@ pub use blit::Blit;
 pub use camera::{Camera, View};
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{
-    Background, DrawnFace, FaceBuffers, FaceRenderer, MAX_FACTORS, Overlay, PendingFrame, SAMPLE_COUNTS,
+    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, MAX_FACTORS, Overlay, PendingFrame, SAMPLE_COUNTS,
     incident_triangles,
 };
 pub use shadow::KEY_LIGHT;

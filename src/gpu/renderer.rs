@@ -29,7 +29,17 @@ pub struct FaceBuffers<'a> {
     pub parts: &'a [PartDraw],
     /// `basis[v * factors + k]`.
     pub basis: &'a [[f32; 3]],
+    /// The change of each vertex's occlusion per σ of each factor, as `basis` (empty: none).
+    pub occlusion_motion: &'a [f32],
     pub factors: usize,
+}
+
+/// The deformation as the GPU computed it, per vertex.
+#[derive(Clone, Debug)]
+pub struct Deformed {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    pub occlusion: Vec<f32>,
 }
 
 /// Things drawn over the face: dots (markers) and line segments, in mesh coordinates.
@@ -134,8 +144,10 @@ pub struct FaceRenderer {
     vertex_count: u32,
     factor_count: u32,
     deform_params: wgpu::Buffer,
-    /// The rest positions the deformation starts from (rewritten when the eyes turn).
+    /// The rest positions the deformation starts from (rewritten when the eyes turn), each with
+    /// its occlusion at rest (kept here for the rewrite).
     rest: wgpu::Buffer,
+    rest_occlusion: Vec<f32>,
     deformed: wgpu::Buffer,
     normals: wgpu::Buffer,
     surface: wgpu::Buffer,
@@ -175,6 +187,11 @@ fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -
 
 fn vec4s(v: &[[f32; 3]], w: f32) -> Vec<[f32; 4]> {
     v.iter().map(|p| [p[0], p[1], p[2], w]).collect()
+}
+
+/// Positions (or displacements) with the occlusion (or its change) as the fourth coordinate.
+fn with_occlusion(v: &[[f32; 3]], occlusion: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
+    v.iter().zip(occlusion).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
 }
 
 pub(super) fn layout_entries(
@@ -289,12 +306,19 @@ impl FaceRenderer {
         assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
         assert_eq!(face.basis.len(), n * face.factors);
         assert_eq!(face.surface.len(), n);
-        let rest =
-            storage(gpu, "rest", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), wgpu::BufferUsages::COPY_DST);
-        let basis_data = if face.basis.is_empty() { vec![[0.0; 4]] } else { vec4s(face.basis, 0.0) };
+        assert!(face.occlusion_motion.is_empty() || face.occlusion_motion.len() == face.basis.len());
+        // The occlusion is deformed with the positions, as their fourth coordinate.
+        let rest_occlusion: Vec<f32> = face.surface.iter().map(|s| s.occlusion).collect();
+        let rest_data = with_occlusion(face.positions, rest_occlusion.iter().copied());
+        let rest = storage(gpu, "rest", bytemuck::cast_slice(&rest_data), wgpu::BufferUsages::COPY_DST);
+        let basis_data = match (face.basis.is_empty(), face.occlusion_motion.is_empty()) {
+            (true, _) => vec![[0.0; 4]],
+            (false, true) => vec4s(face.basis, 0.0),
+            (false, false) => with_occlusion(face.basis, face.occlusion_motion.iter().copied()),
+        };
         let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
         let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
-        let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&vec4s(face.positions, 1.0)), both);
+        let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&rest_data), both);
         let normals = storage(gpu, "normals", &vec![0u8; n * 16], both);
         let surface = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("surface"),
@@ -473,6 +497,7 @@ impl FaceRenderer {
         let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
         let renderer = FaceRenderer {
             rest,
+            rest_occlusion,
             vertex_count: n as u32,
             factor_count: face.factors as u32,
             deform_params,
@@ -503,7 +528,6 @@ impl FaceRenderer {
         renderer
     }
 
-    /// Sets the factor values (σ units) for the next deformation; missing values are 0.
     /// Turns the post-process anti-aliasing pass on or off (see `gpu::fxaa`); with one sample per
     /// pixel it is the fast smooth option on a CPU renderer.
     pub fn set_fxaa(&mut self, gpu: &Gpu, on: bool) {
@@ -522,9 +546,11 @@ impl FaceRenderer {
     /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
     pub fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
         assert_eq!(positions.len(), self.vertex_count as usize);
-        gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&vec4s(positions, 1.0)));
+        let rest = with_occlusion(positions, self.rest_occlusion.iter().copied());
+        gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&rest));
     }
 
+    /// Sets the factor values (σ units) for the next deformation; missing values are 0.
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
         let mut params = DeformParams {
             vertex_count: self.vertex_count,
@@ -559,8 +585,9 @@ impl FaceRenderer {
         Ok(())
     }
 
-    /// The deformed positions and normals as the GPU computed them (for checking against the CPU).
-    pub fn read_deformed(&self, gpu: &Gpu) -> Result<(Vec<[f32; 3]>, Vec<[f32; 3]>), GpuError> {
+    /// The deformed positions, normals and occlusion as the GPU computed them (for checking
+    /// against the CPU).
+    pub fn read_deformed(&self, gpu: &Gpu) -> Result<Deformed, GpuError> {
         let size = self.vertex_count as u64 * 16;
         let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("deformed readback"),
@@ -576,7 +603,11 @@ impl FaceRenderer {
         let bytes = map_read(gpu, &staging)?;
         let all: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
         let (p, n) = all.split_at(self.vertex_count as usize);
-        Ok((p.iter().map(|v| [v[0], v[1], v[2]]).collect(), n.iter().map(|v| [v[0], v[1], v[2]]).collect()))
+        Ok(Deformed {
+            positions: p.iter().map(|v| [v[0], v[1], v[2]]).collect(),
+            normals: n.iter().map(|v| [v[0], v[1], v[2]]).collect(),
+            occlusion: p.iter().map(|v| v[3]).collect(),
+        })
     }
 
     fn ensure_target(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<(), GpuError> {

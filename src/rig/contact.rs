@@ -45,10 +45,21 @@ impl LipContact {
         })
     }
 
+    /// The closure's scores: the posture in which the lips just meet.
+    pub fn closure(&self) -> &[f32] {
+        &self.closure
+    }
+
     /// How far `values` lie past the contact (in units of `c·f`; 0 where the lips are apart).
     pub fn past(&self, values: &[f32]) -> f32 {
+        (-self.apart(values)).max(0.0)
+    }
+
+    /// How far `values` hold the lips apart, `c·c − c·f` (negative past the contact): linear in
+    /// the scores, as the lips' distance is.
+    pub fn apart(&self, values: &[f32]) -> f32 {
         let along: f32 = self.closure.iter().zip(values).map(|(c, f)| c * f).sum();
-        (along - self.limit).max(0.0)
+        self.limit - along
     }
 
     /// Moves `values` onto the contact plane where they lie past it, by the smallest change of the

@@ -32,7 +32,7 @@ fn positions_match_the_gpu(rig: Rig, sparse: bool) {
     let basis = rig.drive(&model).unwrap();
     let mesh = &rig.mesh;
     let look = appearance::look(mesh, Some(&rig.binding), &[]);
-    let renderer = FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, basis.factors), 1);
+    let renderer = FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, &[], basis.factors), 1);
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let face = Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let options = Options { sparse, ..Options::default() };
@@ -82,7 +82,7 @@ fn positions_match_the_gpu(rig: Rig, sparse: bool) {
     for _ in 0..20 {
         let values: Vec<f32> = (0..names.len()).map(|_| (rng.uniform() * 6.0 - 3.0) as f32).collect();
         renderer.set_factors(&gpu, &values);
-        let (deformed, _) = renderer.read_deformed(&gpu).unwrap();
+        let deformed = renderer.read_deformed(&gpu).unwrap().positions;
         for p in &primitives {
             for (i, candidates) in p.vertices.iter().enumerate() {
                 let mut q = p.rest[i];

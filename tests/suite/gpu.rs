@@ -85,7 +85,7 @@ fn the_compute_pass_equals_the_cpu_formula() {
     let scene = default_scene(&gpu, &model);
     let values = [-2.0, 1.5, -0.7, 2.5, -1.8];
     scene.renderer.set_factors(&gpu, &values);
-    let (positions, normals) = scene.renderer.read_deformed(&gpu).unwrap();
+    let facefactor::gpu::Deformed { positions, normals, .. } = scene.renderer.read_deformed(&gpu).unwrap();
     let expected = scene.basis.deform(&scene.rig.mesh.positions, &values);
     let moved = expected.iter().zip(&scene.rig.mesh.positions).filter(|(a, b)| a != b).count();
     assert!(moved > 5_000, "the factors move the face ({moved} vertices)");
@@ -99,6 +99,40 @@ fn the_compute_pass_equals_the_cpu_formula() {
     let worst_normal =
         normals.iter().zip(&cpu).map(|(g, c)| glam::Vec3::from(*g).dot(glam::Vec3::from(*c))).fold(1.0, f32::min);
     assert!(worst_normal > 0.9999, "normals agree to cos = {worst_normal}");
+}
+
+/// The occlusion is deformed with the positions: at the lips' contact it is what the bake found
+/// with the lips closed, with the jaw open what it found open, so the teeth behind nearly closed
+/// lips are dark and lit when the mouth opens.
+#[test]
+fn the_occlusion_follows_how_far_the_lips_are_apart() {
+    let gpu = gpu();
+    let model = speaker();
+    let scene = default_scene(&gpu, &model);
+    let contact = scene.basis.lip_contact.as_ref().expect("the speaker's lips meet");
+    let [closed, open] = scene.look.pose_occlusion.as_slice() else { panic!("baked with the lips closed and open") };
+    let mut wide = vec![0.0; scene.basis.factors];
+    wide[0] = facefactor::scene::OPEN_JAW_SD;
+    let drawn = |values: &[f32]| {
+        scene.renderer.set_factors(&gpu, values);
+        scene.renderer.read_deformed(&gpu).unwrap().occlusion
+    };
+    let (at_contact, at_open) = (drawn(contact.closure()), drawn(&wide));
+    for (drawn, baked, pose) in [(&at_contact, closed, "closed"), (&at_open, open, "open")] {
+        let worst = drawn.iter().zip(baked).map(|(d, b)| (d - b).abs()).fold(0.0, f32::max);
+        assert!(worst < 1e-3, "the {pose} lips: drawn occlusion differs from the bake by {worst}");
+    }
+    let mesh = &scene.rig.mesh;
+    let teeth: std::collections::BTreeSet<usize> = mesh
+        .parts
+        .iter()
+        .filter(|p| p.name == "teeth")
+        .flat_map(|p| mesh.triangles[p.first..p.first + p.count].iter().flatten().map(|&v| v as usize))
+        .collect();
+    assert!(teeth.len() > 100, "the default head has teeth ({} vertices)", teeth.len());
+    let mean = |ao: &[f32]| teeth.iter().map(|&v| ao[v]).sum::<f32>() / teeth.len() as f32;
+    let (dark, lit) = (mean(&at_contact), mean(&at_open));
+    assert!(dark < 0.5 * lit, "the teeth: {dark:.3} behind closed lips, {lit:.3} with the jaw open");
 }
 
 fn golden(name: &str, image: &image::RgbaImage) {
