@@ -86,10 +86,13 @@ pub fn occlusion_poses(rig: &Rig, basis: &FaceBasis) -> Vec<Vec<[f32; 3]>> {
 /// (the largest over the poses, as baked) where the lips have no contact or the open jaw does not
 /// part them.
 pub fn occlusion_motion(look: &mut Look, basis: &FaceBasis) -> Vec<f32> {
+    let k = basis.factors;
     let (Some(contact), [closed, open]) = (&basis.lip_contact, look.pose_occlusion.as_slice()) else {
         return Vec::new();
     };
-    let k = basis.factors;
+    if k == 0 {
+        return Vec::new();
+    }
     let mut open_values = vec![0.0; k];
     open_values[0] = OPEN_JAW_SD;
     // `apart` is 0 at the closed pose; scaled so that it is 1 at the open one.

@@ -225,9 +225,8 @@ pub fn look(mesh: &Mesh, binding: Option<&ResolvedBinding>, poses: &[Vec<[f32; 3
 /// The mouth's soft tissue (gums, tongue, walls) takes its baked occlusion to this power. Each
 /// bake sees only the sky that reaches a vertex directly, which suits the teeth but leaves the
 /// tongue and floor as open as the opening lets them be; light that gets in is lost on the wet
-/// walls at every bounce. With the shader's cavity light
-/// (direct light as often seen as the sky), squared keeps a faint tongue and a gradient into depth;
-/// cubed turned the inside black.
+/// walls at every bounce. With the shader's cavity light (direct light as often seen as the sky),
+/// squared keeps a faint tongue and a gradient into depth; cubed turned the inside black.
 const INTERIOR_FALLOFF: f32 = 2.0;
 
 /// Millimetres in mesh units.
