@@ -13,8 +13,8 @@ its own jaw and mouth shapes as a prior, `ict_prior`) it reports
   eye-corner distance) with the EMA jaw height (JAW.z);
 - beside them, what bounds those readings independently of MediaPipe: the same correlations for
   the model's own reconstruction of UL.z − LL.z and JAW.z from the scores the frames were drawn
-  with (`r_aperture_model`, `r_jaw_model`: no head can follow the EMA more closely than its
-  driver does), and for the lips' opening measured in the frames' pixels, the longest run of
+  with (`r_aperture_model`, `r_jaw_model`: what a head that draws its driver faithfully reads),
+  and for the lips' opening measured in the frames' pixels, the longest run of
   pixels that are neither skin nor lip in the mouth's centre column (`r_aperture_pixels`).
 It prints one JSON object. Not part of the test command (MediaPipe is a Python tool).
 """
