@@ -86,18 +86,14 @@ pub fn occlusion_poses(rig: &Rig, basis: &FaceBasis) -> Vec<Vec<[f32; 3]>> {
 /// (the largest over the poses, as baked) where the lips have no contact or the open jaw does not
 /// part them.
 pub fn occlusion_motion(look: &mut Look, basis: &FaceBasis) -> Vec<f32> {
-    let k = basis.factors;
+    // Two poses are baked only where there are factors (`occlusion_poses`).
     let (Some(contact), [closed, open]) = (&basis.lip_contact, look.pose_occlusion.as_slice()) else {
         return Vec::new();
     };
-    if k == 0 {
-        return Vec::new();
-    }
-    let mut open_values = vec![0.0; k];
-    open_values[0] = OPEN_JAW_SD;
-    // `apart` is 0 at the closed pose; scaled so that it is 1 at the open one.
-    let opening = contact.apart(&open_values);
-    let at_rest = contact.apart(&vec![0.0; k]);
+    let k = basis.factors;
+    // `apart` is 0 at the closed pose (missing values are 0); scaled so that it is 1 at the open one.
+    let opening = contact.apart(&[OPEN_JAW_SD]);
+    let at_rest = contact.apart(&[]);
     if opening < MIN_OPENING * at_rest {
         return Vec::new();
     }

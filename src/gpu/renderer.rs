@@ -185,13 +185,9 @@ fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -
     })
 }
 
-fn vec4s(v: &[[f32; 3]], w: f32) -> Vec<[f32; 4]> {
-    v.iter().map(|p| [p[0], p[1], p[2], w]).collect()
-}
-
 /// Positions (or displacements) with the occlusion (or its change) as the fourth coordinate.
-fn with_occlusion(v: &[[f32; 3]], occlusion: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
-    v.iter().zip(occlusion).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
+fn vec4s(v: &[[f32; 3]], w: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
+    v.iter().zip(w).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
 }
 
 pub(super) fn layout_entries(
@@ -309,12 +305,12 @@ impl FaceRenderer {
         assert!(face.occlusion_motion.is_empty() || face.occlusion_motion.len() == face.basis.len());
         // The occlusion is deformed with the positions, as their fourth coordinate.
         let rest_occlusion: Vec<f32> = face.surface.iter().map(|s| s.occlusion).collect();
-        let rest_data = with_occlusion(face.positions, rest_occlusion.iter().copied());
+        let rest_data = vec4s(face.positions, rest_occlusion.iter().copied());
         let rest = storage(gpu, "rest", bytemuck::cast_slice(&rest_data), wgpu::BufferUsages::COPY_DST);
         let basis_data = match (face.basis.is_empty(), face.occlusion_motion.is_empty()) {
             (true, _) => vec![[0.0; 4]],
-            (false, true) => vec4s(face.basis, 0.0),
-            (false, false) => with_occlusion(face.basis, face.occlusion_motion.iter().copied()),
+            (false, true) => vec4s(face.basis, std::iter::repeat(0.0)),
+            (false, false) => vec4s(face.basis, face.occlusion_motion.iter().copied()),
         };
         let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
         let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
@@ -546,7 +542,7 @@ impl FaceRenderer {
     /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
     pub fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
         assert_eq!(positions.len(), self.vertex_count as usize);
-        let rest = with_occlusion(positions, self.rest_occlusion.iter().copied());
+        let rest = vec4s(positions, self.rest_occlusion.iter().copied());
         gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&rest));
     }
 

@@ -55,8 +55,8 @@ impl LipContact {
         (-self.apart(values)).max(0.0)
     }
 
-    /// How far `values` hold the lips apart, `c·c − c·f` (negative past the contact): linear in
-    /// the scores, as the lips' distance is.
+    /// How far `values` hold the lips apart, `c·c − c·f` (negative past the contact; missing values
+    /// are 0): linear in the scores, as the lips' distance is.
     pub fn apart(&self, values: &[f32]) -> f32 {
         let along: f32 = self.closure.iter().zip(values).map(|(c, f)| c * f).sum();
         self.limit - along
