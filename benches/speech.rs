@@ -203,8 +203,9 @@ fn hprc() {
     let speakers = ["F01_B01_S01_R01_N", "M01_B01_S01_R01_N", "M04_B02_S44_R01_N"];
     let fitted: Vec<(FactorModel, MarkerSet)> =
         speakers.iter().map(|id| hprc_model(&dir.join(format!("{id}.ema.csv")))).collect();
-    let labels =
-        |id: &str| speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto).expect("labels").1;
+    let labels = |id: &str| {
+        speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto).expect("labels").phones
+    };
     let measures = [Measure::jaw_height("JAW"), Measure::lip_aperture("UL", "LL")];
     println!(
         "| held out | jaw r | jaw RMS (mm) | aperture r | aperture RMS (mm) | baseline jaw r | baseline aperture r | f1…f5 r |"

@@ -6,8 +6,6 @@ struct Params {
     factor_count: u32,
     _pad0: u32,
     _pad1: u32,
-    // Factor values in σ units, four per vec4 (uniform arrays need a 16-byte stride).
-    values: array<vec4<f32>, 4>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -17,6 +15,8 @@ struct Params {
 // its occlusion (w).
 @group(0) @binding(2) var<storage, read> basis: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> deformed: array<vec4<f32>>;
+// The factor values in σ units, factor_count of them.
+@group(0) @binding(4) var<storage, read> values: array<f32>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -27,7 +27,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     var p = rest[v];
     let first = v * params.factor_count;
     for (var k = 0u; k < params.factor_count; k++) {
-        p += params.values[k / 4u][k % 4u] * basis[first + k];
+        p += values[k] * basis[first + k];
     }
     deformed[v] = vec4<f32>(p.xyz, clamp(p.w, 0.0, 1.0));
 }

@@ -33,6 +33,7 @@ pub mod fuzzing;
 pub mod gpu;
 pub mod mocap;
 pub mod model;
+pub mod numbers;
 pub mod output;
 pub mod phones;
 pub mod prep;
@@ -40,6 +41,7 @@ pub mod rig;
 pub mod scene;
 pub mod speech;
 pub mod synth;
+pub mod text;
 mod untrusted;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -4,7 +4,7 @@ mod cli;
 
 use std::process::ExitCode;
 
-use clap::{CommandFactory, FromArgMatches};
+use clap::FromArgMatches;
 
 use cli::{Cli, Command, commands, export, face, sequence, speech, view};
 
@@ -43,11 +43,29 @@ fn remove_temporaries_on_interrupt() {
     }
 }
 
+/// A reader that closes standard output early (`| head`, a pager that quits) ends the command
+/// quietly, as it ends `cat`: Rust ignores SIGPIPE and would panic in the next `println!`.
+fn end_quietly_on_closed_stdout() {
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal, first thing in main, before any
+    // other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    end_quietly_on_closed_stdout();
     ensure_runtime_dir();
     remove_temporaries_on_interrupt();
-    let matches = Cli::command().get_matches();
+    let matches = cli::command().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    if let Some((name, sub)) = matches.subcommand()
+        && let Err(e) = cli::paths::check(&cli::command(), name, sub)
+    {
+        eprintln!("error: {e:#}");
+        return ExitCode::FAILURE;
+    }
     let result = match &cli.command {
         Command::Fit(args) => commands::fit(args),
         Command::Report { model, json } => commands::report(model, *json),

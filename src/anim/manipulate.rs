@@ -85,12 +85,10 @@ fn syntax(flag: &'static str, text: &str, message: &str) -> ManipulationError {
 }
 
 fn number(flag: &'static str, text: &str, value: &str) -> Result<f64, ManipulationError> {
-    value
-        .trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| syntax(flag, text, &format!("`{}` is not a number", value.trim())))
+    value.trim().parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= super::track::MAX_SIGMA).ok_or_else(|| {
+        let bound = super::track::MAX_SIGMA;
+        syntax(flag, text, &format!("`{}` is not a number from -{bound} to {bound}", value.trim()))
+    })
 }
 
 /// Manipulations resolved to a model's factor indices.

@@ -11,6 +11,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+/// The largest factor value a track, `--set` or a manipulation may hold: a thousand standard
+/// deviations of the speaker's own motion is far past any face; beyond it meshes tear into
+/// streaks and glTF's single-precision weights overflow.
+pub const MAX_SIGMA: f64 = 1000.0;
+
 /// How a segment goes from its key to the next.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -183,17 +188,15 @@ impl Track {
     /// Reads a track: `.json` keyframes, anything else a CSV of `time,f1,...` (a `frame` column,
     /// as `facefactor scores` writes, is ignored).
     pub fn read(path: &Path) -> Result<Track, TrackError> {
-        let text = std::fs::read_to_string(path).map_err(|error| TrackError::Io { path: path.into(), error })?;
+        let text = crate::text::read(path).map_err(|error| TrackError::Io { path: path.into(), error })?;
         let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
         if is_json { Track::from_json(path, &text) } else { Track::from_csv(path, &text) }
     }
 
     pub fn from_json(path: &Path, text: &str) -> Result<Track, TrackError> {
-        let file: TrackFile = serde_json::from_str(text).map_err(|e| TrackError::Line {
-            path: path.into(),
-            line: e.line(),
-            message: e.to_string(),
-        })?;
+        let file: TrackFile = crate::text::json_keys_unique(text)
+            .and_then(|()| serde_json::from_str(text))
+            .map_err(|e| TrackError::Line { path: path.into(), line: e.line(), message: e.to_string() })?;
         Track::from_keyframes(path, &file)
     }
 
@@ -205,8 +208,12 @@ impl Track {
                 return Err(fail(format!("key {i}: time {} is not a time ≥ 0 in seconds", k.time)));
             }
             for (name, &value) in &k.values {
-                if !value.is_finite() {
-                    return Err(fail(format!("key {i} (t = {} s): {name} = {value} is not a number", k.time)));
+                if !(value.is_finite() && value.abs() <= MAX_SIGMA) {
+                    return Err(fail(format!(
+                        "key {i} (t = {} s): {name} = {} is not a factor value (a number of σ, at most {MAX_SIGMA} either way)",
+                        k.time,
+                        crate::numbers::readable(value)
+                    )));
                 }
                 by_factor.entry(name).or_default().push(Key { time_s: k.time, value, interpolation: k.interpolation });
             }
@@ -249,11 +256,11 @@ impl Track {
                 return Err(line_error(i + 1, format!("{} fields, the header has {}", fields.len(), names.len())));
             }
             let number = |c: usize| -> Result<f64, TrackError> {
-                fields[c]
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| line_error(i + 1, format!("{} = `{}` is not a number", names[c], fields[c])))
+                let bound = if c == time_col { f64::MAX } else { MAX_SIGMA };
+                fields[c].parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= bound).ok_or_else(|| {
+                    let what = if c == time_col { "a number" } else { "a factor value (at most 1000 σ either way)" };
+                    line_error(i + 1, format!("{} = `{}` is not {what}", names[c], fields[c]))
+                })
             };
             let t = number(time_col)?;
             if t < 0.0 {

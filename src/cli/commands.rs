@@ -157,7 +157,11 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
             .with_context(|| format!("preparing {} as the model was", input.display()))?;
         let (times, rows) =
             model::scored_rows(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
-        let intervals = anim::read_labels(labels, args.tier.as_deref())?;
+        let file = anim::read_label_file(labels, args.tier.as_deref())?;
+        for note in &file.notes {
+            eprintln!("note: {note}");
+        }
+        let intervals = file.intervals;
         let (first, last) = (times.first().copied().unwrap_or(0.0), times.last().copied().unwrap_or(0.0));
         let outside = intervals.iter().filter(|i| i.end_s < first || i.start_s > last).count();
         if outside > 0 {
@@ -212,15 +216,40 @@ pub fn phones(args: &PhonesArgs) -> Result<()> {
 }
 
 /// `synth --speech N`: labelled takes, random strings first, then the sentences.
-fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
-    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
-        bail!("--noise-mm {}: must be a number of millimetres ≥ 0", args.noise_mm);
+/// The most takes `synth --speech` writes (each a few seconds of C3D and its labels).
+const MAX_TAKES: usize = 1000;
+/// The longest synthetic recording: an hour at 120 Hz.
+const MAX_FRAMES: usize = 432_000;
+/// More noise than the face moves is no recording.
+const MAX_NOISE_MM: f64 = 20.0;
+
+fn check_noise(noise_mm: f64) -> Result<()> {
+    if !(noise_mm.is_finite() && (0.0..=MAX_NOISE_MM).contains(&noise_mm)) {
+        bail!(
+            "--noise-mm {}: must be 0 to {MAX_NOISE_MM} mm (the lips move about 10 mm)",
+            facefactor::numbers::readable(noise_mm)
+        );
     }
-    std::fs::create_dir_all(&args.output).with_context(|| format!("creating {}", args.output.display()))?;
+    Ok(())
+}
+
+fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
+    check_noise(args.noise_mm)?;
+    if takes == 0 || takes > MAX_TAKES {
+        bail!(
+            "--speech {takes}: give 1 to {MAX_TAKES} takes (each about {} kB; {takes} would write about {})",
+            TAKE_BYTES / 1000,
+            facefactor::numbers::bytes_text(takes as f64 * TAKE_BYTES as f64)
+        );
+    }
+    let stems: Vec<String> = (0..takes).map(|i| format!("take{:02}", i + 1)).collect();
+    let names: Vec<String> = stems.iter().flat_map(|s| [format!("{s}.c3d"), format!("{s}.TextGrid")]).collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut folder = facefactor::output::OwnedFolder::open(&args.output, &names, args.force)?;
     // The first sentence is kept back: the demo says it unheard.
     let sentences = &synth::SENTENCES[1..];
     let random = takes.saturating_sub(sentences.len()).max(takes.min(1));
-    for i in 0..takes {
+    for (i, stem) in stems.iter().enumerate() {
         let config = synth::SpeakerConfig {
             seed: args.seed + i as u64,
             noise_mm: args.noise_mm,
@@ -230,29 +259,40 @@ fn synth_speech(args: &SynthArgs, takes: usize) -> Result<()> {
         let sentence = (i >= random).then(|| sentences[(i - random) % sentences.len()]);
         let phones: Option<Vec<String>> = sentence.map(|s| s.1.split_whitespace().map(str::to_string).collect());
         let take = synth::speech_take(&config, phones.as_deref());
-        let stem = args.output.join(format!("take{:02}", i + 1));
-        let (recording, labels) = (stem.with_extension("c3d"), stem.with_extension("TextGrid"));
+        let (c3d, grid_name) = (format!("{stem}.c3d"), format!("{stem}.TextGrid"));
+        let (recording, labels) = (folder.path(&c3d), folder.path(&grid_name));
         mocap::write(&recording, &take.recording.observed)?;
+        folder.wrote(&c3d)?;
         let end = take.labels.last().map_or(0.0, |l| l.end_s);
         let grid = anim::to_textgrid(&take.labels, "phones", end);
         write_atomically(&labels, |w| w.write_all(grid.as_bytes()))
             .with_context(|| format!("writing {}", labels.display()))?;
+        folder.wrote(&grid_name)?;
         let said = sentence.map_or_else(|| "random phones".to_string(), |s| format!("\"{}\"", s.0));
         eprintln!("{}: {} phones, {end:.2} s ({said})", recording.display(), take.labels.len());
     }
     Ok(())
 }
 
+/// About what one take of `synth --speech` writes (C3D and TextGrid; measured on the defaults).
+const TAKE_BYTES: usize = 200_000;
+
 pub fn synth(args: &SynthArgs) -> Result<()> {
     if let Some(takes) = args.speech {
         return synth_speech(args, takes);
     }
+    if args.frames > MAX_FRAMES {
+        bail!(
+            "--frames {}: at most {MAX_FRAMES} (an hour at 120 Hz); {} frames would take about {} of memory",
+            args.frames,
+            args.frames,
+            facefactor::numbers::bytes_text(args.frames as f64 * FRAME_BYTES)
+        );
+    }
     if args.frames < 10 {
         bail!("--frames must be at least 10");
     }
-    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
-        bail!("--noise-mm {}: must be a number of millimetres ≥ 0", args.noise_mm);
-    }
+    check_noise(args.noise_mm)?;
     let config = synth::SpeakerConfig {
         frames: args.frames,
         seed: args.seed,
@@ -277,6 +317,10 @@ pub fn synth(args: &SynthArgs) -> Result<()> {
     Ok(())
 }
 
+/// About what one frame of the synthetic speaker holds in memory (its markers, observed and
+/// true, and the truth's gestures).
+const FRAME_BYTES: f64 = 4_000.0;
+
 /// The fit flags the built-in speaker needs, as a user would type them.
 fn demo_fit_args(input: PathBuf, output: PathBuf) -> Vec<String> {
     let mut a = vec!["fit".to_string(), input.display().to_string(), "-o".into(), output.display().to_string()];
@@ -294,13 +338,14 @@ pub fn demo(dir: &Path) -> Result<()> {
     let truth = dir.join("truth.json");
     let model_path = dir.join("model.json");
     synth(&SynthArgs {
-        output: recording.clone(),
+        output: recording.clone().into(),
         speech: None,
         frames: 9000,
         seed: 1,
-        truth: Some(truth),
+        truth: Some(truth.into()),
         noise_mm: 0.15,
         clean: false,
+        force: false,
     })?;
     let argv = demo_fit_args(recording.clone(), model_path.clone());
     eprintln!("facefactor {}", argv.join(" "));
@@ -335,32 +380,38 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
     let count = 24;
     eprintln!("facefactor synth --speech {count} -o {}", takes_dir.display());
     synth(&SynthArgs {
-        output: takes_dir.clone(),
+        output: takes_dir.clone().into(),
         speech: Some(count),
         frames: 9000,
         seed: 1,
         truth: None,
         noise_mm: 0.15,
         clean: false,
+        force: false,
     })?;
     let speech_path = dir.join("speech.json");
-    let takes: Vec<String> = (1..=count)
+    let takes: Vec<super::paths::Take> = (1..=count)
         .map(|i| {
             let stem = takes_dir.join(format!("take{i:02}"));
-            format!(
-                "{},{},{}",
-                model.display(),
-                stem.with_extension("c3d").display(),
-                stem.with_extension("TextGrid").display()
-            )
+            super::paths::Take {
+                model: model.to_path_buf(),
+                recording: stem.with_extension("c3d"),
+                labels: stem.with_extension("TextGrid"),
+            }
         })
         .collect();
-    eprintln!("facefactor learn-speech --take {} … ({count} takes) -o {}", takes[0], speech_path.display());
+    eprintln!(
+        "facefactor learn-speech --take {},{},{} … ({count} takes) -o {}",
+        takes[0].model.display(),
+        takes[0].recording.display(),
+        takes[0].labels.display(),
+        speech_path.display()
+    );
     super::speech::learn_speech(&super::speech::LearnSpeechArgs {
         takes,
         phones: Default::default(),
         rate: None,
-        output: speech_path.clone(),
+        output: speech_path.clone().into(),
     })?;
     // "The birch canoe slid on the smooth planks", timed as the speaker would say it.
     let (sentence, phones) = synth::SENTENCES[0];
@@ -390,7 +441,7 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
         fps: 100.0,
         model: None,
         markers: None,
-        output: track.clone(),
+        output: track.clone().into(),
     })?;
     let frames = dir.join("unheard");
     let mut argv: Vec<String> = vec![model.display().to_string(), "--track".into(), track.display().to_string()];

@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::{ArgAction, Args};
 use serde_json::json;
 
+use super::paths::{OutDir, OutFile};
 use facefactor::anim::{Manipulation, Manipulations, Track};
 use facefactor::appearance;
 use facefactor::export::{self, Face, Options, Sampling};
@@ -61,11 +62,11 @@ pub struct ExportArgs {
     pub part: Vec<String>,
     /// Output: `face.glb`, or `face.gltf` (with `face.bin` beside it).
     #[arg(short, long, required_unless_present = "html")]
-    pub output: Option<PathBuf>,
+    pub output: Option<OutFile>,
     /// Also write a web page that plays the face with its audio: DIR/index.html, DIR/face.glb and
     /// DIR/audio.wav (serve the folder over HTTP; browsers do not load modules from file://).
     #[arg(long, value_name = "DIR")]
-    pub html: Option<PathBuf>,
+    pub html: Option<OutDir>,
     /// The recording's audio (WAV), for the web page (glTF has no audio).
     #[arg(long, requires = "html")]
     pub audio: Option<PathBuf>,
@@ -74,6 +75,10 @@ pub struct ExportArgs {
     /// offline lab.
     #[arg(long, value_name = "URL", default_value = export::web::THREE_CDN, requires = "html")]
     pub three: String,
+    /// Replace files in the --html folder that facefactor did not write there (or that changed
+    /// since it did).
+    #[arg(long, requires = "html")]
+    pub force: bool,
 }
 
 pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> {
@@ -83,15 +88,36 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
             bail!("{}: the output must end in .glb or .gltf", output.display());
         }
     }
-    let audio_duration = args.audio.as_deref().map(output::wav_duration).transpose()?;
+    let audio_duration = args.audio.as_deref().map(super::sequence::audio_duration).transpose()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: must be a positive number", args.fps);
     }
+    if args.html.is_some() && !three_location_ok(&args.three) {
+        bail!(
+            "--three `{}`: not a URL or path ending in `/` (e.g. ./three/ or {}; no template placeholders)",
+            args.three,
+            export::web::THREE_CDN
+        );
+    }
+    let mut page_folder = match &args.html {
+        Some(dir) => {
+            let mut names = vec!["face.glb", "index.html"];
+            if args.audio.is_some() {
+                names.push("audio.wav");
+            }
+            Some(output::OwnedFolder::open(dir, &names, args.force)?)
+        }
+        None => None,
+    };
     let model = face::load_model(args.model.as_deref())?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let track = args.track.as_deref().map(Track::read).transpose()?;
     let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
+    if let Some(track) = &track {
+        // The animation is checked on the frame grid (and sampled there when it must be).
+        super::sequence::frame_count((track.end_s() * args.fps).floor() + 2.0, "the animation")?;
+    }
 
     let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
     let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
@@ -130,16 +156,17 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     };
     let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let document = export::build(&face, animation.as_ref(), extras, &options)?;
-    let mut written: Vec<PathBuf> = args.output.iter().cloned().collect();
-    if let Some(dir) = &args.html {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        written.push(dir.join("face.glb"));
+    let mut written: Vec<PathBuf> = args.output.iter().map(|o| o.to_path_buf()).collect();
+    if let Some(folder) = &mut page_folder {
+        written.push(folder.path("face.glb"));
     }
     for path in &written {
         export::write(&document, path)?;
     }
-    if let Some(dir) = &args.html {
-        web_page(args, dir, animation.as_ref().map(|a| a.times.last().copied().unwrap_or(0.0) as f64), audio_duration)?;
+    if let Some(folder) = &mut page_folder {
+        folder.wrote("face.glb")?;
+        let track_end = animation.as_ref().map(|a| a.times.last().copied().unwrap_or(0.0) as f64);
+        web_page(args, folder, track_end, audio_duration)?;
     }
 
     let primitives = document.root.meshes.first().map_or(0, |m| m.primitives.len());
@@ -176,11 +203,19 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     Ok(())
 }
 
+/// A location the page can load three.js from: a path or URL ending in `/`, nothing that a
+/// template left unfilled, nothing that would break out of the page's quotes.
+fn three_location_ok(three: &str) -> bool {
+    three.ends_with('/') && !three.contains(['"', '\'', '<', '>', '\n', '{', '}', '$', '`', '\\', ' '])
+}
+
 /// The page and its audio beside the GLB.
-fn web_page(args: &ExportArgs, dir: &Path, track_end: Option<f64>, audio: Option<f64>) -> Result<()> {
-    if args.three.contains(['"', '<', '>', '\n']) {
-        bail!("--three `{}`: not a URL", args.three);
-    }
+fn web_page(
+    args: &ExportArgs,
+    folder: &mut output::OwnedFolder,
+    track_end: Option<f64>,
+    audio: Option<f64>,
+) -> Result<()> {
     if let (Some(end), Some(duration)) = (track_end, audio)
         && (end - duration).abs() > 1.0 / args.fps
     {
@@ -188,8 +223,9 @@ fn web_page(args: &ExportArgs, dir: &Path, track_end: Option<f64>, audio: Option
     }
     if let Some(wav) = &args.audio {
         let bytes = std::fs::read(wav).with_context(|| format!("reading {}", wav.display()))?;
-        let target = dir.join("audio.wav");
+        let target = folder.path("audio.wav");
         write_atomically(&target, |w| w.write_all(&bytes)).with_context(|| format!("writing {}", target.display()))?;
+        folder.wrote("audio.wav")?;
     }
     let title = args
         .track
@@ -197,15 +233,16 @@ fn web_page(args: &ExportArgs, dir: &Path, track_end: Option<f64>, audio: Option
         .and_then(Path::file_stem)
         .map_or_else(|| "the face".to_string(), |s| s.to_string_lossy().into_owned());
     let page = export::web::page(&args.three, args.audio.is_some(), &title);
-    let index = dir.join("index.html");
+    let index = folder.path("index.html");
     write_atomically(&index, |w| w.write_all(page.as_bytes()))
         .with_context(|| format!("writing {}", index.display()))?;
+    folder.wrote("index.html")?;
     eprintln!(
         "{}: plays face.glb{} with three.js from {} (serve the folder, e.g. `python3 -m http.server -d {}`)",
         index.display(),
         if args.audio.is_some() { " and audio.wav" } else { "" },
         args.three,
-        dir.display()
+        folder.path("").display()
     );
     Ok(())
 }

@@ -17,6 +17,9 @@ use super::{ContactArgs, PriorArgs, RenderArgs, RigEvalArgs};
 /// Reads a mesh and a binding and computes the rig's weights.
 fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
     let mesh = rig::read_mesh(mesh)?;
+    for note in &mesh.notes {
+        eprintln!("note: {note}");
+    }
     let bound = Binding::read(binding)?;
     let start = Instant::now();
     let rig = Rig::new(mesh, &bound, binding)?;
@@ -36,6 +39,10 @@ pub(super) fn shape_name(path: &Path) -> String {
 
 /// A shape of the rig's mesh, as positions of its vertices (seam copies included).
 fn read_shape(rig: &Rig, path: &Path) -> Result<Vec<[f32; 3]>> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if !(name.ends_with(".obj") || name.ends_with(".obj.gz")) {
+        anyhow::bail!("{}: shapes are OBJ or OBJ.gz files of the mesh's topology (or folders of them)", path.display());
+    }
     let positions = rig::read_obj_positions(path)?;
     if positions.len() != rig.mesh.file_vertex_count() {
         anyhow::bail!(
@@ -102,14 +109,23 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
         for (s, p) in &rows {
             let p = p.as_ref().expect("scored with the prior");
             println!(
-                "{:<20} {:>12.3} {:>14.3} {:>12.3} {:>14.3}",
-                s.name, s.relative_rms, s.max_error, p.relative_rms, p.max_error
+                "{:<20} {:>12} {:>14.3} {:>12} {:>14.3}",
+                s.name,
+                rms_text(s.relative_rms),
+                s.max_error,
+                rms_text(p.relative_rms),
+                p.max_error
             );
         }
     } else {
         println!("{:<20} {:>12} {:>14}", "shape", "relative RMS", format!("max error {units}"));
         for (s, _) in &rows {
-            println!("{:<20} {:>12.3} {:>14.3}", s.name, s.relative_rms, s.max_error);
+            println!("{:<20} {:>12} {:>14.3}", s.name, rms_text(s.relative_rms), s.max_error);
+        }
+    }
+    if !args.json {
+        for (s, _) in rows.iter().filter(|(s, _)| !s.relative_rms.is_finite()) {
+            println!("{}: the shape does not move (it equals the rest mesh): no relative error", s.name);
         }
     }
     Ok(())
@@ -138,6 +154,11 @@ pub(super) fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(out)
+}
+
+/// A relative RMS as the table shows it: a shape that does not move has none.
+fn rms_text(relative_rms: f64) -> String {
+    if relative_rms.is_finite() { format!("{relative_rms:.3}") } else { "—".into() }
 }
 
 /// The model from its file, or the built-in speaker's.
@@ -185,8 +206,11 @@ pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<Vec<f32>> 
             .trim()
             .parse::<f32>()
             .ok()
-            .filter(|v| v.is_finite())
-            .with_context(|| format!("`{value}` in `{item}` is not a finite number"))?;
+            .filter(|v| v.is_finite() && f64::from(v.abs()) <= facefactor::anim::MAX_SIGMA)
+            .with_context(|| {
+                let bound = facefactor::anim::MAX_SIGMA;
+                format!("`{value}` in `{item}` is not a finite factor value (a number of σ from -{bound} to {bound})")
+            })?;
     }
     Ok(values)
 }
@@ -197,12 +221,13 @@ pub fn parse_overlay(text: &str, model: &FactorModel) -> Result<OverlayKind> {
     OverlayKind::parse(text, &names).map_err(|e| anyhow::anyhow!("--overlay: {e}"))
 }
 
-/// The renderer deforms with at most `MAX_FACTORS` factors; say so before any GPU work.
-pub fn check_renderable(model: &FactorModel) -> Result<()> {
-    let max = facefactor::gpu::MAX_FACTORS;
+/// The renderer deforms a mesh with as many factors as its basis fits one GPU storage binding
+/// (about 150 on a 50,000-vertex head); say so before the buffers are made.
+fn check_renderable(gpu: &Gpu, model: &FactorModel, vertices: usize) -> Result<()> {
+    let max = facefactor::gpu::max_factors(gpu, vertices);
     if model.factors.len() > max {
         anyhow::bail!(
-            "the model has {} factors; the renderer takes at most {max} (refit with fewer, e.g. --pca {})",
+            "the model has {} factors; this GPU deforms a mesh of {vertices} vertices with at most {max} (refit with fewer, e.g. --pca {})",
             model.factors.len(),
             max.saturating_sub(model.factors.iter().filter(|f| f.kind == facefactor::model::FactorKind::Jaw).count())
         );
@@ -212,7 +237,7 @@ pub fn check_renderable(model: &FactorModel) -> Result<()> {
 
 /// Builds the GPU scene for a model on a rig, drawn with `samples` per pixel (1 or 4).
 pub fn scene(gpu: &Gpu, model: &FactorModel, mut rig: Rig, samples: u32, contact: ContactArgs) -> Result<Scene> {
-    check_renderable(model)?;
+    check_renderable(gpu, model, rig.mesh.positions.len())?;
     let basis = driven(&mut rig, model, contact)?;
     let units = rig.binding.units.symbol();
     eprintln!(

@@ -4,6 +4,7 @@
 pub mod commands;
 pub mod export;
 pub mod face;
+pub mod paths;
 pub mod sequence;
 pub mod speech;
 pub mod view;
@@ -12,6 +13,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use paths::{OutDir, OutFile};
 
 use facefactor::mocap::{AXIS_NAMES, AxisMap, ReadOptions};
 use facefactor::model::{EigenMethod, FitConfig, Metric, Variable};
@@ -26,6 +29,18 @@ use facefactor::prep::{PrepConfig, Selection};
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// The command line, every subcommand taking negative numbers as values: `--rate -1` reaches the
+/// command, which says what is wrong with it, instead of clap's advice to write `-- -1`.
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    let mut command = Cli::command();
+    let names: Vec<String> = command.get_subcommands().map(|s| s.get_name().to_string()).collect();
+    for name in names {
+        command = command.mut_subcommand(name, |s| s.allow_negative_numbers(true));
+    }
+    command
 }
 
 #[derive(Subcommand, Debug)]
@@ -48,7 +63,7 @@ pub enum Command {
         input: PathBuf,
         /// Output CSV: frame,time,f1,...
         #[arg(short, long)]
-        output: PathBuf,
+        output: OutFile,
         /// Frame rate in Hz, for a CSV without a time column (overrides the file's rate).
         #[arg(long)]
         rate: Option<f64>,
@@ -61,7 +76,7 @@ pub enum Command {
         input: PathBuf,
         /// Folder for the figures.
         #[arg(short, long)]
-        output: PathBuf,
+        output: OutDir,
         /// Frame rate in Hz, for a CSV without a time column.
         #[arg(long, value_name = "HZ")]
         rate: Option<f64>,
@@ -96,7 +111,7 @@ pub enum Command {
     Demo {
         /// Folder for the demo's files (recording, truth, model).
         #[arg(short, long, default_value = "facefactor-demo")]
-        output: PathBuf,
+        output: OutDir,
     },
 }
 
@@ -172,7 +187,7 @@ pub struct RenderArgs {
     pub shadows: bool,
     /// Output PNG.
     #[arg(short, long)]
-    pub output: PathBuf,
+    pub output: OutFile,
 }
 
 /// A dark slate that skin reads well against.
@@ -272,7 +287,7 @@ pub struct PhonesArgs {
     pub tier: Option<String>,
     /// Folder for phones.csv and the charts.
     #[arg(short, long)]
-    pub output: PathBuf,
+    pub output: OutDir,
     /// Frame rate in Hz, for a CSV without a time column.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
@@ -282,7 +297,7 @@ pub struct PhonesArgs {
 pub struct SynthArgs {
     /// Output recording; the extension picks the format (.c3d, .trc, .csv). With --speech, a folder.
     #[arg(short, long)]
-    pub output: PathBuf,
+    pub output: OutFile,
     /// Write this many phone-labelled takes into the folder OUTPUT instead (take01.c3d with
     /// take01.TextGrid, …): random phone strings with seeds SEED, SEED+1, …, then the built-in
     /// sentences (all but "The birch canoe slid on the smooth planks", which the demo says unheard); `--frames` does not apply (a take lasts as long as its phones).
@@ -296,13 +311,16 @@ pub struct SynthArgs {
     pub seed: u64,
     /// Write the ground truth (gestures, head poses, displacement fields) as JSON here.
     #[arg(long)]
-    pub truth: Option<PathBuf>,
+    pub truth: Option<OutFile>,
     /// Measurement noise, standard deviation per coordinate in mm.
     #[arg(long, default_value_t = 0.15)]
     pub noise_mm: f64,
     /// No head motion, spikes or dropouts.
     #[arg(long)]
     pub clean: bool,
+    /// With --speech, replace takes in the folder that facefactor did not write there.
+    #[arg(long, requires = "speech")]
+    pub force: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -319,7 +337,7 @@ pub struct FitArgs {
     pub input: PathBuf,
     /// Write the model here (JSON).
     #[arg(short, long, value_name = "MODEL.json")]
-    pub output: Option<PathBuf>,
+    pub output: Option<OutFile>,
     /// Print the report as one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,

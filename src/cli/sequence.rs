@@ -5,8 +5,9 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::{ArgMatches, Args, CommandFactory, FromArgMatches};
+use clap::{ArgMatches, Args, FromArgMatches};
 
+use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame, View};
 use facefactor::model::FactorModel;
@@ -81,7 +82,7 @@ pub struct SequenceArgs {
     pub background: String,
     /// Output folder: frame_000000.png, … and manifest.json.
     #[arg(short, long)]
-    pub output: PathBuf,
+    pub output: OutDir,
     /// Render only frames A..B (B excluded; `A..` to the end), e.g. one share of a job array; every
     /// share writes into the same folder and manifest.
     #[arg(long, value_name = "A..B", value_parser = parse_frame_range)]
@@ -98,7 +99,7 @@ pub struct SequenceArgs {
     pub duration: Option<f64>,
     /// Also write a video (H.264, yuv420p, with the audio as AAC) through ffmpeg.
     #[arg(long, value_name = "OUT.mp4")]
-    pub video: Option<PathBuf>,
+    pub video: Option<OutFile>,
     /// Threads encoding PNGs while the GPU renders (default: one per core).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -213,9 +214,52 @@ pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Re
 /// Parses `argv` (after `facefactor sequence`) and runs it: the demo's way in.
 pub fn run_argv(argv: &[String]) -> Result<()> {
     let full = ["facefactor".to_string(), "sequence".to_string()].into_iter().chain(argv.iter().cloned());
-    let matches = super::Cli::command().try_get_matches_from(full)?;
+    let matches = super::command().try_get_matches_from(full)?;
     let sub = matches.subcommand_matches("sequence").expect("the sequence subcommand");
     run(&SequenceArgs::from_arg_matches(sub)?, &manipulations(sub)?)
+}
+
+/// The voice's options say speech from labels; a track played as it is would ignore them.
+fn refuse_voice_with_track(voice: &super::speech::VoiceArgs) -> Result<()> {
+    let mut given = Vec::new();
+    if !voice.exaggerate.is_empty() {
+        given.push("--exaggerate");
+    }
+    if voice.av_offset != 0.0 {
+        given.push("--av-offset");
+    }
+    if voice.rate != 1.0 {
+        given.push("--rate");
+    }
+    if voice.phones.tier.is_some() {
+        given.push("--tier");
+    }
+    if voice.phones.phoneset != facefactor::speech::PhoneSet::Auto {
+        given.push("--phoneset");
+    }
+    if !given.is_empty() {
+        bail!(
+            "{} apply only to speech said from --labels; a --track plays as it is (change its factors with --scale, --offset or --freeze)",
+            given.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// A WAV file's duration, with a warning where its header claims another length than its bytes
+/// hold (a streamed or cut file: the bytes are believed).
+pub(super) fn audio_duration(path: &Path) -> Result<f64> {
+    let info = output::wav_info(path)?;
+    if let Some(claimed) = info.claimed_frames {
+        eprintln!(
+            "warning: {}: the header claims {:.3} s, the file holds {:.3} s of {} audio: using what it holds",
+            path.display(),
+            claimed as f64 / f64::from(info.sample_rate_hz),
+            info.duration_s,
+            info.encoding
+        );
+    }
+    Ok(info.duration_s)
 }
 
 fn fps_checked(fps: f64) -> Result<f64> {
@@ -230,6 +274,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let background = parse_background(&args.background).map_err(anyhow::Error::msg)?;
     let (model, model_path, track, track_source, speech_source) = match (&args.track, &args.labels) {
         (Some(path), _) => {
+            refuse_voice_with_track(&args.voice)?;
             let model = face::load_model(args.model.as_deref())?;
             (model, args.model.clone(), Track::read(path)?, file_source(path)?, None)
         }
@@ -257,7 +302,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let track_end = track.end_s();
     let (count, audio) = match &args.audio {
         Some(path) => {
-            let duration = output::wav_duration(path)?;
+            let duration = audio_duration(path)?;
             let count = frame_count(duration * fps, "the audio")?.max(1);
             let gap = duration - track_end;
             if gap > 1.0 / fps {
@@ -392,7 +437,7 @@ impl FrameSource for Frames<'_> {
 const MAX_FRAMES: f64 = 8_640_000.0;
 
 /// `frames` rounded, refused beyond [`MAX_FRAMES`] (a key at 1e9 s would ask for billions).
-fn frame_count(frames: f64, what: &str) -> Result<usize> {
+pub(super) fn frame_count(frames: f64, what: &str) -> Result<usize> {
     if !(frames.is_finite() && frames <= MAX_FRAMES) {
         bail!(
             "{what} would last {frames:.0} frames; a sequence holds at most {MAX_FRAMES} (check the track's last key, --duration and --fps)"

@@ -15,6 +15,7 @@ use facefactor::speech::{self, FaceModelRef, PhoneSet, SpeechModel, Voice, inven
 
 use super::commands::read_recording;
 use super::face;
+use super::paths::{OutFile, Take};
 use super::sequence::file_source;
 
 /// How phone labels are read: shared by `learn-speech`, `speak` and `sequence --labels`.
@@ -30,7 +31,11 @@ pub struct PhoneLabelArgs {
 
 impl PhoneLabelArgs {
     fn read(&self, labels: &Path) -> Result<(PhoneSet, Vec<speech::TimedPhone>)> {
-        Ok(speech::read_phones(labels, self.tier.as_deref(), self.phoneset)?)
+        let read = speech::read_phones(labels, self.tier.as_deref(), self.phoneset)?;
+        for note in &read.notes {
+            eprintln!("note: {note}");
+        }
+        Ok((read.set, read.phones))
     }
 }
 
@@ -39,7 +44,7 @@ pub struct LearnSpeechArgs {
     /// A take: its face model (from `fit`), its recording and its phone labels. Repeat for more
     /// takes, of one speaker or several (each scored with its own model, pooled in σ units).
     #[arg(long = "take", required = true, value_name = "MODEL,RECORDING,LABELS")]
-    pub takes: Vec<String>,
+    pub takes: Vec<Take>,
     #[command(flatten)]
     pub phones: PhoneLabelArgs,
     /// Frame rate in Hz, for recordings in CSV without a time column.
@@ -47,7 +52,7 @@ pub struct LearnSpeechArgs {
     pub rate: Option<f64>,
     /// The speech model (JSON).
     #[arg(short, long, value_name = "SPEECH.json")]
-    pub output: PathBuf,
+    pub output: OutFile,
 }
 
 /// How to say labels: shared by `speak` and `sequence --labels`.
@@ -88,33 +93,25 @@ pub struct SpeakArgs {
     pub model: Option<PathBuf>,
     /// Also write the model's markers as said: wide CSV (frame,time,NAME_x,…; model axes, mm).
     #[arg(long, value_name = "markers.csv")]
-    pub markers: Option<PathBuf>,
+    pub markers: Option<OutFile>,
     /// The track: CSV of frame,time,f1,… (as `scores` writes; `sequence`, `view` and `export` read it).
     #[arg(short, long, value_name = "track.csv")]
-    pub output: PathBuf,
-}
-
-/// `MODEL,RECORDING,LABELS`.
-fn parse_take(text: &str) -> Result<[PathBuf; 3]> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    match parts.as_slice() {
-        [m, r, l] if !m.is_empty() && !r.is_empty() && !l.is_empty() => Ok([m.into(), r.into(), l.into()]),
-        _ => bail!("--take '{text}': expected MODEL,RECORDING,LABELS (three paths, comma-separated)"),
-    }
+    pub output: OutFile,
 }
 
 pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
-    let takes: Vec<[PathBuf; 3]> = args.takes.iter().map(|t| parse_take(t)).collect::<Result<_>>()?;
+    let takes: Vec<[&PathBuf; 3]> = args.takes.iter().map(|t| [&t.model, &t.recording, &t.labels]).collect();
     // Per face model: its file, the model, the file's SHA-256 and the takes scored with it.
     let mut models: Vec<(PathBuf, FactorModel, String, usize)> = Vec::new();
     let mut scored = Vec::new();
     let mut reference = None;
-    for [model_path, recording, labels] in &takes {
+    for &[model_path, recording, labels] in &takes {
         let at = match models.iter().position(|m| &m.0 == model_path) {
             Some(i) => i,
             None => {
-                let text =
-                    std::fs::read_to_string(model_path).with_context(|| format!("reading {}", model_path.display()))?;
+                let bytes = std::fs::read(model_path).with_context(|| format!("reading {}", model_path.display()))?;
+                let text = facefactor::text::decode(&bytes)
+                    .with_context(|| format!("{}: not a text file (a face model is JSON)", model_path.display()))?;
                 let model = FactorModel::from_json(model_path, &text)?;
                 if let Some((_, first, _, _)) = models.first()
                     && first.factors.len() != model.factors.len()
@@ -127,7 +124,7 @@ pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
                         first.factors.len()
                     );
                 }
-                models.push((model_path.clone(), model, sha256_hex(text.as_bytes()), 0));
+                models.push((model_path.clone(), model, sha256_hex(&bytes), 0));
                 models.len() - 1
             }
         };
@@ -159,7 +156,7 @@ pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
     let face_models = models
         .iter()
         .map(|(path, _, sha256, takes)| FaceModelRef {
-            path: Some(path.display().to_string()),
+            path: Some(relative_to_folder_of(path, &args.output).display().to_string()),
             sha256: sha256.clone(),
             takes: *takes,
         })
@@ -190,6 +187,53 @@ fn print_summary(model: &SpeechModel) {
 }
 
 /// The speech model and the face model it says things for: the files given, or the built-ins.
+/// `path` as seen from the folder of `file`, so that a speech model finds its face model however
+/// the folder holding both is moved or entered (absolute where no relative path leads there).
+fn relative_to_folder_of(path: &Path, file: &Path) -> PathBuf {
+    let folder = file.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let (Ok(target), Ok(base)) = (std::fs::canonicalize(path), std::fs::canonicalize(folder)) else {
+        return path.to_path_buf();
+    };
+    let (t, b): (Vec<_>, Vec<_>) = (target.components().collect(), base.components().collect());
+    let common = t.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return target;
+    }
+    let mut relative = PathBuf::new();
+    for _ in common..b.len() {
+        relative.push("..");
+    }
+    relative.extend(&t[common..]);
+    relative
+}
+
+/// The face model a speech model was learned with: its recorded path taken from the speech
+/// model's own folder (or, for files written before that, from the working folder), its content
+/// checked against the recorded SHA-256.
+fn learned_face_model(speech_path: &Path, face: &FaceModelRef) -> Result<Option<PathBuf>> {
+    let Some(recorded) = face.path.as_deref().map(PathBuf::from) else { return Ok(None) };
+    let folder = speech_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let beside = folder.join(&recorded);
+    let path =
+        if beside.is_file() || recorded.is_absolute() || !recorded.is_file() { beside } else { recorded.clone() };
+    let bytes = std::fs::read(&path).with_context(|| {
+        format!(
+            "{} was learned with the face model {} (looked for at {}); give the face model with --model",
+            speech_path.display(),
+            recorded.display(),
+            path.display()
+        )
+    })?;
+    if sha256_hex(&bytes) != face.sha256 {
+        bail!(
+            "{}: this is not the face model {} was learned with (its SHA-256 differs: another or an edited model); give it with --model to say the speech with it anyway",
+            path.display(),
+            speech_path.display()
+        );
+    }
+    Ok(Some(path))
+}
+
 pub fn load(
     speech_path: Option<&Path>,
     face_path: Option<&Path>,
@@ -197,9 +241,10 @@ pub fn load(
     match speech_path {
         Some(p) => {
             let speech = SpeechModel::load(p)?;
-            let face_path = match face_path {
-                Some(f) => Some(f.to_path_buf()),
-                None => speech.face_models.first().and_then(|f| f.path.as_ref()).map(PathBuf::from),
+            let face_path = match (face_path, speech.face_models.first()) {
+                (Some(f), _) => Some(f.to_path_buf()),
+                (None, Some(learned)) => learned_face_model(p, learned)?,
+                (None, None) => None,
             };
             let face = face::load_model(face_path.as_deref()).with_context(|| {
                 format!("loading the face model {} learned with (give another with --model)", p.display())
@@ -230,11 +275,9 @@ impl VoiceArgs {
         let mut voice = Voice { rate: self.rate, av_offset_s: self.av_offset / 1000.0, ..Voice::default() };
         for item in self.exaggerate.iter().flat_map(|e| e.split(',')).map(str::trim).filter(|e| !e.is_empty()) {
             let number = |v: &str| -> Result<f64> {
-                v.trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|g| g.is_finite())
-                    .with_context(|| format!("--exaggerate '{item}': '{v}' is not a gain (e.g. 1.3)"))
+                v.trim().parse::<f64>().ok().filter(|g| g.is_finite() && g.abs() <= MAX_GAIN).with_context(|| {
+                    format!("--exaggerate '{item}': '{v}' is not a gain from -{MAX_GAIN} to {MAX_GAIN} (e.g. 1.3)")
+                })
             };
             match item.split_once('=') {
                 None => voice.exaggerate *= number(item)?,
@@ -256,6 +299,9 @@ impl VoiceArgs {
         Ok(voice)
     }
 }
+
+/// The largest exaggeration: ten times the speaker's own excursions is already a caricature.
+const MAX_GAIN: f64 = 10.0;
 
 /// An utterance said: the phone set the labels were read in, its length, the voice, and the
 /// factors at `times`.
@@ -310,10 +356,16 @@ pub fn say(
     let label_end = SpeechModel::duration(&phones, voice.rate);
     let end_s = match audio {
         Some(a) => {
-            let d = output::wav_duration(a)?;
+            let d = super::sequence::audio_duration(a)?;
             if label_end > d + 0.05 {
                 eprintln!(
                     "warning: the labels run to {label_end:.3} s, the audio {} to {d:.3} s: the track is cut at the audio's end",
+                    a.display()
+                );
+            }
+            if label_end < 0.5 * d {
+                eprintln!(
+                    "warning: the labels end at {label_end:.3} s, the audio {} lasts {d:.3} s: are the labels in another time unit?",
                     a.display()
                 );
             }
@@ -321,8 +373,27 @@ pub fn say(
         }
         None => label_end,
     };
+    if voice.av_offset_s.abs() >= end_s.max(1e-3) {
+        bail!(
+            "--av-offset {} ms: more than the utterance lasts ({end_s:.3} s): the face would not move with the sound",
+            facefactor::numbers::readable(voice.av_offset_s * 1000.0)
+        );
+    }
+    let unmatched = orient::unmatched(&orient::signature(face), &speech.reference);
+    if !unmatched.is_empty() {
+        bail!(
+            "the face model shares no marker coordinate with the speech model's in {}: their signs cannot be matched; say with a face model fitted on the same markers",
+            unmatched.iter().map(|k| format!("f{}", k + 1)).collect::<Vec<_>>().join(", ")
+        );
+    }
     let times = times(end_s)?;
     let values = speech.say(face, &phones, &voice, end_s, &times);
+    if let Some((i, _)) = values.iter().enumerate().find(|(_, v)| v.iter().any(|x| !x.is_finite() || x.abs() > 1e6)) {
+        bail!(
+            "the track said is not a finite pose at {:.3} s (a factor beyond 10⁶ σ): check --exaggerate and the speech model's parameters",
+            times[i]
+        );
+    }
     Ok(Said { phoneset, end_s, voice, times, values })
 }
 

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
+use super::paths::OutFile;
+
 use super::{DEFAULT_BACKGROUND, parse_background, parse_msaa, parse_size};
 
 #[derive(Args, Debug)]
@@ -53,7 +55,7 @@ pub struct ViewArgs {
     /// Write the window (face and panels) to this PNG and quit: after the script if there is
     /// one, else after the first frames.
     #[arg(long, value_name = "PNG")]
-    pub screenshot: Option<PathBuf>,
+    pub screenshot: Option<OutFile>,
     /// Print frame-time statistics (interval between frames, work per frame) on exit.
     #[arg(long)]
     pub frame_times: bool,
@@ -63,22 +65,21 @@ pub struct ViewArgs {
 pub fn run(args: &ViewArgs) -> Result<()> {
     use facefactor::viewer::{self, Script, Shot, Step};
 
-    use super::face::{check_renderable, load_model, load_or_default_rig};
+    use super::face::{load_model, load_or_default_rig};
 
     if !(args.fps.is_finite() && args.fps > 0.0) {
         anyhow::bail!("--fps {}: must be a positive number", args.fps);
     }
     let model = load_model(args.model.as_deref())?;
-    check_renderable(&model)?;
     let script = match (&args.script, &args.screenshot) {
         (Some(path), shot) => {
             let mut script = Script::read(path)?;
             if let Some(shot) = shot {
-                script.steps.extend([Step::Screenshot(Shot::Window(shot.clone())), Step::Quit]);
+                script.steps.extend([Step::Screenshot(Shot::Window(shot.to_path_buf())), Step::Quit]);
             }
             Some((path.display().to_string(), script))
         }
-        (None, Some(shot)) => Some(("--screenshot".to_string(), Script::screenshot_only(shot.clone()))),
+        (None, Some(shot)) => Some(("--screenshot".to_string(), Script::screenshot_only(shot.to_path_buf()))),
         (None, None) => None,
     };
     let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;

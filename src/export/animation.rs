@@ -59,7 +59,11 @@ pub fn weights(
         let v = curves[k].as_ref().map_or(0.0, |c| c.value_at(t));
         affine[k].0 * v + affine[k].1
     };
-    let frames: Vec<f64> = (0..(end * fps + 1e-9).floor() as usize + 1).map(|i| i as f64 / fps).collect();
+    // The frame grid, and the track's end where it falls between frames: a last key is never lost.
+    let mut frames: Vec<f64> = (0..(end * fps + 1e-9).floor() as usize + 1).map(|i| i as f64 / fps).collect();
+    if frames.last().is_some_and(|&last| end - last > 1e-6 / fps) {
+        frames.push(end);
+    }
     let pose = |t: f64| -> Vec<f32> { (0..factors).map(|k| value(k, t) as f32).collect() };
     let keys = curves.iter().flatten().flat_map(|c| c.key_times());
     let pressed = contact.is_some_and(|c| frames.iter().copied().chain(keys).any(|t| c.past(&pose(t)) > 0.0));

@@ -14,8 +14,8 @@ pub use blit::Blit;
 pub use camera::{Camera, View};
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{
-    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, MAX_FACTORS, Overlay, PendingFrame, SAMPLE_COUNTS,
-    incident_triangles,
+    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS,
+    incident_triangles, max_factors,
 };
 pub use shadow::KEY_LIGHT;
 

@@ -10,7 +10,12 @@ use super::shadow::KeyShadow;
 use super::{Camera, Gpu, GpuError, map_read, shader};
 
 /// Up to this many factors fit the deform pass's parameter block.
-pub const MAX_FACTORS: usize = 16;
+/// The most factors a mesh of `vertices` can be deformed with on `gpu`: its basis (a vec4 per
+/// vertex and factor) must fit one storage binding.
+pub fn max_factors(gpu: &Gpu, vertices: usize) -> usize {
+    let binding = gpu.device.limits().max_storage_buffer_binding_size as usize;
+    binding / (vertices.max(1) * 16)
+}
 /// The sample counts every adapter supports for these formats: 1, or 4× MSAA.
 pub const SAMPLE_COUNTS: [u32; 2] = [1, 4];
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -90,7 +95,6 @@ struct DeformParams {
     vertex_count: u32,
     factor_count: u32,
     _pad: [u32; 2],
-    values: [f32; MAX_FACTORS],
 }
 
 #[repr(C)]
@@ -143,7 +147,7 @@ pub struct PendingFrame {
 pub struct FaceRenderer {
     vertex_count: u32,
     factor_count: u32,
-    deform_params: wgpu::Buffer,
+    factor_values: wgpu::Buffer,
     /// The rest positions the deformation starts from (rewritten when the eyes turn), each with
     /// its occlusion at rest (kept here for the rewrite).
     rest: wgpu::Buffer,
@@ -299,7 +303,7 @@ impl FaceRenderer {
     pub fn new(gpu: &Gpu, face: &FaceBuffers, samples: u32) -> FaceRenderer {
         assert!(SAMPLE_COUNTS.contains(&samples), "samples must be 1 or 4");
         let n = face.positions.len();
-        assert!(face.factors <= MAX_FACTORS, "at most {MAX_FACTORS} factors");
+        assert!(face.factors <= max_factors(gpu, n), "at most {} factors on this mesh", max_factors(gpu, n));
         assert_eq!(face.basis.len(), n * face.factors);
         assert_eq!(face.surface.len(), n);
         assert!(face.occlusion_motion.is_empty() || face.occlusion_motion.len() == face.basis.len());
@@ -329,12 +333,18 @@ impl FaceRenderer {
         let incident = storage(gpu, "incident", bytemuck::cast_slice(&incident_data), wgpu::BufferUsages::empty());
 
         let uniform = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
-        let deform_params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        let deform_params = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("deform params"),
-            size: std::mem::size_of::<DeformParams>() as u64,
-            usage: uniform,
-            mapped_at_creation: false,
+            contents: bytemuck::bytes_of(&DeformParams {
+                vertex_count: n as u32,
+                factor_count: face.factors as u32,
+                _pad: [0; 2],
+            }),
+            usage: wgpu::BufferUsages::UNIFORM,
         });
+        // The factor values, read from a buffer so that a model may have any number of them.
+        let factor_values =
+            storage(gpu, "factor values", &vec![0u8; 4 * face.factors.max(1)], wgpu::BufferUsages::COPY_DST);
         let normals_params = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("normals params"),
             contents: bytemuck::cast_slice(&[n as u32, 0, 0, 0]),
@@ -353,7 +363,7 @@ impl FaceRenderer {
         let rw = Storage { read_only: false };
         let deform_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("deform"),
-            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, rw)]),
+            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, rw), (cs, ro)]),
         });
         let normals_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("normals"),
@@ -363,7 +373,7 @@ impl FaceRenderer {
             label: Some("camera"),
             entries: &layout_entries(&[(wgpu::ShaderStages::VERTEX_FRAGMENT, Uniform)]),
         });
-        let deform_group = bind_group(gpu, &deform_layout, &[&deform_params, &rest, &basis, &deformed]);
+        let deform_group = bind_group(gpu, &deform_layout, &[&deform_params, &rest, &basis, &deformed, &factor_values]);
         let normals_group =
             bind_group(gpu, &normals_layout, &[&normals_params, &deformed, &indices, &offsets, &incident, &normals]);
         let camera_group = bind_group(gpu, &camera_layout, &[&camera]);
@@ -496,7 +506,7 @@ impl FaceRenderer {
             rest_occlusion,
             vertex_count: n as u32,
             factor_count: face.factors as u32,
-            deform_params,
+            factor_values,
             deformed,
             normals,
             surface,
@@ -548,16 +558,11 @@ impl FaceRenderer {
 
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
-        let mut params = DeformParams {
-            vertex_count: self.vertex_count,
-            factor_count: self.factor_count,
-            _pad: [0; 2],
-            values: [0.0; MAX_FACTORS],
-        };
-        for (dst, src) in params.values.iter_mut().zip(values.iter().take(self.factor_count as usize)) {
+        let mut all = vec![0.0f32; (self.factor_count as usize).max(1)];
+        for (dst, src) in all.iter_mut().zip(values) {
             *dst = *src;
         }
-        gpu.queue.write_buffer(&self.deform_params, 0, bytemuck::bytes_of(&params));
+        gpu.queue.write_buffer(&self.factor_values, 0, bytemuck::cast_slice(&all));
     }
 
     fn encode_deform(&self, encoder: &mut wgpu::CommandEncoder) {

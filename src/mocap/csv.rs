@@ -27,7 +27,7 @@ fn split_marker_column(name: &str) -> Option<(&str, usize)> {
 }
 
 pub(super) fn read(path: &Path, options: &ReadOptions) -> Result<Loaded, MocapError> {
-    let text = std::fs::read_to_string(path).map_err(|error| MocapError::Io { path: path.into(), error })?;
+    let text = crate::text::read(path).map_err(|error| MocapError::Io { path: path.into(), error })?;
     parse(path, &text, options)
 }
 

@@ -8,7 +8,7 @@ use std::path::Path;
 use super::{Loaded, MarkerSet, MocapError, ReadOptions, mm_per_unit, parse_sample};
 
 pub(super) fn read(path: &Path, options: &ReadOptions) -> Result<Loaded, MocapError> {
-    let text = std::fs::read_to_string(path).map_err(|error| MocapError::Io { path: path.into(), error })?;
+    let text = crate::text::read(path).map_err(|error| MocapError::Io { path: path.into(), error })?;
     parse(path, &text, options)
 }
 

@@ -33,12 +33,13 @@ impl FactorModel {
     }
 
     pub fn load(path: &Path) -> Result<FactorModel, ModelFileError> {
-        let text = std::fs::read_to_string(path).map_err(|error| ModelFileError::Io { path: path.into(), error })?;
+        let text = crate::text::read(path).map_err(|error| ModelFileError::Io { path: path.into(), error })?;
         FactorModel::from_json(path, &text)
     }
 
     pub fn from_json(path: &Path, text: &str) -> Result<FactorModel, ModelFileError> {
         let malformed = |error| ModelFileError::Malformed { path: path.into(), error };
+        crate::text::json_keys_unique(text).map_err(malformed)?;
         let value: serde_json::Value = serde_json::from_str(text).map_err(malformed)?;
         let version = value
             .get("format_version")

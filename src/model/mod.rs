@@ -135,6 +135,12 @@ pub enum FitError {
     Constant(String),
     #[error("proxy-test marker {0} is not analysed")]
     UnknownProxy(String),
+    #[error(
+        "proxy-test marker {0} does not move in the used frames: there is no variance for the jaw to explain; leave it out of --proxy-test"
+    )]
+    ConstantProxy(String),
+    #[error("the fitted model is invalid in {field} ({message}); it is not saved")]
+    Invalid { field: String, message: String },
     #[error(transparent)]
     Arbitrary(#[from] ArbitraryError),
     #[error(transparent)]
@@ -311,6 +317,8 @@ pub fn fit(
     let scores = scores::score_standardized(&model, z);
     let ica = report::ica_report(&model, z, &scores, &pca, config.ica);
     model.report = report::build(&model, &prepared.report, &pca, ica, z, &scores, &sd, config)?;
+    // What loading would refuse is refused here, before anything is saved.
+    model.check().map_err(|(field, message)| FitError::Invalid { field, message })?;
     Ok(model)
 }
 

@@ -169,6 +169,12 @@ pub(super) fn build(
         if !model.markers.contains(name) {
             return Err(FitError::UnknownProxy(name.clone()));
         }
+        // A marker that never moves has no variance for the jaw to explain: the share is 0 / 0.
+        let variance: f64 =
+            (0..model.variables.len()).filter(|&j| model.variables[j].marker == *name).map(|j| r_diag[j]).sum();
+        if !(variance > 0.0 && variance.is_finite()) {
+            return Err(FitError::ConstantProxy(name.clone()));
+        }
     }
     let proxy = (!config.proxy_test.is_empty()).then(|| diagnostics::proxy_test(model, &r_diag, &config.proxy_test));
     Ok(FitReport {

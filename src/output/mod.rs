@@ -1,14 +1,18 @@
 //! What leaves facefactor as stimuli: numbered PNG frame sequences with their manifest, and videos
 //! muxed with the recording's audio.
 
+mod owned;
 mod sequence;
 mod video;
+mod wav;
 
+pub use owned::{OwnedError, OwnedFolder};
 pub use sequence::{
     FRAME_PATTERN, FrameSource, FrameStats, Manifest, PriorSource, SequenceError, Source, SpeechSource, frame_path,
     pending_frames, prepare_dir, write_frames,
 };
 pub use video::{VideoError, encode_video, ffmpeg_available, wav_duration};
+pub use wav::{WavError, WavInfo, wav_info};
 
 /// SHA-256 of `bytes`, as lowercase hex: the identity the manifest records.
 pub fn sha256_hex(bytes: &[u8]) -> String {

@@ -104,6 +104,11 @@ pub enum SequenceError {
         dir.display(), fields.join(", ")
     )]
     Mismatch { dir: PathBuf, fields: Vec<String> },
+    #[error(
+        "{} holds files that facefactor did not write ({}) and no manifest; pass --force to render into it anyway (its frame_*.png are replaced), or choose another folder",
+        dir.display(), names.join(", ")
+    )]
+    Foreign { dir: PathBuf, names: Vec<String> },
     #[error("rendering frame {frame}: {error}")]
     Render { frame: usize, error: GpuError },
 }
@@ -134,17 +139,48 @@ pub fn prepare_dir(dir: &Path, manifest: &Manifest, force: bool) -> Result<(), S
         if !force {
             return Err(SequenceError::Mismatch { dir: dir.into(), fields });
         }
+        remove_frames(dir)?;
+    } else {
+        // Without a manifest nothing here is ours (temporary files of a share starting beside
+        // this one are hidden): a stray frame_000000.png would become frame 0.
+        let mut names = Vec::new();
         for entry in std::fs::read_dir(dir).map_err(io(dir))? {
-            let entry = entry.map_err(io(dir))?;
-            let name = entry.file_name();
-            let name = name.to_string_lossy();
-            if name.starts_with("frame_") && name.ends_with(".png") {
-                std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
+            let name = entry.map_err(io(dir))?.file_name().to_string_lossy().into_owned();
+            if !name.starts_with('.') {
+                names.push(name);
             }
+        }
+        if !names.is_empty() {
+            if !force {
+                names.sort();
+                if names.len() > 3 {
+                    let more = format!("and {} more", names.len() - 3);
+                    names.truncate(3);
+                    names.push(more);
+                }
+                return Err(SequenceError::Foreign { dir: dir.into(), names });
+            }
+            remove_frames(dir)?;
         }
     }
     let text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
     write_atomically(&path, |w| w.write_all(text.as_bytes())).map_err(io(&path))
+}
+
+fn remove_frames(dir: &Path) -> Result<(), SequenceError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |error| SequenceError::Io { path, error }
+    };
+    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+        let entry = entry.map_err(io(dir))?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with("frame_") && name.ends_with(".png") {
+            std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
+        }
+    }
+    Ok(())
 }
 
 /// Top-level fields that differ, ignoring the paths of the sources.

@@ -24,15 +24,9 @@ pub fn ffmpeg_available() -> bool {
     Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success())
 }
 
-/// The duration of a WAV file in seconds.
-pub fn wav_duration(path: &Path) -> Result<f64, VideoError> {
-    let reader = hound::WavReader::open(path)
-        .map_err(|e| VideoError::Audio { path: path.into(), message: format!("{e} (the audio must be a WAV file)") })?;
-    let spec = reader.spec();
-    if reader.duration() == 0 || spec.sample_rate == 0 {
-        return Err(VideoError::Audio { path: path.into(), message: "the WAV file holds no samples".into() });
-    }
-    Ok(reader.duration() as f64 / spec.sample_rate as f64)
+/// The duration of a WAV file in seconds, from the bytes it holds.
+pub fn wav_duration(path: &Path) -> Result<f64, super::WavError> {
+    Ok(super::wav_info(path)?.duration_s)
 }
 
 /// Encodes frames `0..count` of `dir` into `output` (written whole or not at all). With audio, the
@@ -51,15 +45,11 @@ pub fn encode_video(
     if !ffmpeg_available() {
         return Err(VideoError::NoFfmpeg);
     }
-    let parent = match output.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |error| VideoError::Io { path, error }
     };
-    let tmp = crate::fsutil::temporary_in(parent, ".facefactor-", ".mp4").map_err(io(parent))?;
+    let tmp = crate::fsutil::temporary_for(output, ".mp4").map_err(io(output))?;
     let mut cmd = Command::new("ffmpeg");
     cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-framerate", &fps.to_string(), "-start_number", "0"]);
     cmd.arg("-i").arg(dir.join(FRAME_PATTERN));

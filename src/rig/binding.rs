@@ -88,8 +88,8 @@ pub struct Binding {
 
 impl Binding {
     pub fn read(path: &Path) -> Result<Binding, RigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
-        serde_json::from_str(&text).map_err(|e| RigError::Binding {
+        let text = crate::text::read(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
+        crate::text::json_keys_unique(&text).and_then(|()| serde_json::from_str(&text)).map_err(|e| RigError::Binding {
             path: path.into(),
             message: format!("line {}, column {}: {e}", e.line(), e.column()),
         })

@@ -46,7 +46,7 @@ impl Material {
 /// A material with opacity below 1 is blended. A texture that cannot be read is an error naming
 /// the MTL's line and the image.
 pub fn read_mtl(path: &Path) -> Result<Vec<Material>, RigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
+    let text = crate::text::read(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
     let (mut materials, maps) = parse_mtl(&text, path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     for map in maps {

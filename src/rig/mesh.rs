@@ -55,6 +55,9 @@ pub struct Mesh {
     /// texture coordinates is two vertices here): entry k names the file's vertex that vertex
     /// `file_vertex_count() + k` copies. Bindings and shapes index the file's vertices.
     pub copied_from: Vec<u32>,
+    /// What reading the file passed over that its author may expect (a missing MTL), for the
+    /// command to say.
+    pub notes: Vec<String>,
 }
 
 /// Area-weighted vertex normals (unit; zero where a vertex is in no triangle of non-zero area).
@@ -73,7 +76,16 @@ pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<gla
 impl Mesh {
     /// A mesh of positions and triangles alone.
     pub fn new(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>, parts: Vec<Part>, units: Option<Units>) -> Mesh {
-        Mesh { positions, triangles, parts, units, materials: Vec::new(), uvs: Vec::new(), copied_from: Vec::new() }
+        Mesh {
+            positions,
+            triangles,
+            parts,
+            units,
+            materials: Vec::new(),
+            uvs: Vec::new(),
+            copied_from: Vec::new(),
+            notes: Vec::new(),
+        }
     }
 
     /// The vertices the file itself lists (the rest copy them at texture seams).
@@ -134,7 +146,8 @@ fn open_text(path: &Path) -> Result<Box<dyn BufRead>, RigError> {
 
 /// OBJ: `v` positions, `f` faces (any of the `v`, `v/vt`, `v//vn`, `v/vt/vn` forms, negative
 /// indices, quads and n-gons fanned into triangles), `g`/`o`/`usemtl` starting parts, and the
-/// materials of its `mtllib` files beside it (a missing MTL leaves the parts to their names).
+/// materials of its `mtllib` files beside it (a missing MTL leaves the parts to their names, and
+/// a note says so).
 pub fn read_obj(path: &Path) -> Result<Mesh, RigError> {
     let obj = read_obj_from(open_text(path)?, path)?;
     let mut mesh = obj.mesh;
@@ -143,6 +156,12 @@ pub fn read_obj(path: &Path) -> Result<Mesh, RigError> {
         let mtl = dir.join(&library);
         if mtl.is_file() {
             mesh.materials.extend(material::read_mtl(&mtl)?);
+        } else {
+            mesh.notes.push(format!(
+                "{}: its material library {} is missing: parts are coloured by their names",
+                path.display(),
+                mtl.display()
+            ));
         }
     }
     if mesh.materials.iter().any(|m| m.texture.is_some()) {
@@ -208,7 +227,7 @@ fn read_obj_from(reader: Box<dyn BufRead>, path: &Path) -> Result<ObjFile, RigEr
     for (n, line) in reader.lines().enumerate() {
         let line_no = n + 1;
         let line = line.map_err(|e| RigError::Io { path: path.into(), error: e })?;
-        let line = line.split('#').next().unwrap_or("");
+        let line = crate::text::strip_bom(&line).split('#').next().unwrap_or("");
         let mut words = line.split_whitespace();
         let Some(tag) = words.next() else { continue };
         match tag {
@@ -302,7 +321,7 @@ pub fn read_obj_positions(path: &Path) -> Result<Vec<[f32; 3]>, RigError> {
     let mut out = Vec::new();
     for (n, line) in open_text(path)?.lines().enumerate() {
         let line = line.map_err(|e| RigError::Io { path: path.into(), error: e })?;
-        let mut words = line.split_whitespace();
+        let mut words = crate::text::strip_bom(&line).split_whitespace();
         if words.next() != Some("v") {
             continue;
         }

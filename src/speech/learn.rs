@@ -51,6 +51,10 @@ pub struct Learned {
 pub enum LearnError {
     #[error("no take has scored frames inside its labels")]
     NoFrames,
+    #[error(
+        "only silence has scored frames ({silence} of its tokens): no speech phone's midpoint falls on a scored frame (are the labels on another time base than the recordings?)"
+    )]
+    OnlySilence { silence: usize },
     #[error("the takes have {0} and {1} factors: pool takes whose models have the same number of factors")]
     FactorCount(usize, usize),
 }
@@ -266,6 +270,9 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
     let seen: Vec<usize> = (0..phones).filter(|&p| !midpoints[p].is_empty()).collect();
     if seen.is_empty() {
         return Err(LearnError::NoFrames);
+    }
+    if seen == [inv.silence()] {
+        return Err(LearnError::OnlySilence { silence: midpoints[inv.silence()].len() });
     }
     let mut slot = vec![None; phones];
     for (j, &p) in seen.iter().enumerate() {

@@ -27,22 +27,50 @@ pub enum SpeechError {
     Labels(#[from] LabelError),
     #[error("{}: {error}", path.display())]
     Phone { path: PathBuf, error: phoneset::PhoneError },
-    #[error("{}: no phone labels", path.display())]
+    #[error("{}: no phone labels (no labelled interval)", path.display())]
     Empty { path: PathBuf },
     #[error("preparing the recording as the model was: {0}")]
     Prep(#[from] crate::prep::PrepError),
     #[error("scoring the recording: {0}")]
     Score(#[from] crate::model::ScoreError),
+    #[error(
+        "the face model shares no marker coordinate with the first take's model in factor(s) {}: their signs cannot be matched, so the takes cannot be pooled (fit both on the same markers)",
+        factors.iter().map(|k| format!("f{}", k + 1)).collect::<Vec<_>>().join(", ")
+    )]
+    Unmatched { factors: Vec<usize> },
 }
 
-/// Phone labels read from a file and mapped to the inventory: the set used and
-/// `(start, end, phone)` in time order.
-pub fn read_phones(path: &Path, tier: Option<&str>, set: PhoneSet) -> Result<(PhoneSet, Vec<TimedPhone>), SpeechError> {
-    let intervals = anim::read_labels(path, tier)?;
-    if intervals.is_empty() {
+/// Phone labels read from a file and mapped to the inventory: the set used, `(start, end, phone)`
+/// in time order, and what was assumed in reading them (see [`anim::LabelFile`]).
+pub fn read_phones(path: &Path, tier: Option<&str>, set: PhoneSet) -> Result<PhoneLabels, SpeechError> {
+    let file = anim::read_label_file(path, tier)?;
+    if file.intervals.is_empty() {
         return Err(SpeechError::Empty { path: path.into() });
     }
-    phoneset::map_labels(&intervals, set).map_err(|error| SpeechError::Phone { path: path.into(), error })
+    let (used, phones) =
+        phoneset::map_labels(&file.intervals, set).map_err(|error| SpeechError::Phone { path: path.into(), error })?;
+    let mut notes = file.notes;
+    if set == PhoneSet::Auto {
+        let also = inventory().also_valid(file.intervals.iter().map(|i| i.label.as_str()), used);
+        if !also.is_empty() {
+            let names: Vec<String> = also.iter().map(|s| s.name().to_string()).collect();
+            notes.push(format!(
+                "{}: labels read as {} (every one is valid {} too; choose with --phoneset)",
+                path.display(),
+                used.name(),
+                names.join(" and ")
+            ));
+        }
+    }
+    Ok(PhoneLabels { set: used, phones, notes })
+}
+
+/// Phone labels mapped to the inventory.
+#[derive(Clone, Debug)]
+pub struct PhoneLabels {
+    pub set: PhoneSet,
+    pub phones: Vec<TimedPhone>,
+    pub notes: Vec<String>,
 }
 
 /// A take for the learner: the recording prepared and scored as `model` was fitted, its factors
@@ -56,7 +84,12 @@ pub fn score_take(
 ) -> Result<Take, SpeechError> {
     let prepared = crate::model::prepare_like(model, set)?;
     let (times, mut scores) = crate::model::scored_rows(model, &prepared)?;
-    let signs = orient::signs(&orient::signature(model), reference);
+    let signature = orient::signature(model);
+    let unmatched = orient::unmatched(&signature, reference);
+    if !unmatched.is_empty() {
+        return Err(SpeechError::Unmatched { factors: unmatched });
+    }
+    let signs = orient::signs(&signature, reference);
     for row in &mut scores {
         row.iter_mut().zip(&signs).for_each(|(v, s)| *v *= s);
     }

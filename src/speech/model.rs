@@ -78,6 +78,13 @@ pub struct SpeechModel {
     pub fit: FitSummary,
 }
 
+/// Bounds on a speech model's parameters, far beyond what any learned model holds but short of
+/// what overflows when a track is said: a target of 100 σ, a dominance of e^100, a fall-off of
+/// e^20 per second.
+const MAX_TARGET_SIGMA: f64 = 100.0;
+const MAX_LOG_MAGNITUDE: f64 = 100.0;
+const MAX_LOG_RATE: f64 = 20.0;
+
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechModelError {
     #[error("{}: {error}", path.display())]
@@ -145,12 +152,17 @@ impl SpeechModel {
     }
 
     pub fn load(path: &Path) -> Result<SpeechModel, SpeechModelError> {
-        let text = std::fs::read_to_string(path).map_err(|error| SpeechModelError::Io { path: path.into(), error })?;
+        let text = crate::text::read(path).map_err(|error| SpeechModelError::Io { path: path.into(), error })?;
         SpeechModel::from_json(path, &text)
     }
 
     pub fn from_json(path: &Path, text: &str) -> Result<SpeechModel, SpeechModelError> {
         let invalid = |message: String| SpeechModelError::Invalid { path: path.into(), message };
+        crate::text::json_keys_unique(text).map_err(|e| SpeechModelError::Json {
+            path: path.into(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| SpeechModelError::Json {
             path: path.into(),
             line: e.line(),
@@ -170,10 +182,12 @@ impl SpeechModel {
         {
             return Err(invalid(format!("format version {v}; this facefactor reads version {FORMAT_VERSION}")));
         }
-        let model: SpeechModel = serde_json::from_value(value).map_err(|e| SpeechModelError::Json {
-            path: path.into(),
-            line: e.line(),
-            message: e.to_string(),
+        // From the text again, so that an error has its line and the field's JSON path.
+        let mut reader = serde_json::Deserializer::from_str(text);
+        let model: SpeechModel = serde_path_to_error::deserialize(&mut reader).map_err(|e| {
+            let field = e.path().to_string();
+            let inner = e.into_inner();
+            SpeechModelError::Json { path: path.into(), line: inner.line(), message: format!("{field}: {inner}") }
         })?;
         model.check().map_err(invalid)?;
         Ok(model)
@@ -205,17 +219,29 @@ impl SpeechModel {
             return Err(format!("coarticulation shape {s:?} is out of range"));
         }
         for p in &inventory().phones {
-            let Some(m) = self.phones.iter().find(|m| m.phone == p.symbol) else {
-                return Err(format!("phone {} is missing", p.symbol));
+            let Some(i) = self.phones.iter().position(|m| m.phone == p.symbol) else {
+                return Err(format!("phones: phone {} is missing", p.symbol));
             };
+            let m = &self.phones[i];
             if m.factors.len() != k {
-                return Err(format!("phone {} has {} factors, the model {k}", p.symbol, m.factors.len()));
+                return Err(format!("phones[{i}] ({}): {} factors, the model has {k}", p.symbol, m.factors.len()));
             }
-            let finite = m.factors.iter().all(|d| {
-                d.target.is_finite() && d.log_magnitude.is_finite() && d.log_rate.iter().all(|r| r.is_finite())
-            });
-            if !finite {
-                return Err(format!("phone {}: a parameter is not a finite number", p.symbol));
+            for (f, d) in m.factors.iter().enumerate() {
+                let field = |name: &str, value: f64, bound: f64| {
+                    if value.is_finite() && value.abs() <= bound {
+                        Ok(())
+                    } else {
+                        Err(format!(
+                            "phones[{i}].factors[{f}].{name} ({}): {} is out of range (|value| ≤ {bound})",
+                            p.symbol,
+                            crate::numbers::readable(value)
+                        ))
+                    }
+                };
+                field("target", d.target, MAX_TARGET_SIGMA)?;
+                field("log_magnitude", d.log_magnitude, MAX_LOG_MAGNITUDE)?;
+                field("log_rate[0]", d.log_rate[0], MAX_LOG_RATE)?;
+                field("log_rate[1]", d.log_rate[1], MAX_LOG_RATE)?;
             }
         }
         Ok(())

@@ -29,3 +29,16 @@ pub fn signs(model: &Signature, reference: &Signature) -> Vec<f64> {
         })
         .collect()
 }
+
+/// The factors of `model` (by index) that share no coordinate with the same factor of
+/// `reference`: their signs cannot be matched, so speech learned with one model cannot drive the
+/// other, nor be pooled with it.
+pub fn unmatched(model: &Signature, reference: &Signature) -> Vec<usize> {
+    model
+        .iter()
+        .zip(reference)
+        .enumerate()
+        .filter(|(_, (own, theirs))| !own.keys().any(|name| theirs.contains_key(name)))
+        .map(|(k, _)| k)
+        .collect()
+}

@@ -30,6 +30,18 @@ pub enum PhoneSet {
     Mocha,
 }
 
+impl PhoneSet {
+    /// How messages name the set.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhoneSet::Auto => "auto",
+            PhoneSet::Arpabet => "ARPAbet",
+            PhoneSet::Ipa => "IPA",
+            PhoneSet::Mocha => "MOCHA",
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
     Vowel,
@@ -201,6 +213,15 @@ impl Inventory {
             }
         }
         best.0
+    }
+
+    /// The sets other than `used` that recognise every one of `labels`: where reading them as
+    /// `used` was a choice.
+    pub fn also_valid<'a>(&self, labels: impl IntoIterator<Item = &'a str> + Clone, used: PhoneSet) -> Vec<PhoneSet> {
+        [PhoneSet::Arpabet, PhoneSet::Ipa, PhoneSet::Mocha]
+            .into_iter()
+            .filter(|&set| set != used && labels.clone().into_iter().all(|l| self.lookup(set, l).is_some()))
+            .collect()
     }
 
     /// The phonological features of phone `i`, for a linear prediction of what a phone does:

@@ -80,12 +80,10 @@ impl Shot {
 
 impl Script {
     pub fn read(path: &Path) -> Result<Script, ViewerError> {
-        let text = std::fs::read_to_string(path).map_err(|error| ViewerError::Io { path: path.into(), error })?;
-        serde_json::from_str(&text).map_err(|e| ViewerError::Script {
-            path: path.into(),
-            line: e.line(),
-            message: e.to_string(),
-        })
+        let text = crate::text::read(path).map_err(|error| ViewerError::Io { path: path.into(), error })?;
+        crate::text::json_keys_unique(&text)
+            .and_then(|()| serde_json::from_str(&text))
+            .map_err(|e| ViewerError::Script { path: path.into(), line: e.line(), message: e.to_string() })
     }
 
     /// What `--screenshot PATH` alone does: show the first frames, capture the window, quit.

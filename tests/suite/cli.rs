@@ -314,12 +314,9 @@ fn hostile_inputs_are_refused_with_a_clear_error() {
         &["sequence", "--track", &near, "--audio", &path("empty.wav"), "-o", &path("f")],
         &["empty.wav", "no samples"],
     );
-    // A guide given twice; a model with more factors than the renderer takes.
+    // A guide given twice.
     let input = synth_file(dir.path(), "s.csv", "300");
     refused(&["fit", &input, "--guide", "E7.z,E7.z"], &["given twice", "E7.z"]);
-    let wide = path("wide.json");
-    ok(&["fit", &input, "--jaw", "E7", "--pca", "14", "-o", &wide]);
-    refused(&["render", &wide, "-o", &path("x.png")], &["17 factors", "at most 16"]);
     refused(&["fit", &input, "--jaw", "E7", "--markers", "E7,C5,C5"], &["--markers", "C5 is given twice"]);
     // A shape with a coordinate that is not a number.
     let shape = write("nan.obj", "v 0 0 0\nv nan 1 0\n");

@@ -26,7 +26,7 @@ fn textgrids_in_both_formats_with_odd_spacing_and_non_ascii_labels_parse() {
     let path = dir.path().join("long.TextGrid");
     assert_eq!(read_labels(&path, Some("words")).unwrap(), vec![iv(0.0, 1.5, "ʃɛ̃ \"quoted\"")]);
     let e = read_labels(&path, Some("syllables")).unwrap_err().to_string();
-    assert!(e.contains("syllables") && e.contains("words, phones"), "{e}");
+    assert!(e.contains("syllables") && e.contains("'words', 'phones'"), "{e}");
     // Praat saves non-ASCII TextGrids as UTF-16.
     let utf16: Vec<u8> = [0xFF, 0xFE].into_iter().chain(SHORT.encode_utf16().flat_map(|u| u.to_le_bytes())).collect();
     let path = dir.path().join("utf16.TextGrid");

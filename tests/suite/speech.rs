@@ -522,7 +522,8 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
     args.extend(["-o".into(), speech_path.display().to_string()]);
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let speech = SpeechModel::load(&speech_path).unwrap();
-    assert_eq!(speech.face_models[0].path.as_deref(), Some(face.to_str().unwrap()));
+    // The face model is recorded as seen from the speech model's folder.
+    assert_eq!(speech.face_models[0].path.as_deref(), Some("face.json"));
     assert_eq!(speech.fit.takes, 3);
     assert_eq!(speech.phones.len(), inventory().phones.len());
     // Truncated, or a phone taken out by hand: refused with the file and what is wrong.
