@@ -90,7 +90,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     }
     let audio_duration = args.audio.as_deref().map(super::sequence::audio_duration).transpose()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
-        bail!("--fps {}: must be a positive number", args.fps);
+        bail!("--fps {}: must be a positive number", facefactor::numbers::readable(args.fps));
     }
     if args.html.is_some() && !three_location_ok(&args.three) {
         bail!(

@@ -264,7 +264,7 @@ pub(super) fn audio_duration(path: &Path) -> Result<f64> {
 
 fn fps_checked(fps: f64) -> Result<f64> {
     if !(fps.is_finite() && fps > 0.0) {
-        bail!("--fps {fps}: must be a positive number");
+        bail!("--fps {}: must be a positive number", facefactor::numbers::readable(fps));
     }
     Ok(fps)
 }
@@ -320,7 +320,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         None => {
             let end = match args.duration {
                 Some(d) if d.is_finite() && d >= 0.0 => d,
-                Some(d) => bail!("--duration {d}: must be a number of seconds ≥ 0"),
+                Some(d) => bail!("--duration {}: must be a number of seconds ≥ 0", facefactor::numbers::readable(d)),
                 None => track_end,
             };
             (frame_count((end * fps + 1e-9).floor() + 1.0, "the sequence")?, None)
@@ -440,7 +440,8 @@ const MAX_FRAMES: f64 = 8_640_000.0;
 pub(super) fn frame_count(frames: f64, what: &str) -> Result<usize> {
     if !(frames.is_finite() && frames <= MAX_FRAMES) {
         bail!(
-            "{what} would last {frames:.0} frames; a sequence holds at most {MAX_FRAMES} (check the track's last key, --duration and --fps)"
+            "{what} would last {} frames; a sequence holds at most {MAX_FRAMES} (check the track's last key, --duration and --fps)",
+            facefactor::numbers::readable(frames.round())
         );
     }
     Ok(frames.round() as usize)

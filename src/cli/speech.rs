@@ -267,10 +267,13 @@ impl VoiceArgs {
     /// The voice, its gains checked against the speech model's factors and the inventory.
     pub fn voice(&self, speech: &SpeechModel) -> Result<Voice> {
         if !(self.rate.is_finite() && self.rate > 0.0) {
-            bail!("--rate {}: must be a positive number (1 = as labelled, 0.8 = slower)", self.rate);
+            bail!(
+                "--rate {}: must be a positive number (1 = as labelled, 0.8 = slower)",
+                facefactor::numbers::readable(self.rate)
+            );
         }
         if !self.av_offset.is_finite() {
-            bail!("--av-offset {}: must be a number of milliseconds", self.av_offset);
+            bail!("--av-offset {}: must be a number of milliseconds", facefactor::numbers::readable(self.av_offset));
         }
         let mut voice = Voice { rate: self.rate, av_offset_s: self.av_offset / 1000.0, ..Voice::default() };
         for item in self.exaggerate.iter().flat_map(|e| e.split(',')).map(str::trim).filter(|e| !e.is_empty()) {
@@ -400,11 +403,15 @@ pub fn say(
 /// Instants i / fps from 0 to `end` inclusive.
 pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
     if !(fps.is_finite() && fps > 0.0) {
-        bail!("--fps {fps}: must be a positive number");
+        bail!("--fps {}: must be a positive number", facefactor::numbers::readable(fps));
     }
     let count = (end * fps + 1e-9).floor() + 1.0;
     if !(count.is_finite() && count <= 1e8) {
-        bail!("{end} s at {fps} frames/s is too long a track");
+        bail!(
+            "{} s at {} frames/s is too long a track",
+            facefactor::numbers::readable(end),
+            facefactor::numbers::readable(fps)
+        );
     }
     Ok((0..count as usize).map(|i| i as f64 / fps).collect())
 }

@@ -68,7 +68,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     use super::face::{load_model, load_or_default_rig};
 
     if !(args.fps.is_finite() && args.fps > 0.0) {
-        anyhow::bail!("--fps {}: must be a positive number", args.fps);
+        anyhow::bail!("--fps {}: must be a positive number", facefactor::numbers::readable(args.fps));
     }
     let model = load_model(args.model.as_deref())?;
     let script = match (&args.script, &args.screenshot) {

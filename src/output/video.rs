@@ -10,8 +10,6 @@ use super::sequence::{FRAME_PATTERN, frame_path};
 pub enum VideoError {
     #[error("ffmpeg was not found on PATH (install it, e.g. `apt-get install ffmpeg`); the PNG frames stand")]
     NoFfmpeg,
-    #[error("{}: {message}", path.display())]
-    Audio { path: PathBuf, message: String },
     #[error("{} lacks {missing} of the {count} frames (first missing: {})", dir.display(), frame_path(dir, *first).display())]
     MissingFrames { dir: PathBuf, count: usize, missing: usize, first: usize },
     #[error("{}: {error}", path.display())]

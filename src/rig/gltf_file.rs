@@ -298,9 +298,8 @@ fn load_image(
     };
     // Deflate expands at most 1032:1: a PNG's pixels are bounded by its size (JPEG's by less).
     let max_alloc = bytes.len() as u64 * 1100 + (1 << 20);
-    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("image {index}: {e}"))?;
+    let open = |bytes| image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format();
+    let mut reader = open(&bytes).map_err(|e| format!("image {index}: {e}"))?;
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_IMAGE_SIDE);
     limits.max_image_height = Some(MAX_IMAGE_SIDE);
@@ -309,6 +308,16 @@ fn load_image(
     if reader.format().is_none() {
         return Ok(None);
     }
-    let decoded = reader.decode().map_err(|e| format!("image {index}: {e}"))?;
+    let decoded = reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => {
+            let size = open(&bytes).ok().and_then(|r| r.into_dimensions().ok());
+            let size = size.map_or_else(String::new, |(w, h)| format!(" ({w}×{h})"));
+            format!(
+                "image {index}{size}: too large to decode here (at most {MAX_IMAGE_SIDE} pixels a side, and its pixels within {} of memory); scale it down, e.g. to 4096×4096",
+                crate::numbers::bytes_text(max_alloc as f64)
+            )
+        }
+        e => format!("image {index}: {e}"),
+    })?;
     Ok(Some(decoded.to_rgba8()))
 }

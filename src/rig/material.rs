@@ -50,10 +50,16 @@ pub fn read_mtl(path: &Path) -> Result<Vec<Material>, RigError> {
     let (mut materials, maps) = parse_mtl(&text, path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     for map in maps {
-        let image = image::open(dir.join(&map.file)).map_err(|e| RigError::Mesh {
-            path: path.into(),
-            line: Some(map.line),
-            message: format!("`map_Kd` {}: {e}", dir.join(&map.file).display()),
+        let file = dir.join(&map.file);
+        let image = image::open(&file).map_err(|e| {
+            let why = match e {
+                image::ImageError::Limits(_) => {
+                    let size = image::image_dimensions(&file).map_or_else(|_| String::new(), |(w, h)| format!("{w}×{h}: "));
+                    format!("{size}too large to decode within the image reader's memory limit; scale it down, e.g. to 4096×4096")
+                }
+                e => e.to_string(),
+            };
+            RigError::Mesh { path: path.into(), line: Some(map.line), message: format!("`map_Kd` {}: {why}", file.display()) }
         })?;
         materials[map.material].texture = Some(image.to_rgba8());
     }
