@@ -1,7 +1,7 @@
 //! Viewer benchmark: frame time of `facefactor view` in a 1280×720 window under Xvfb (lavapipe
 //! without a GPU) while a track plays on loop, so every frame deforms and draws the face and
 //! repaints the panels and the timeline's curves; with 1 and 4 samples per pixel.
-//! `cargo bench --features viewer --bench viewer`; needs `xvfb-run` (the xvfb package).
+//! `cargo bench --bench viewer`; needs `xvfb-run` (the xvfb package).
 
 use std::process::Command;
 

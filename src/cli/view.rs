@@ -67,6 +67,12 @@ pub fn run(args: &ViewArgs) -> Result<()> {
 
     use super::face::{load_model, load_or_default_rig};
 
+    #[cfg(all(unix, not(target_os = "macos")))]
+    if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"].iter().all(|v| std::env::var_os(v).is_none()) {
+        anyhow::bail!(
+            "view needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: on a headless machine run it under xvfb-run, or use render and sequence"
+        );
+    }
     if !(args.fps.is_finite() && args.fps > 0.0) {
         anyhow::bail!("--fps {}: must be a positive number", facefactor::numbers::readable(args.fps));
     }
@@ -103,6 +109,6 @@ pub fn run(args: &ViewArgs) -> Result<()> {
 #[cfg(not(feature = "viewer"))]
 pub fn run(_args: &ViewArgs) -> Result<()> {
     anyhow::bail!(
-        "this facefactor was built without its window; build it with the viewer feature: cargo run --release --features viewer -- view"
+        "this facefactor was built without its window (--no-default-features); build it with the default features: cargo run --release -- view"
     )
 }

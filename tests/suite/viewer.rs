@@ -246,3 +246,18 @@ fn keys_saved_in_the_viewer_render_as_a_sequence() {
     view(d, &["--track", "keys.json", "--view", "front", "--msaa", "1", "--script", "half.json"]);
     assert!(png(&d.join("half.png")) == frames[5], "the viewer's pose at 0.5 s is not the sequence's frame 5");
 }
+
+#[test]
+fn view_without_a_display_says_what_is_missing_in_one_line() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_facefactor"))
+        .arg("view")
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    assert!(err.contains("DISPLAY") && err.contains("xvfb-run"), "{err}");
+}
