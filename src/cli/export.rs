@@ -15,23 +15,13 @@ use facefactor::fsutil::write_atomically;
 use facefactor::output;
 use facefactor::scene::occlusion_poses;
 
-use super::face;
-use super::sequence::{ManipulationArgs, file_source, model_source, rig_sources};
+use super::inputs::FaceArgs;
+use super::sequence::{ManipulationArgs, file_source, model_source};
 
 #[derive(Args, Debug)]
 pub struct ExportArgs {
-    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
-    pub model: Option<PathBuf>,
-    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
-    #[arg(long, requires = "binding")]
-    pub mesh: Option<PathBuf>,
-    /// The mesh's binding (JSON). Without --mesh, a binding for the default face.
-    #[arg(long)]
-    pub binding: Option<PathBuf>,
     #[command(flatten)]
-    pub prior: super::PriorArgs,
-    #[command(flatten)]
-    pub contact: super::ContactArgs,
+    pub face: FaceArgs,
     /// A track to carry as the glTF's animation: keyframes (`.json`; their times and step/linear/
     /// smooth kept exactly) or a scores CSV (keyed at its own rows' times).
     #[arg(long, visible_alias = "scores")]
@@ -109,7 +99,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         }
         None => None,
     };
-    let model = face::load_model(args.model.as_deref())?;
+    let model = args.face.load_model()?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let track = args.track.as_deref().map(Track::read).transpose()?;
@@ -119,9 +109,9 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         super::sequence::frame_count((track.end_s() * args.fps).floor() + 2.0, "the animation")?;
     }
 
-    let mut rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
-    let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
-    let basis = face::driven(&mut rig, &model, args.contact)?;
+    let mut rig = args.face.rig()?;
+    let (mesh_source, binding_source) = args.face.sources(&rig)?;
+    let basis = args.face.driven(&mut rig, &model)?;
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);
     let contact = basis.lip_contact.as_ref();
@@ -135,7 +125,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
 
     let extras = json!({
         "facefactor_version": env!("CARGO_PKG_VERSION"),
-        "model": model_source(args.model.as_deref(), &model)?,
+        "model": model_source(args.face.model_path(), &model)?,
         "mesh": mesh_source,
         "binding": binding_source,
         "track": args.track.as_deref().map(file_source).transpose()?,

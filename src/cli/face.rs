@@ -12,7 +12,8 @@ use facefactor::rig::{self, Binding, FaceBasis, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::{builtin, synth};
 
-use super::{ContactArgs, PriorArgs, RenderArgs, RigEvalArgs};
+use super::inputs::{ContactArgs, PriorArgs, antialiasing};
+use super::{RenderArgs, RigEvalArgs};
 
 /// Reads a mesh and a binding and computes the rig's weights.
 fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
@@ -265,18 +266,19 @@ pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {
 }
 
 pub fn render(args: &RenderArgs) -> Result<()> {
-    let model = load_model(args.model.as_deref())?;
+    let model = args.face.load_model()?;
     let values = parse_factor_values(&args.set, &model)?;
-    let overlay = args.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
-    let rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
+    let overlay = args.frame.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
+    let rig = args.face.rig()?;
     let gpu = Gpu::new()?;
     eprintln!("GPU: {}", gpu.describe());
-    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, || Ok(gpu.is_cpu()))?;
-    let mut scene = scene(&gpu, &model, rig, msaa, args.contact)?;
+    let (msaa, fxaa) = antialiasing(args.look.msaa, args.frame.fxaa, || Ok(gpu.is_cpu()))?;
+    let mut scene = scene(&gpu, &model, rig, msaa, args.face.contact)?;
     scene.renderer.set_fxaa(&gpu, fxaa);
-    scene.renderer.set_key_shadow(&gpu, args.shadows);
-    scene.gaze = args.gaze;
-    let image = scene.render(&gpu, &values, args.view, args.size, args.background, overlay.as_ref())?;
+    scene.renderer.set_key_shadow(&gpu, args.look.shadows);
+    scene.gaze = args.look.gaze;
+    let image =
+        scene.render(&gpu, &values, args.frame.view, args.size, args.look.background.color, overlay.as_ref())?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
     Ok(())
@@ -287,11 +289,11 @@ pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
     let model = FactorModel::load(model_path)?;
     let rig = load_or_default_rig(None, None, &PriorArgs::default())?;
     let gpu = Gpu::new()?;
-    let (msaa, fxaa) = super::antialiasing(None, false, || Ok(gpu.is_cpu()))?;
+    let (msaa, fxaa) = antialiasing(None, false, || Ok(gpu.is_cpu()))?;
     let mut scene = scene(&gpu, &model, rig, msaa, ContactArgs::default())?;
     scene.renderer.set_fxaa(&gpu, fxaa);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let background = super::parse_background(super::DEFAULT_BACKGROUND).expect("a valid colour");
+    let background = super::inputs::parse_background(super::inputs::DEFAULT_BACKGROUND).expect("a valid colour").color;
     let mut written = 0;
     for (k, factor) in model.factors.iter().enumerate() {
         for sign in [-2.0f32, 2.0] {

@@ -4,6 +4,7 @@
 pub mod commands;
 pub mod export;
 pub mod face;
+pub mod inputs;
 pub mod paths;
 pub mod sequence;
 pub mod speech;
@@ -14,6 +15,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use inputs::{FaceArgs, LookArgs, parse_size};
 use paths::{OutDir, OutFile};
 
 use facefactor::mocap::{AXIS_NAMES, AxisMap, ReadOptions};
@@ -115,131 +117,39 @@ pub enum Command {
     },
 }
 
-/// A mesh's own expression shapes as a prior on how the model deforms it.
-#[derive(Args, Clone, Debug, Default)]
-pub struct PriorArgs {
-    /// The mesh's own expression shapes (OBJ or OBJ.gz files of its topology, or folders of them,
-    /// e.g. ICT's blendshapes) as a shape prior: each factor's marker motion is first a
-    /// ridge-regularised mix of them, and only what the mix leaves is interpolated over the surface.
-    #[arg(long, num_args = 1.., value_name = "SHAPES", requires = "mesh")]
-    pub prior: Vec<PathBuf>,
-    /// The prior's ridge, as a share of the mean diagonal of its normal equations.
-    #[arg(long, default_value_t = 1e-3)]
-    pub prior_ridge: f64,
-}
-
-/// Whether the lips may pass through each other.
-#[derive(Args, Clone, Copy, Debug, Default)]
-pub struct ContactArgs {
-    /// Use the scores exactly, even where they press the lips through each other (pressed
-    /// bilabials, a jaw closed past the lips' closure). By default such a posture is drawn (and
-    /// exported) with the lips just meeting: the lip factors move as little as that takes, the jaw
-    /// stays as scored. A model without a recorded lip closure is always used exactly.
-    #[arg(long)]
-    pub no_lip_contact: bool,
-}
-
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
-    pub model: Option<PathBuf>,
-    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
-    #[arg(long, requires = "binding")]
-    pub mesh: Option<PathBuf>,
-    /// The mesh's binding (JSON): where the model's markers sit on it. Without --mesh, a binding
-    /// for the default face (e.g. assets/bindings/default-face-hprc.json).
-    #[arg(long)]
-    pub binding: Option<PathBuf>,
     #[command(flatten)]
-    pub prior: PriorArgs,
-    #[command(flatten)]
-    pub contact: ContactArgs,
+    pub face: FaceArgs,
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,
-    /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
-    #[arg(long, default_value = "front")]
-    pub view: facefactor::gpu::View,
-    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
-    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
-    pub gaze: facefactor::appearance::eyes::Gaze,
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    #[command(flatten)]
+    pub look: LookArgs,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Draw over the face: `markers`, or `vectors:f4` (one factor's ±kσ displacement vectors).
-    #[arg(long)]
-    pub overlay: Option<String>,
-    /// Background: `#rrggbb`, or `transparent`.
-    #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
-    pub background: facefactor::gpu::Background,
-    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 [default: 4 on a GPU; on a CPU renderer
-    /// such as lavapipe 1 with --fxaa, as smooth and about twice as fast].
-    #[arg(long, value_parser = parse_msaa)]
-    pub msaa: Option<u32>,
-    /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 the fast smooth choice on
-    /// a CPU renderer (the default there).
-    #[arg(long)]
-    pub fxaa: bool,
-    /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
-    /// shadows): a photographic look, about a sixth slower on lavapipe. Off, the lighting is even,
-    /// as face stimuli usually are, and the mouth shows more of its teeth.
-    #[arg(long)]
-    pub shadows: bool,
     /// Output PNG.
     #[arg(short, long)]
     pub output: OutFile,
 }
 
-/// A dark slate that skin reads well against.
-pub const DEFAULT_BACKGROUND: &str = "#2b3038";
-
-/// `1280x720`.
-pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("`{text}` is not WIDTHxHEIGHT (e.g. 1280x720)");
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(format!("{w}x{h}: each side must be 1 to 16384 pixels"));
-    }
-    Ok((w, h))
-}
-
-/// The anti-aliasing as asked, or where `--msaa` is not given the adapter's default: one sample
-/// and FXAA on a CPU renderer (smooth edges at about twice the speed of 4× MSAA there), 4× MSAA on
-/// a GPU (where it costs next to nothing). `cpu` says which the adapter is; it is asked only then.
-pub fn antialiasing(
-    msaa: Option<u32>,
-    fxaa: bool,
-    cpu: impl FnOnce() -> Result<bool, facefactor::gpu::GpuError>,
-) -> Result<(u32, bool)> {
-    Ok(match msaa {
-        Some(samples) => (samples, fxaa),
-        None if cpu()? => (1, true),
-        None => (4, fxaa),
-    })
-}
-
-/// `4` or `1`.
-pub fn parse_msaa(text: &str) -> Result<u32, String> {
-    let samples = facefactor::gpu::SAMPLE_COUNTS;
-    text.trim()
-        .parse()
-        .ok()
-        .filter(|n| samples.contains(n))
-        .ok_or_else(|| format!("`{text}`: 1 or 4 samples per pixel"))
-}
-
-/// `#rrggbb` (sRGB) or `transparent`.
-pub fn parse_background(text: &str) -> Result<facefactor::gpu::Background, String> {
-    if text.eq_ignore_ascii_case("transparent") {
-        return Ok(facefactor::gpu::Background::Transparent);
-    }
-    let hex = text.strip_prefix('#').filter(|h| h.len() == 6 && h.chars().all(|c| c.is_ascii_hexdigit()));
-    let hex = hex.ok_or_else(|| format!("`{text}` is neither #rrggbb nor transparent"))?;
-    let channel = |i: usize| {
-        facefactor::gpu::srgb_to_linear(u8::from_str_radix(&hex[i..i + 2], 16).expect("checked hex") as f32 / 255.0)
-    };
-    Ok(facefactor::gpu::Background::Color([channel(0), channel(2), channel(4)]))
+/// What a still or a sequence frame shows beyond the face's look: the camera, overlays, the
+/// post-process edge smoothing.
+#[derive(Args, Clone, Debug)]
+pub struct FrameArgs {
+    /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
+    #[arg(long, default_value = "front")]
+    pub view: facefactor::gpu::View,
+    /// Draw over the face: `markers`, or `vectors:f4` (one factor's ±kσ displacement vectors).
+    #[arg(long)]
+    pub overlay: Option<String>,
+    /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 the fast smooth choice on
+    /// a CPU renderer (the default there).
+    #[arg(long)]
+    pub fxaa: bool,
 }
 
 #[derive(Args, Debug)]

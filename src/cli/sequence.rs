@@ -9,20 +9,21 @@ use clap::{ArgMatches, Args, FromArgMatches};
 
 use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
-use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame, View};
+use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
 use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Source, sha256_hex};
 use facefactor::rig::{LipContact, Rig};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::synth;
 
+use super::FrameArgs;
 use super::face;
-use super::{DEFAULT_BACKGROUND, parse_background, parse_msaa, parse_size};
+use super::inputs::{FaceArgs, LookArgs, PriorArgs, antialiasing, parse_size};
 
 #[derive(Args, Debug)]
 pub struct SequenceArgs {
-    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
-    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub face: FaceArgs,
     /// The track: keyframes (`.json`: times in s, values in σ, step/linear/smooth per key), or a CSV
     /// of `time,f1,...` such as `facefactor scores` or `speak` writes.
     #[arg(long, required_unless_present = "labels", conflicts_with = "labels")]
@@ -43,43 +44,12 @@ pub struct SequenceArgs {
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
-    #[arg(long, default_value = "front")]
-    pub view: View,
-    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
-    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
-    pub gaze: facefactor::appearance::eyes::Gaze,
-    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
-    #[arg(long, requires = "binding")]
-    pub mesh: Option<PathBuf>,
-    /// The mesh's binding (JSON). Without --mesh, a binding for the default face (e.g.
-    /// assets/bindings/default-face-hprc.json for the HPRC sensors).
-    #[arg(long)]
-    pub binding: Option<PathBuf>,
     #[command(flatten)]
-    pub prior: super::PriorArgs,
+    pub frame: FrameArgs,
     #[command(flatten)]
-    pub contact: super::ContactArgs,
+    pub look: LookArgs,
     #[command(flatten)]
     pub manipulations: ManipulationArgs,
-    /// Draw over the face: `markers`, or `vectors:f4`.
-    #[arg(long)]
-    pub overlay: Option<String>,
-    /// Samples per pixel: 4 (4× MSAA, smooth edges) or 1 (about three times faster on lavapipe)
-    /// [default: 4 on a GPU; on a CPU renderer 1 with --fxaa]. The manifest records what was used.
-    #[arg(long, value_parser = parse_msaa)]
-    pub msaa: Option<u32>,
-    /// Smooth the edges with a post-process pass (FXAA); with --msaa 1 nearly as fast as no
-    /// anti-aliasing on lavapipe (the default there).
-    #[arg(long)]
-    pub fxaa: bool,
-    /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
-    /// shadows): a photographic look, about a sixth slower on lavapipe. Off, the lighting is even.
-    #[arg(long)]
-    pub shadows: bool,
-    /// Background: `#rrggbb`, or `transparent`.
-    #[arg(long, default_value = DEFAULT_BACKGROUND)]
-    pub background: String,
     /// Output folder: frame_000000.png, … and manifest.json.
     #[arg(short, long)]
     pub output: OutDir,
@@ -178,7 +148,7 @@ pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Source> 
 }
 
 /// The identity of the shapes given as a prior, if any.
-pub fn prior_source(prior: &super::PriorArgs) -> Result<Option<output::PriorSource>> {
+pub fn prior_source(prior: &PriorArgs) -> Result<Option<output::PriorSource>> {
     if prior.prior.is_empty() {
         return Ok(None);
     }
@@ -271,15 +241,15 @@ fn fps_checked(fps: f64) -> Result<f64> {
 
 pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()> {
     fps_checked(args.fps)?;
-    let background = parse_background(&args.background).map_err(anyhow::Error::msg)?;
+    let background = args.look.background.color;
     let (model, model_path, track, track_source, speech_source) = match (&args.track, &args.labels) {
         (Some(path), _) => {
             refuse_voice_with_track(&args.voice)?;
-            let model = face::load_model(args.model.as_deref())?;
-            (model, args.model.clone(), Track::read(path)?, file_source(path)?, None)
+            let model = args.face.load_model()?;
+            (model, args.face.model.clone(), Track::read(path)?, file_source(path)?, None)
         }
         (None, Some(labels)) => {
-            let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.model.as_deref())?;
+            let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.face.model_path())?;
             let said = super::speech::say(&speech, &model, labels, &args.voice, args.audio.as_deref(), |end| {
                 super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
             })?;
@@ -296,7 +266,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let values_at = track.for_factors(&names)?;
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
-    let overlay = args.overlay.as_deref().map(|o| face::parse_overlay(o, &model)).transpose()?;
+    let overlay = args.frame.overlay.as_deref().map(|o| face::parse_overlay(o, &model)).transpose()?;
 
     let fps = args.fps;
     let track_end = track.end_s();
@@ -328,29 +298,29 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     };
     let range = frame_range(args.frames, count)?;
 
-    let rig = face::load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
-    let (mesh_source, binding_source) = rig_sources(args.mesh.as_deref(), args.binding.as_deref(), &rig)?;
+    let rig = args.face.rig()?;
+    let (mesh_source, binding_source) = args.face.sources(&rig)?;
     // The manifest comes before the device, which a folder with every frame never opens.
-    let (msaa, fxaa) = super::antialiasing(args.msaa, args.fxaa, Gpu::preferred_is_cpu)?;
+    let (msaa, fxaa) = antialiasing(args.look.msaa, args.frame.fxaa, Gpu::preferred_is_cpu)?;
     let manifest = Manifest {
         facefactor_version: env!("CARGO_PKG_VERSION").into(),
         fps,
         frame_count: count,
         frame_pattern: output::FRAME_PATTERN.into(),
         size: [args.size.0, args.size.1],
-        view: args.view,
-        gaze: args.gaze,
-        background: args.background.clone(),
+        view: args.frame.view,
+        gaze: args.look.gaze,
+        background: args.look.background.text.clone(),
         msaa,
-        overlay: args.overlay.clone(),
+        overlay: args.frame.overlay.clone(),
         fxaa,
-        shadows: args.shadows,
-        lip_contact: !args.contact.no_lip_contact && LipContact::of(&model).is_some(),
+        shadows: args.look.shadows,
+        lip_contact: !args.face.contact.no_lip_contact && LipContact::of(&model).is_some(),
         manipulations: manipulation_list.to_vec(),
         model: model_source,
         mesh: mesh_source,
         binding: binding_source,
-        prior: prior_source(&args.prior)?,
+        prior: prior_source(&args.face.prior)?,
         track: track_source,
         speech: speech_source,
         audio: audio.as_ref().map(|a| a.2.clone()),
@@ -366,10 +336,10 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     if !pending.is_empty() {
         let gpu = Gpu::new()?;
         eprintln!("GPU: {}", gpu.describe());
-        let mut scene = face::scene(&gpu, &model, rig, msaa, args.contact)?;
+        let mut scene = face::scene(&gpu, &model, rig, msaa, args.face.contact)?;
         scene.renderer.set_fxaa(&gpu, fxaa);
-        scene.renderer.set_key_shadow(&gpu, args.shadows);
-        scene.gaze = args.gaze;
+        scene.renderer.set_key_shadow(&gpu, args.look.shadows);
+        scene.gaze = args.look.gaze;
         let bar = progress_bar(pending.len());
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
         let mut source = Frames {
@@ -425,7 +395,7 @@ impl FrameSource for Frames<'_> {
         let mut values = self.track.values_at(frame as f64 / self.fps);
         self.manipulate.apply(&mut values);
         let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-        self.scene.submit(self.gpu, &values, self.args.view, self.args.size, self.background, self.overlay)
+        self.scene.submit(self.gpu, &values, self.args.frame.view, self.args.size, self.background, self.overlay)
     }
 
     fn finish(&mut self, pending: PendingFrame) -> Result<image::RgbaImage, GpuError> {

@@ -7,22 +7,12 @@ use clap::Args;
 
 use super::paths::OutFile;
 
-use super::{DEFAULT_BACKGROUND, parse_background, parse_msaa, parse_size};
+use super::inputs::parse_size;
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
-    /// The model file written by `fit`; without one, the built-in synthetic speaker's model.
-    pub model: Option<PathBuf>,
-    /// A face mesh (OBJ, OBJ.gz, glTF, GLB); without one, the built-in default face.
-    #[arg(long, requires = "binding")]
-    pub mesh: Option<PathBuf>,
-    /// The mesh's binding (JSON). Without --mesh, a binding for the default face.
-    #[arg(long)]
-    pub binding: Option<PathBuf>,
     #[command(flatten)]
-    pub prior: super::PriorArgs,
-    #[command(flatten)]
-    pub contact: super::ContactArgs,
+    pub face: super::inputs::FaceArgs,
     /// A track to open: keyframe JSON (as saved here) or a scores CSV (one key per row).
     #[arg(long, value_name = "TRACK")]
     pub track: Option<PathBuf>,
@@ -35,19 +25,8 @@ pub struct ViewArgs {
     /// The camera the window opens with: a preset (front, profile, three-quarter, back) or yaw=DEG,pitch=DEG.
     #[arg(long, default_value = "three-quarter")]
     pub view: facefactor::gpu::View,
-    /// Where the eyes look: at the camera (turning up to 29° in their sockets) or straight ahead.
-    #[arg(long, value_enum, default_value_t = facefactor::appearance::eyes::Gaze::Camera)]
-    pub gaze: facefactor::appearance::eyes::Gaze,
-    /// Samples per pixel for the face: 4 (4× MSAA) or 1. Default: 4 on a GPU, 1 on a CPU renderer.
-    #[arg(long, value_parser = parse_msaa)]
-    pub msaa: Option<u32>,
-    /// Shadows from the key light (the lips and teeth shade the open mouth, the nose and jaw cast
-    /// shadows); off, the lighting is even.
-    #[arg(long)]
-    pub shadows: bool,
-    /// Background: `#rrggbb`, or `transparent`.
-    #[arg(long, default_value = DEFAULT_BACKGROUND, value_parser = parse_background)]
-    pub background: facefactor::gpu::Background,
+    #[command(flatten)]
+    pub look: super::inputs::LookArgs,
     /// Run the steps of a script (JSON: set sliders, move the time, add keys, save the track,
     /// take screenshots, quit) instead of waiting for the user; see the README.
     #[arg(long, value_name = "SCRIPT")]
@@ -65,8 +44,6 @@ pub struct ViewArgs {
 pub fn run(args: &ViewArgs) -> Result<()> {
     use facefactor::viewer::{self, Script, Shot, Step};
 
-    use super::face::{load_model, load_or_default_rig};
-
     #[cfg(all(unix, not(target_os = "macos")))]
     if ["WAYLAND_DISPLAY", "WAYLAND_SOCKET", "DISPLAY"].iter().all(|v| std::env::var_os(v).is_none()) {
         anyhow::bail!(
@@ -76,7 +53,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     if !(args.fps.is_finite() && args.fps > 0.0) {
         anyhow::bail!("--fps {}: must be a positive number", facefactor::numbers::readable(args.fps));
     }
-    let model = load_model(args.model.as_deref())?;
+    let model = args.face.load_model()?;
     let script = match (&args.script, &args.screenshot) {
         (Some(path), shot) => {
             let mut script = Script::read(path)?;
@@ -88,15 +65,15 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         (None, Some(shot)) => Some(("--screenshot".to_string(), Script::screenshot_only(shot.to_path_buf()))),
         (None, None) => None,
     };
-    let mut rig = load_or_default_rig(args.mesh.as_deref(), args.binding.as_deref(), &args.prior)?;
-    let basis = super::face::driven(&mut rig, &model, args.contact)?;
+    let mut rig = args.face.rig()?;
+    let basis = args.face.driven(&mut rig, &model)?;
     let options = viewer::Options {
         window: args.window,
-        msaa: args.msaa,
-        background: args.background,
+        msaa: args.look.msaa,
+        background: args.look.background.color,
         view: args.view,
-        gaze: args.gaze,
-        shadows: args.shadows,
+        gaze: args.look.gaze,
+        shadows: args.look.shadows,
         fps: args.fps,
         track: args.track.clone(),
         script,
