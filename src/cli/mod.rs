@@ -46,6 +46,8 @@ pub fn command() -> clap::Command {
 }
 
 #[derive(Subcommand, Debug)]
+// Parsed once per run: the size of its largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Command {
     /// Fit the model to a recording (C3D, TRC or CSV) and print its variance table.
     Fit(FitArgs),

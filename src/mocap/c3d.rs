@@ -22,6 +22,7 @@ pub(super) fn parse(path: &Path, bytes: &[u8], options: &ReadOptions) -> Result<
         |offset: usize, message: String| MocapError::Binary { path: path.into(), offset: offset as u64, message };
     check_layout(bytes).map_err(|(offset, message)| binary(offset, message))?;
     // c3dio indexes without bounds checks in places; a corrupt file must be an error, not a crash.
+    #[allow(clippy::result_large_err)] // c3dio's own error type, read once per file
     let parsed = crate::untrusted::catch(|| c3dio::C3d::from_bytes(bytes))
         .ok_or_else(|| binary(BLOCK, "corrupt parameter or data section".into()))?
         .map_err(|e| binary(BLOCK, parse_error(&e)))?;

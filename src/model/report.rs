@@ -235,8 +235,8 @@ impl fmt::Display for FitReport {
         writeln!(f)?;
         writeln!(
             f,
-            "{:<6} {:<10} {:<8} {:>12} {:>13}  {}",
-            "factor", "kind", "guide", "explained %", "cumulative %", "label"
+            "{:<6} {:<10} {:<8} {:>12} {:>13}  label",
+            "factor", "kind", "guide", "explained %", "cumulative %"
         )?;
         for r in &self.factors {
             let kind = match r.kind {

@@ -216,7 +216,7 @@ struct Built {
 fn row_spacing(y: f64) -> f64 {
     if (MOUTH_Z - FINE_BAND[1]..=MOUTH_Z + FINE_BAND[1] + NOSE_BAND).contains(&y) {
         FINE[0]
-    } else if y > 98.0 || y < -86.0 {
+    } else if !(-86.0..=98.0).contains(&y) {
         COARSEST
     } else {
         COARSE[0]
@@ -278,7 +278,7 @@ fn build() -> Built {
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;
             mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });
-            if y > FOREHEAD_Y || y < NECK_STILL_Y || u.abs() > BACK_STILL {
+            if !(NECK_STILL_Y..=FOREHEAD_Y).contains(&y) || u.abs() > BACK_STILL {
                 still_skin.push(v);
             }
             row.push((c, v));

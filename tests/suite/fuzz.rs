@@ -101,7 +101,8 @@ fn read_gltf_text(text: &str, name: &str) -> Result<facefactor::rig::Mesh, Strin
 #[test]
 fn gltf_inputs_that_made_the_gltf_crate_panic_or_allocate_are_refused_with_the_reason() {
     assert_eq!(read_gltf_text(&gltf_with(|_| {}), "ok.gltf").unwrap().triangles.len(), 1, "the valid file reads");
-    let cases: Vec<(&str, Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+    type Edit = Box<dyn FnOnce(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "a node that is its own child",
             Box::new(|d| d["nodes"][0]["children"] = serde_json::json!([0])),

@@ -30,7 +30,7 @@ fn render_plain(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32)) -> (
 
 /// [`render_plain`], with the key light's shadow on or off.
 fn render_lit(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32), shadows: bool) -> (image::RgbaImage, Camera) {
-    let look = appearance::look(mesh, None, &[mesh.positions.clone()]);
+    let look = appearance::look(mesh, None, std::slice::from_ref(&mesh.positions));
     let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], &[], 0), 1);
     renderer.set_key_shadow(gpu, shadows);
     let camera = Camera::framing(View::Front, glam::Vec3::ZERO, radius, size.0 as f32 / size.1 as f32);
@@ -152,7 +152,7 @@ pub fn checker_glb(n: u32) -> Vec<u8> {
     bin.extend([0, 0]);
     let image_offset = bin.len();
     bin.extend(&png);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let json = serde_json::json!({
@@ -177,7 +177,7 @@ pub fn checker_glb(n: u32) -> Vec<u8> {
         ]
     });
     let mut json = serde_json::to_vec(&json).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut glb = Vec::new();

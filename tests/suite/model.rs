@@ -308,7 +308,8 @@ fn hand_edited_models_are_refused_with_the_field_named() {
     let recording = dir.path().join("take.csv");
     let take = synth::generate(&SpeakerConfig { frames: 50, ..Default::default() });
     facefactor::mocap::write(&recording, &take.observed).unwrap();
-    let edits: [(&str, fn(&mut serde_json::Value)); 6] = [
+    type Edit = fn(&mut serde_json::Value);
+    let edits: [(&str, Edit); 6] = [
         ("factor f2: loading", |m| {
             m["factors"][1]["loading"].as_array_mut().unwrap().pop();
         }),
