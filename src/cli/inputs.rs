@@ -10,7 +10,7 @@ use clap::Args;
 
 use facefactor::gpu::Background;
 use facefactor::model::FactorModel;
-use facefactor::output::Source;
+use facefactor::output::Provenance;
 use facefactor::rig::{FaceBasis, Rig};
 
 use super::face;
@@ -45,7 +45,7 @@ impl FaceArgs {
     }
 
     /// The identities of the mesh and the binding, for a manifest or an export's extras.
-    pub fn sources(&self, rig: &Rig) -> Result<(Source, Source)> {
+    pub fn sources(&self, rig: &Rig) -> Result<(Provenance, Provenance)> {
         super::sequence::rig_sources(self.mesh.as_deref(), self.binding.as_deref(), rig)
     }
 

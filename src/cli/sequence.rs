@@ -11,7 +11,7 @@ use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
 use facefactor::model::FactorModel;
-use facefactor::output::{self, FrameSource, Manifest, Source, sha256_hex};
+use facefactor::output::{self, FrameSource, Manifest, Provenance, sha256_hex};
 use facefactor::rig::{LipContact, Rig};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::synth;
@@ -130,17 +130,17 @@ pub fn manipulations(matches: &ArgMatches) -> Result<Vec<Manipulation>> {
     Ok(placed.into_iter().map(|(_, m)| m).collect())
 }
 
-pub fn file_source(path: &Path) -> Result<Source> {
+pub fn file_source(path: &Path) -> Result<Provenance> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(Source { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
+    Ok(Provenance { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
 }
 
-fn built_in(bytes: &[u8]) -> Source {
-    Source { path: None, sha256: sha256_hex(bytes) }
+fn built_in(bytes: &[u8]) -> Provenance {
+    Provenance { path: None, sha256: sha256_hex(bytes) }
 }
 
 /// The identities of a model (its file's or the built-in one's).
-pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Source> {
+pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Provenance> {
     match path {
         Some(p) => file_source(p),
         None => Ok(built_in(&serde_json::to_vec(model)?)),
@@ -165,7 +165,7 @@ pub fn prior_source(prior: &PriorArgs) -> Result<Option<output::PriorSource>> {
 }
 
 /// The identities of the mesh and the binding (files, or the default face's).
-pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Source, Source)> {
+pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Provenance, Provenance)> {
     let mesh = match mesh {
         Some(p) => file_source(p)?,
         None => {
@@ -255,7 +255,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
             })?;
             let csv = said.csv(&model);
             let track = Track::from_csv(labels, &csv)?;
-            let source = Source { path: None, sha256: sha256_hex(csv.as_bytes()) };
+            let source = Provenance { path: None, sha256: sha256_hex(csv.as_bytes()) };
             let spoken =
                 super::speech::speech_source(args.speech.as_deref(), &speech, labels, said.phoneset, said.voice)?;
             (model, model_path, track, source, Some(spoken))

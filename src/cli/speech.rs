@@ -483,7 +483,7 @@ pub fn speech_source(
 ) -> Result<SpeechSource> {
     let model = match speech_path {
         Some(p) => file_source(p)?,
-        None => output::Source { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },
+        None => output::Provenance { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },
     };
     Ok(SpeechSource { model, labels: file_source(labels)?, phoneset, voice })
 }

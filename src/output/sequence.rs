@@ -19,7 +19,7 @@ use crate::gpu::{GpuError, View};
 
 /// Where an input came from (a path, or `None` for a built-in) and the SHA-256 of its content.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Source {
+pub struct Provenance {
     pub path: Option<String>,
     pub sha256: String,
 }
@@ -28,8 +28,8 @@ pub struct Source {
 /// (exaggeration, rate, and the face's lag behind the audio).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SpeechSource {
-    pub model: Source,
-    pub labels: Source,
+    pub model: Provenance,
+    pub labels: Provenance,
     pub phoneset: crate::speech::PhoneSet,
     pub voice: crate::speech::Voice,
 }
@@ -74,18 +74,18 @@ pub struct Manifest {
     #[serde(default)]
     pub lip_contact: bool,
     pub manipulations: Vec<Manipulation>,
-    pub model: Source,
-    pub mesh: Source,
-    pub binding: Source,
+    pub model: Provenance,
+    pub mesh: Provenance,
+    pub binding: Provenance,
     /// Set when the mesh's own shapes were a prior on its deformation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prior: Option<PriorSource>,
-    pub track: Source,
+    pub track: Provenance,
     /// Set when the track was said from phone labels (`--labels`): what said it, and how.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speech: Option<SpeechSource>,
     /// Set when the sequence's length was taken from an audio file.
-    pub audio: Option<Source>,
+    pub audio: Option<Provenance>,
     /// Frame i is shown at i / fps.
     pub times_s: Vec<f64>,
 }
