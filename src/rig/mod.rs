@@ -8,6 +8,7 @@ mod gltf_file;
 mod jaw;
 mod material;
 mod mesh;
+mod obj;
 mod prior;
 mod register;
 mod skin;
@@ -19,10 +20,27 @@ pub use contact::LipContact;
 pub use gltf_file::read_gltf;
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
-pub use mesh::{Mesh, Part, Units, read_mesh, read_obj, read_obj_positions, vertex_normals};
+pub use mesh::{Mesh, Part, Units, vertex_normals};
+pub use obj::{read_obj, read_obj_positions};
 pub use prior::ShapePrior;
 pub use register::{Similarity, umeyama};
 pub use skin::{SkinWeights, skin_weights};
+
+/// Reads a mesh by extension: `.obj`, `.obj.gz`, `.gltf`, `.glb`.
+pub fn read_mesh(path: &Path) -> Result<Mesh, RigError> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if name.ends_with(".obj") || name.ends_with(".obj.gz") {
+        obj::read_obj(path)
+    } else if name.ends_with(".gltf") || name.ends_with(".glb") {
+        gltf_file::read_gltf(path)
+    } else {
+        Err(RigError::Mesh {
+            path: path.into(),
+            line: None,
+            message: "unknown mesh format (expected .obj, .obj.gz, .gltf or .glb)".into(),
+        })
+    }
+}
 
 use crate::model::FactorModel;
 
