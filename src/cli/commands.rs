@@ -6,21 +6,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use facefactor::fsutil::write_atomically;
-use facefactor::mocap::{self, MarkerSet, ReadOptions};
+use facefactor::mocap::{self, ReadOptions};
 use facefactor::model::{self, FactorModel};
 use facefactor::prep;
 use facefactor::synth;
 use facefactor::{anim, figures, phones as phonetics};
 
+use super::inputs::read_recording;
 use super::{FitArgs, PhonesArgs, SynthArgs};
-
-pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
-    let loaded = mocap::read(path, options)?;
-    for w in &loaded.warnings {
-        eprintln!("warning: {w}");
-    }
-    Ok(loaded.markers)
-}
 
 pub fn fit(args: &FitArgs) -> Result<()> {
     let raw = read_recording(&args.input, &args.read_options())?;

@@ -16,7 +16,8 @@ use facefactor::output;
 use facefactor::scene::occlusion_poses;
 
 use super::inputs::FaceArgs;
-use super::sequence::{ManipulationArgs, file_source, model_source};
+use super::inputs::{audio_duration, file_source, model_source};
+use super::sequence::ManipulationArgs;
 
 #[derive(Args, Debug)]
 pub struct ExportArgs {
@@ -78,7 +79,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
             bail!("{}: the output must end in .glb or .gltf", output.display());
         }
     }
-    let audio_duration = args.audio.as_deref().map(super::sequence::audio_duration).transpose()?;
+    let audio_duration = args.audio.as_deref().map(audio_duration).transpose()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps {}: must be a positive number", facefactor::numbers::readable(args.fps));
     }

@@ -1,72 +1,20 @@
 //! The face commands: rig evaluation and rendering.
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
 use anyhow::{Context, Result};
 
 use facefactor::fsutil::write_atomically;
 use facefactor::gpu::{Gpu, View};
 use facefactor::model::FactorModel;
-use facefactor::rig::{self, Binding, FaceBasis, Rig, eval};
+use facefactor::rig::{self, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
-use facefactor::{builtin, synth};
 
-use super::inputs::{ContactArgs, PriorArgs, antialiasing};
+use super::inputs::{
+    ContactArgs, PriorArgs, antialiasing, checked_ridge, driven, load_or_default_rig, load_rig, read_shape,
+    read_shapes, shape_name,
+};
 use super::{RenderArgs, RigEvalArgs};
-
-/// Reads a mesh and a binding and computes the rig's weights.
-fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
-    let mesh = rig::read_mesh(mesh)?;
-    for note in &mesh.notes {
-        eprintln!("note: {note}");
-    }
-    let bound = Binding::read(binding)?;
-    let start = Instant::now();
-    let rig = Rig::new(mesh, &bound, binding)?;
-    eprintln!(
-        "rig: {} vertices, {} markers, weights in {:.2} s",
-        rig.mesh.vertex_count(),
-        rig.binding.names.len(),
-        start.elapsed().as_secs_f64()
-    );
-    Ok(rig)
-}
-
-pub(super) fn shape_name(path: &Path) -> String {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    name.trim_end_matches(".gz").trim_end_matches(".obj").to_string()
-}
-
-/// A shape of the rig's mesh, as positions of its vertices (seam copies included).
-fn read_shape(rig: &Rig, path: &Path) -> Result<Vec<[f32; 3]>> {
-    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-    if !(name.ends_with(".obj") || name.ends_with(".obj.gz")) {
-        anyhow::bail!("{}: shapes are OBJ or OBJ.gz files of the mesh's topology (or folders of them)", path.display());
-    }
-    let positions = rig::read_obj_positions(path)?;
-    if positions.len() != rig.mesh.file_vertex_count() {
-        anyhow::bail!(
-            "{}: {} vertices, the mesh has {} (a shape must have the mesh's topology)",
-            path.display(),
-            positions.len(),
-            rig.mesh.file_vertex_count()
-        );
-    }
-    Ok(rig.mesh.extend_to_copies(positions))
-}
-
-/// The named shapes of the files and folders given, each by its file's name.
-fn read_shapes(rig: &Rig, paths: &[PathBuf]) -> Result<Vec<(String, Vec<[f32; 3]>)>> {
-    shape_files(paths)?.iter().map(|path| Ok((shape_name(path), read_shape(rig, path)?))).collect()
-}
-
-fn checked_ridge(ridge: f64) -> Result<f64> {
-    if !(ridge.is_finite() && ridge >= 0.0) {
-        anyhow::bail!("--prior-ridge must be a number ≥ 0, not {ridge}");
-    }
-    Ok(ridge)
-}
 
 pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
     let rig = load_rig(&args.mesh, &args.binding)?;
@@ -132,66 +80,9 @@ pub fn rig_eval(args: &RigEvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// The shape files named, a folder standing for its `.obj` and `.obj.gz` files (sorted by name).
-pub(super) fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for path in paths {
-        if path.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(path)
-                .with_context(|| format!("reading the folder {}", path.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| {
-                    let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-                    name.ends_with(".obj") || name.ends_with(".obj.gz")
-                })
-                .collect();
-            if found.is_empty() {
-                anyhow::bail!("{}: no shapes (.obj or .obj.gz) in the folder", path.display());
-            }
-            found.sort();
-            out.extend(found);
-        } else {
-            out.push(path.clone());
-        }
-    }
-    Ok(out)
-}
-
 /// A relative RMS as the table shows it: a shape that does not move has none.
 fn rms_text(relative_rms: f64) -> String {
     if relative_rms.is_finite() { format!("{relative_rms:.3}") } else { "—".into() }
-}
-
-/// The model from its file, or the built-in speaker's.
-pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
-    match path {
-        Some(p) => Ok(FactorModel::load(p)?),
-        None => Ok(builtin::speaker_model(&synth::SpeakerConfig::default())?.0),
-    }
-}
-
-/// The rig from a mesh and binding (and the mesh's shapes as a prior); a binding alone binds the
-/// default face; neither, the default face with its own binding.
-pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>, prior: &PriorArgs) -> Result<Rig> {
-    match (mesh, binding) {
-        (Some(m), Some(b)) => {
-            let mut rig = load_rig(m, b)?;
-            if !prior.prior.is_empty() {
-                let prior_shapes = read_shapes(&rig, &prior.prior)?;
-                eprintln!("prior: {} shapes", prior_shapes.len());
-                rig.prior = Some(rig::ShapePrior::new(&rig.mesh, prior_shapes, checked_ridge(prior.prior_ridge)?));
-            }
-            Ok(rig)
-        }
-        (None, Some(b)) => {
-            let bound = Binding::read(b)?;
-            Ok(Rig::new(synth::default_face(), &bound, b)?)
-        }
-        _ => {
-            let (mesh, binding) = synth::default_face_with_binding();
-            Ok(Rig::new(mesh, &binding, Path::new("<default face binding>"))?)
-        }
-    }
 }
 
 /// `f1=2,f4=-1` → values in the model's factor order.
@@ -246,15 +137,6 @@ pub fn scene(gpu: &Gpu, model: &FactorModel, mut rig: Rig, samples: u32, contact
         basis.registration.scale, basis.registration.rms_residual
     );
     Ok(Scene::new(gpu, rig, basis, samples))
-}
-
-/// The rig driven by `model` from the lips' closure, holding their contact unless told not to.
-pub fn driven(rig: &mut Rig, model: &FactorModel, contact: ContactArgs) -> Result<FaceBasis> {
-    let mut basis = rig.drive_from_closed_lips(model)?;
-    if contact.no_lip_contact {
-        basis.lip_contact = None;
-    }
-    Ok(basis)
 }
 
 pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {

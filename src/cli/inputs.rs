@@ -1,19 +1,21 @@
 //! The inputs several commands share, each written once as a flattened argument struct with its
 //! loaders: the face a command drives (a model on a mesh, with the mesh's own shapes as a prior
 //! and the lips' contact) and how it is shown (gaze, background, samples per pixel, shadows).
-//! Each command's own arguments live beside it.
+//! Each command's own arguments live beside it; the files they name are read here (recordings,
+//! models, meshes and bindings, shapes, audio), with the provenance a manifest records of each.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 
 use facefactor::gpu::Background;
+use facefactor::mocap::{self, MarkerSet, ReadOptions};
 use facefactor::model::FactorModel;
-use facefactor::output::Provenance;
-use facefactor::rig::{FaceBasis, Rig};
-
-use super::face;
+use facefactor::output::{self, Provenance, sha256_hex};
+use facefactor::rig::{self, Binding, FaceBasis, Rig};
+use facefactor::{builtin, synth};
 
 /// The face a command drives: a factor model on a mesh.
 #[derive(Args, Clone, Debug, Default)]
@@ -36,22 +38,22 @@ pub struct FaceArgs {
 impl FaceArgs {
     /// The model from its file, or the built-in speaker's.
     pub fn load_model(&self) -> Result<FactorModel> {
-        face::load_model(self.model.as_deref())
+        load_model(self.model.as_deref())
     }
 
     /// The mesh with its binding (and prior), or the default face.
     pub fn rig(&self) -> Result<Rig> {
-        face::load_or_default_rig(self.mesh.as_deref(), self.binding.as_deref(), &self.prior)
+        load_or_default_rig(self.mesh.as_deref(), self.binding.as_deref(), &self.prior)
     }
 
     /// The identities of the mesh and the binding, for a manifest or an export's extras.
     pub fn sources(&self, rig: &Rig) -> Result<(Provenance, Provenance)> {
-        super::sequence::rig_sources(self.mesh.as_deref(), self.binding.as_deref(), rig)
+        rig_sources(self.mesh.as_deref(), self.binding.as_deref(), rig)
     }
 
     /// The rig driven by `model`, holding the lips' contact unless told not to.
     pub fn driven(&self, rig: &mut Rig, model: &FactorModel) -> Result<FaceBasis> {
-        face::driven(rig, model, self.contact)
+        driven(rig, model, self.contact)
     }
 
     pub fn model_path(&self) -> Option<&Path> {
@@ -164,4 +166,198 @@ pub fn antialiasing(
         None if cpu()? => (1, true),
         None => (4, fxaa),
     })
+}
+
+/// Reads a mesh and a binding and computes the rig's weights.
+pub(super) fn load_rig(mesh: &Path, binding: &Path) -> Result<Rig> {
+    let mesh = rig::read_mesh(mesh)?;
+    for note in &mesh.notes {
+        eprintln!("note: {note}");
+    }
+    let bound = Binding::read(binding)?;
+    let start = Instant::now();
+    let rig = Rig::new(mesh, &bound, binding)?;
+    eprintln!(
+        "rig: {} vertices, {} markers, weights in {:.2} s",
+        rig.mesh.vertex_count(),
+        rig.binding.names.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(rig)
+}
+
+pub fn shape_name(path: &Path) -> String {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    name.trim_end_matches(".gz").trim_end_matches(".obj").to_string()
+}
+
+/// A shape of the rig's mesh, as positions of its vertices (seam copies included).
+pub(super) fn read_shape(rig: &Rig, path: &Path) -> Result<Vec<[f32; 3]>> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if !(name.ends_with(".obj") || name.ends_with(".obj.gz")) {
+        anyhow::bail!("{}: shapes are OBJ or OBJ.gz files of the mesh's topology (or folders of them)", path.display());
+    }
+    let positions = rig::read_obj_positions(path)?;
+    if positions.len() != rig.mesh.file_vertex_count() {
+        anyhow::bail!(
+            "{}: {} vertices, the mesh has {} (a shape must have the mesh's topology)",
+            path.display(),
+            positions.len(),
+            rig.mesh.file_vertex_count()
+        );
+    }
+    Ok(rig.mesh.extend_to_copies(positions))
+}
+
+/// The named shapes of the files and folders given, each by its file's name.
+pub(super) fn read_shapes(rig: &Rig, paths: &[PathBuf]) -> Result<Vec<(String, Vec<[f32; 3]>)>> {
+    shape_files(paths)?.iter().map(|path| Ok((shape_name(path), read_shape(rig, path)?))).collect()
+}
+
+pub(super) fn checked_ridge(ridge: f64) -> Result<f64> {
+    if !(ridge.is_finite() && ridge >= 0.0) {
+        anyhow::bail!("--prior-ridge must be a number ≥ 0, not {ridge}");
+    }
+    Ok(ridge)
+}
+
+/// The shape files named, a folder standing for its `.obj` and `.obj.gz` files (sorted by name).
+pub fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for path in paths {
+        if path.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(path)
+                .with_context(|| format!("reading the folder {}", path.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+                    name.ends_with(".obj") || name.ends_with(".obj.gz")
+                })
+                .collect();
+            if found.is_empty() {
+                anyhow::bail!("{}: no shapes (.obj or .obj.gz) in the folder", path.display());
+            }
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(path.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// The model from its file, or the built-in speaker's.
+pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
+    match path {
+        Some(p) => Ok(FactorModel::load(p)?),
+        None => Ok(builtin::speaker_model(&synth::SpeakerConfig::default())?.0),
+    }
+}
+
+/// The rig from a mesh and binding (and the mesh's shapes as a prior); a binding alone binds the
+/// default face; neither, the default face with its own binding.
+pub fn load_or_default_rig(mesh: Option<&Path>, binding: Option<&Path>, prior: &PriorArgs) -> Result<Rig> {
+    match (mesh, binding) {
+        (Some(m), Some(b)) => {
+            let mut rig = load_rig(m, b)?;
+            if !prior.prior.is_empty() {
+                let prior_shapes = read_shapes(&rig, &prior.prior)?;
+                eprintln!("prior: {} shapes", prior_shapes.len());
+                rig.prior = Some(rig::ShapePrior::new(&rig.mesh, prior_shapes, checked_ridge(prior.prior_ridge)?));
+            }
+            Ok(rig)
+        }
+        (None, Some(b)) => {
+            let bound = Binding::read(b)?;
+            Ok(Rig::new(synth::default_face(), &bound, b)?)
+        }
+        _ => {
+            let (mesh, binding) = synth::default_face_with_binding();
+            Ok(Rig::new(mesh, &binding, Path::new("<default face binding>"))?)
+        }
+    }
+}
+
+/// The rig driven by `model` from the lips' closure, holding their contact unless told not to.
+pub fn driven(rig: &mut Rig, model: &FactorModel, contact: ContactArgs) -> Result<FaceBasis> {
+    let mut basis = rig.drive_from_closed_lips(model)?;
+    if contact.no_lip_contact {
+        basis.lip_contact = None;
+    }
+    Ok(basis)
+}
+
+pub fn file_source(path: &Path) -> Result<Provenance> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(Provenance { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
+}
+
+pub(super) fn built_in(bytes: &[u8]) -> Provenance {
+    Provenance { path: None, sha256: sha256_hex(bytes) }
+}
+
+/// The identities of a model (its file's or the built-in one's).
+pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Provenance> {
+    match path {
+        Some(p) => file_source(p),
+        None => Ok(built_in(&serde_json::to_vec(model)?)),
+    }
+}
+
+/// The identity of the shapes given as a prior, if any.
+pub fn prior_source(prior: &PriorArgs) -> Result<Option<output::PriorSource>> {
+    if prior.prior.is_empty() {
+        return Ok(None);
+    }
+    let files = shape_files(&prior.prior)?;
+    let mut hashes = String::new();
+    for file in &files {
+        hashes.push_str(&file_source(file)?.sha256);
+    }
+    Ok(Some(output::PriorSource {
+        shapes: files.iter().map(|f| shape_name(f)).collect(),
+        ridge: prior.prior_ridge,
+        sha256: sha256_hex(hashes.as_bytes()),
+    }))
+}
+
+/// The identities of the mesh and the binding (files, or the default face's).
+pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Provenance, Provenance)> {
+    let mesh = match mesh {
+        Some(p) => file_source(p)?,
+        None => {
+            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
+            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
+            built_in(&bytes)
+        }
+    };
+    let binding = match binding {
+        Some(p) => file_source(p)?,
+        None => built_in(&serde_json::to_vec(&synth::default_face_with_binding().1)?),
+    };
+    Ok((mesh, binding))
+}
+
+/// A WAV file's duration, with a warning where its header claims another length than its bytes
+/// hold (a streamed or cut file: the bytes are believed).
+pub fn audio_duration(path: &Path) -> Result<f64> {
+    let info = output::wav_info(path)?;
+    if let Some(claimed) = info.claimed_frames {
+        eprintln!(
+            "warning: {}: the header claims {:.3} s, the file holds {:.3} s of {} audio: using what it holds",
+            path.display(),
+            claimed as f64 / f64::from(info.sample_rate_hz),
+            info.duration_s,
+            info.encoding
+        );
+    }
+    Ok(info.duration_s)
+}
+
+pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<MarkerSet> {
+    let loaded = mocap::read(path, options)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded.markers)
 }

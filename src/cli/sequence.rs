@@ -2,7 +2,7 @@
 
 use std::io::IsTerminal;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args, FromArgMatches};
@@ -10,15 +10,15 @@ use clap::{ArgMatches, Args, FromArgMatches};
 use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
-use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Provenance, sha256_hex};
-use facefactor::rig::{LipContact, Rig};
+use facefactor::rig::LipContact;
 use facefactor::scene::{OverlayKind, Scene};
-use facefactor::synth;
 
 use super::FrameArgs;
 use super::face;
-use super::inputs::{FaceArgs, LookArgs, PriorArgs, antialiasing, parse_size};
+use super::inputs::{
+    FaceArgs, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size, prior_source,
+};
 
 #[derive(Args, Debug)]
 pub struct SequenceArgs {
@@ -130,57 +130,6 @@ pub fn manipulations(matches: &ArgMatches) -> Result<Vec<Manipulation>> {
     Ok(placed.into_iter().map(|(_, m)| m).collect())
 }
 
-pub fn file_source(path: &Path) -> Result<Provenance> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(Provenance { path: Some(path.display().to_string()), sha256: sha256_hex(&bytes) })
-}
-
-fn built_in(bytes: &[u8]) -> Provenance {
-    Provenance { path: None, sha256: sha256_hex(bytes) }
-}
-
-/// The identities of a model (its file's or the built-in one's).
-pub fn model_source(path: Option<&Path>, model: &FactorModel) -> Result<Provenance> {
-    match path {
-        Some(p) => file_source(p),
-        None => Ok(built_in(&serde_json::to_vec(model)?)),
-    }
-}
-
-/// The identity of the shapes given as a prior, if any.
-pub fn prior_source(prior: &PriorArgs) -> Result<Option<output::PriorSource>> {
-    if prior.prior.is_empty() {
-        return Ok(None);
-    }
-    let files = face::shape_files(&prior.prior)?;
-    let mut hashes = String::new();
-    for file in &files {
-        hashes.push_str(&file_source(file)?.sha256);
-    }
-    Ok(Some(output::PriorSource {
-        shapes: files.iter().map(|f| face::shape_name(f)).collect(),
-        ridge: prior.prior_ridge,
-        sha256: sha256_hex(hashes.as_bytes()),
-    }))
-}
-
-/// The identities of the mesh and the binding (files, or the default face's).
-pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Provenance, Provenance)> {
-    let mesh = match mesh {
-        Some(p) => file_source(p)?,
-        None => {
-            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
-            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
-            built_in(&bytes)
-        }
-    };
-    let binding = match binding {
-        Some(p) => file_source(p)?,
-        None => built_in(&serde_json::to_vec(&synth::default_face_with_binding().1)?),
-    };
-    Ok((mesh, binding))
-}
-
 /// Parses `argv` (after `facefactor sequence`) and runs it: the demo's way in.
 pub fn run_argv(argv: &[String]) -> Result<()> {
     let full = ["facefactor".to_string(), "sequence".to_string()].into_iter().chain(argv.iter().cloned());
@@ -214,22 +163,6 @@ fn refuse_voice_with_track(voice: &super::speech::VoiceArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// A WAV file's duration, with a warning where its header claims another length than its bytes
-/// hold (a streamed or cut file: the bytes are believed).
-pub(super) fn audio_duration(path: &Path) -> Result<f64> {
-    let info = output::wav_info(path)?;
-    if let Some(claimed) = info.claimed_frames {
-        eprintln!(
-            "warning: {}: the header claims {:.3} s, the file holds {:.3} s of {} audio: using what it holds",
-            path.display(),
-            claimed as f64 / f64::from(info.sample_rate_hz),
-            info.duration_s,
-            info.encoding
-        );
-    }
-    Ok(info.duration_s)
 }
 
 fn fps_checked(fps: f64) -> Result<f64> {

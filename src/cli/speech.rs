@@ -13,10 +13,8 @@ use facefactor::model::FactorModel;
 use facefactor::output::{self, SpeechSource, sha256_hex};
 use facefactor::speech::{self, FaceModelRef, PhoneSet, SpeechModel, Voice, inventory, orient};
 
-use super::commands::read_recording;
-use super::face;
+use super::inputs::{audio_duration, file_source, load_model, read_recording};
 use super::paths::{OutFile, Take};
-use super::sequence::file_source;
 
 /// How phone labels are read: shared by `learn-speech`, `speak` and `sequence --labels`.
 #[derive(Args, Debug, Clone, Default)]
@@ -246,13 +244,13 @@ pub fn load(
                 (None, Some(learned)) => learned_face_model(p, learned)?,
                 (None, None) => None,
             };
-            let face = face::load_model(face_path.as_deref()).with_context(|| {
+            let face = load_model(face_path.as_deref()).with_context(|| {
                 format!("loading the face model {} learned with (give another with --model)", p.display())
             })?;
             Ok((speech, face, face_path))
         }
         None => {
-            let builtin_face = face::load_model(None)?;
+            let builtin_face = load_model(None)?;
             let speech = builtin::speech_model(&builtin_face)?;
             let face = match face_path {
                 Some(f) => FactorModel::load(f)?,
@@ -359,7 +357,7 @@ pub fn say(
     let label_end = SpeechModel::duration(&phones, voice.rate);
     let end_s = match audio {
         Some(a) => {
-            let d = super::sequence::audio_duration(a)?;
+            let d = audio_duration(a)?;
             if label_end > d + 0.05 {
                 eprintln!(
                     "warning: the labels run to {label_end:.3} s, the audio {} to {d:.3} s: the track is cut at the audio's end",

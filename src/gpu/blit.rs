@@ -1,7 +1,8 @@
 //! Shows an offscreen image in a region of a window's frame, texel for texel: one triangle, one
 //! texel fetch per pixel (on lavapipe far cheaper than a filtered, colour-converted UI image).
 
-use super::{Gpu, shader};
+use super::Gpu;
+use super::resources::{self, Slot};
 
 pub struct Blit {
     pipeline: wgpu::RenderPipeline,
@@ -36,61 +37,10 @@ impl Blit {
     }
 
     fn with_blend(gpu: &Gpu, format: wgpu::TextureFormat, blend: Option<wgpu::BlendState>) -> Blit {
-        let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("blit.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shader("blit.wgsl").into()),
-        });
-        let layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("blit"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-            ],
-        });
-        let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("blit"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("blit"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let fragment = wgpu::ShaderStages::FRAGMENT;
+        let layout = resources::layout(gpu, "blit", fragment, &[Slot::Texture { filterable: false }, Slot::Uniform]);
+        let target = wgpu::ColorTargetState { format, blend, write_mask: wgpu::ColorWrites::ALL };
+        let pipeline = resources::fullscreen_pipeline(gpu, "blit.wgsl", &layout, target);
         let params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("blit params"),
             size: 16,
@@ -103,14 +53,8 @@ impl Blit {
     /// Shows `source` with its top-left texel at `origin` (target pixels) over `size` pixels.
     pub fn set_source(&mut self, gpu: &Gpu, source: &wgpu::TextureView, origin: [u32; 2], size: [u32; 2]) {
         gpu.queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&[origin[0] as f32, origin[1] as f32, 0.0, 0.0]));
-        self.group = Some(gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("blit"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(source) },
-                wgpu::BindGroupEntry { binding: 1, resource: self.params.as_entire_binding() },
-            ],
-        }));
+        let resources = [wgpu::BindingResource::TextureView(source), self.params.as_entire_binding()];
+        self.group = Some(resources::bind_group(gpu, "blit", &self.layout, &resources));
         self.region = (origin, size);
     }
 

@@ -6,6 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::Gpu;
+use super::resources::{self, Slot};
 
 /// Per-vertex surface attributes, as the face shader reads them (locations 2 and 3).
 #[repr(C)]
@@ -90,38 +91,8 @@ struct MaterialUniform {
 }
 
 pub(super) fn layout(gpu: &Gpu) -> wgpu::BindGroupLayout {
-    let fragment = wgpu::ShaderStages::FRAGMENT;
-    gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("material"),
-        entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: fragment,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 1,
-                visibility: fragment,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 2,
-                visibility: fragment,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                count: None,
-            },
-        ],
-    })
+    let slots = [Slot::Uniform, Slot::Texture { filterable: true }, Slot::Sampler];
+    resources::layout(gpu, "material", wgpu::ShaderStages::FRAGMENT, &slots)
 }
 
 /// The sRGB transfer function's inverse: a code in 0 … 1 as linear light.
@@ -216,18 +187,12 @@ pub(super) fn bind_groups(
                 _ => m.texture.as_ref(),
             };
             let view = image.map(|t| upload(gpu, t));
-            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("material"),
-                layout,
-                entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: buffer.as_entire_binding() },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(view.as_ref().unwrap_or(&white)),
-                    },
-                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
-                ],
-            })
+            let resources = [
+                buffer.as_entire_binding(),
+                wgpu::BindingResource::TextureView(view.as_ref().unwrap_or(&white)),
+                wgpu::BindingResource::Sampler(&sampler),
+            ];
+            resources::bind_group(gpu, "material", layout, &resources)
         })
         .collect()
 }

@@ -8,6 +8,7 @@ mod camera;
 mod fxaa;
 mod material;
 mod renderer;
+mod resources;
 mod shadow;
 
 pub use blit::Blit;

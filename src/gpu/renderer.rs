@@ -6,6 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
+use super::resources::{self, Slot, storage};
 use super::shadow::KeyShadow;
 use super::{Camera, Gpu, GpuError, map_read, shader};
 
@@ -181,41 +182,9 @@ pub struct FaceRenderer {
     next_slot: usize,
 }
 
-fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
-    gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | extra,
-    })
-}
-
 /// Positions (or displacements) with the occlusion (or its change) as the fourth coordinate.
 fn vec4s(v: &[[f32; 3]], w: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
     v.iter().zip(w).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
-}
-
-pub(super) fn layout_entries(
-    kinds: &[(wgpu::ShaderStages, wgpu::BufferBindingType)],
-) -> Vec<wgpu::BindGroupLayoutEntry> {
-    kinds
-        .iter()
-        .enumerate()
-        .map(|(i, &(visibility, ty))| wgpu::BindGroupLayoutEntry {
-            binding: i as u32,
-            visibility,
-            ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
-            count: None,
-        })
-        .collect()
-}
-
-pub(super) fn bind_group(gpu: &Gpu, layout: &wgpu::BindGroupLayout, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
-        .collect();
-    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout, entries: &entries })
 }
 
 fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
@@ -357,26 +326,26 @@ impl FaceRenderer {
             mapped_at_creation: false,
         });
 
-        use wgpu::BufferBindingType::{Storage, Uniform};
+        use Slot::{Storage, StorageWritable, Uniform};
         let cs = wgpu::ShaderStages::COMPUTE;
-        let ro = Storage { read_only: true };
-        let rw = Storage { read_only: false };
-        let deform_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("deform"),
-            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, rw), (cs, ro)]),
-        });
-        let normals_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("normals"),
-            entries: &layout_entries(&[(cs, Uniform), (cs, ro), (cs, ro), (cs, ro), (cs, ro), (cs, rw)]),
-        });
-        let camera_layout = gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("camera"),
-            entries: &layout_entries(&[(wgpu::ShaderStages::VERTEX_FRAGMENT, Uniform)]),
-        });
-        let deform_group = bind_group(gpu, &deform_layout, &[&deform_params, &rest, &basis, &deformed, &factor_values]);
-        let normals_group =
-            bind_group(gpu, &normals_layout, &[&normals_params, &deformed, &indices, &offsets, &incident, &normals]);
-        let camera_group = bind_group(gpu, &camera_layout, &[&camera]);
+        let deform_layout =
+            resources::layout(gpu, "deform", cs, &[Uniform, Storage, Storage, StorageWritable, Storage]);
+        let normals_layout =
+            resources::layout(gpu, "normals", cs, &[Uniform, Storage, Storage, Storage, Storage, StorageWritable]);
+        let camera_layout = resources::layout(gpu, "camera", wgpu::ShaderStages::VERTEX_FRAGMENT, &[Uniform]);
+        let deform_group = resources::buffer_group(
+            gpu,
+            "deform",
+            &deform_layout,
+            &[&deform_params, &rest, &basis, &deformed, &factor_values],
+        );
+        let normals_group = resources::buffer_group(
+            gpu,
+            "normals",
+            &normals_layout,
+            &[&normals_params, &deformed, &indices, &offsets, &incident, &normals],
+        );
+        let camera_group = resources::buffer_group(gpu, "camera", &camera_layout, &[&camera]);
 
         let raster_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("raster"),

@@ -7,7 +7,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::renderer::{bind_group, layout_entries};
+use super::resources::{self, Slot};
 use super::{Gpu, shader};
 
 /// The key light's direction toward the light, in mesh coordinates (+y up, +z out of the face):
@@ -99,53 +99,32 @@ impl KeyShadow {
             compare: Some(wgpu::CompareFunction::LessEqual),
             ..Default::default()
         });
-        let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
-            gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries })
-        };
-        use wgpu::BufferBindingType::{Storage, Uniform};
-        let cs = wgpu::ShaderStages::COMPUTE;
-        let cast_layout = layout("key shadow cast", &layout_entries(&[(wgpu::ShaderStages::VERTEX, Uniform)]));
-        let light_layout = layout("key light", &layout_entries(&[(wgpu::ShaderStages::FRAGMENT, Uniform)]));
-        // The buffers first (as `layout_entries` numbers them), then the map and its sampler.
-        let mut visibility_entries = layout_entries(&[
-            (cs, Uniform),
-            (cs, Storage { read_only: true }),
-            (cs, Storage { read_only: true }),
-            (cs, Storage { read_only: false }),
-        ]);
-        visibility_entries.extend([
-            wgpu::BindGroupLayoutEntry {
-                binding: 4,
-                visibility: cs,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Depth,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 5,
-                visibility: cs,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                count: None,
-            },
-        ]);
-        let visibility_layout = layout("key light seen", &visibility_entries);
-        let cast_group = bind_group(gpu, &cast_layout, &[&light]);
-        let light_group = bind_group(gpu, &light_layout, &[&light]);
-        let visibility_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("key light seen"),
-            layout: &visibility_layout,
-            entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: light.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: positions.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: normals.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: seen.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&depth) },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::Sampler(&sampler) },
+        let cast_layout = resources::layout(gpu, "key shadow cast", wgpu::ShaderStages::VERTEX, &[Slot::Uniform]);
+        let light_layout = resources::layout(gpu, "key light", wgpu::ShaderStages::FRAGMENT, &[Slot::Uniform]);
+        let visibility_layout = resources::layout(
+            gpu,
+            "key light seen",
+            wgpu::ShaderStages::COMPUTE,
+            &[
+                Slot::Uniform,
+                Slot::Storage,
+                Slot::Storage,
+                Slot::StorageWritable,
+                Slot::DepthTexture,
+                Slot::ComparisonSampler,
             ],
-        });
+        );
+        let cast_group = resources::buffer_group(gpu, "key shadow cast", &cast_layout, &[&light]);
+        let light_group = resources::buffer_group(gpu, "key light", &light_layout, &[&light]);
+        let seen_resources = [
+            light.as_entire_binding(),
+            positions.as_entire_binding(),
+            normals.as_entire_binding(),
+            seen.as_entire_binding(),
+            wgpu::BindingResource::TextureView(&depth),
+            wgpu::BindingResource::Sampler(&sampler),
+        ];
+        let visibility_group = resources::bind_group(gpu, "key light seen", &visibility_layout, &seen_resources);
         let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("shadow.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shader("shadow.wgsl").into()),
