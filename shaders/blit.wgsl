@@ -11,9 +11,7 @@ struct Params {
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    // One triangle that covers the viewport: (-1, -1), (3, -1), (-1, 3).
-    let corner = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4<f32>(corner * 2.0 - 1.0, 0.0, 1.0);
+    return fullscreen_vertex(i);
 }
 
 @fragment

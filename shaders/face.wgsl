@@ -3,12 +3,7 @@
 // each with a wrapped diffuse term (light scattered under the skin softens and reddens the
 // terminator) and a GGX specular lobe.
 
-struct Camera {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    // x, y: target size in pixels; z: marker size in pixels; w: overlay lift toward the eye.
-    viewport: vec4<f32>,
-}
+// Camera and Light come from common.wgsl.
 
 struct Material {
     // x: opacity; y: alpha cutoff (0 = none); z: 1 when textured; w: pattern (0 plain, 1 lash
@@ -22,13 +17,6 @@ struct Material {
 @group(1) @binding(2) var base_sampler: sampler;
 
 // The key light (`shadow.wgsl` computes how much of it reaches each vertex).
-struct Light {
-    view_proj: mat4x4<f32>,
-    // xyz: toward the key light.
-    direction: vec4<f32>,
-    params: vec4<f32>,
-}
-
 @group(2) @binding(0) var<uniform> key_light: Light;
 
 struct VertexOut {

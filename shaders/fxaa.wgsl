@@ -13,8 +13,7 @@ const REDUCE_MIN: f32 = 1.0 / 128.0;
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
-    let corner = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4<f32>(corner * 2.0 - 1.0, 0.0, 1.0);
+    return fullscreen_vertex(i);
 }
 
 fn luma(c: vec4<f32>) -> f32 {

@@ -1,13 +1,7 @@
 // Overlays drawn over the face: markers as round dots of a fixed pixel size, and line segments
 // (the ±kσ displacement vectors). Both are lifted toward the eye so the skin does not hide them.
 
-struct Camera {
-    view_proj: mat4x4<f32>,
-    eye: vec4<f32>,
-    // x, y: target size in pixels; z: marker size in pixels; w: overlay lift toward the eye.
-    viewport: vec4<f32>,
-}
-
+// Camera comes from common.wgsl.
 @group(0) @binding(0) var<uniform> camera: Camera;
 
 fn lifted(p: vec3<f32>) -> vec4<f32> {

@@ -1,14 +1,7 @@
 // The key light's shadow map: the deformed mesh's depth seen along the key light (orthographic),
 // then, per vertex, how much of the light reaches it.
 
-struct Light {
-    view_proj: mat4x4<f32>,
-    // xyz: toward the light.
-    direction: vec4<f32>,
-    // x: one texel in mesh units; y: one texel of the map (0 … 1).
-    params: vec4<f32>,
-}
-
+// Light comes from common.wgsl.
 @group(0) @binding(0) var<uniform> light: Light;
 
 @vertex

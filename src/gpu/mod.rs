@@ -20,6 +20,9 @@ pub use renderer::{
 };
 pub use shadow::KEY_LIGHT;
 
+/// What the shaders share (`shaders/common.wgsl`), prepended to each when it is loaded.
+pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
+
 /// The shaders, embedded so the binary stands alone; `shaders/*.wgsl` is where they are edited.
 pub const SHADERS: [(&str, &str); 7] = [
     ("deform.wgsl", include_str!("../../shaders/deform.wgsl")),
@@ -31,8 +34,22 @@ pub const SHADERS: [(&str, &str); 7] = [
     ("shadow.wgsl", include_str!("../../shaders/shadow.wgsl")),
 ];
 
-fn shader(name: &str) -> &'static str {
-    SHADERS.iter().find(|s| s.0 == name).map(|s| s.1).expect("a shader of SHADERS")
+/// Shader `name` as it is compiled: [`COMMON`] and then the file's own source.
+pub fn shader(name: &str) -> &'static str {
+    static COMPOSED: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    let composed = COMPOSED.get_or_init(|| SHADERS.iter().map(|(_, source)| format!("{COMMON}\n{source}")).collect());
+    let index = SHADERS.iter().position(|s| s.0 == name).expect("a shader of SHADERS");
+    &composed[index]
+}
+
+/// The byte size and the member offsets of struct `name` in shader `source` as naga lays it
+/// out: what a Rust mirror of a uniform must match.
+#[cfg(test)]
+fn wgsl_layout(source: &str, name: &str) -> (u32, Vec<(String, u32)>) {
+    let module = naga::front::wgsl::parse_str(source).expect("the shader parses");
+    let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).expect("the struct is declared");
+    let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("{name} is not a struct") };
+    (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect())
 }
 
 #[derive(Debug, thiserror::Error)]

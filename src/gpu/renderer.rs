@@ -845,3 +845,26 @@ fn unpremultiply(pixels: &mut [u8]) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::mem::{offset_of, size_of};
+
+    use super::super::{shader, wgsl_layout};
+    use super::{CameraUniform, DeformParams};
+
+    #[test]
+    fn the_uniforms_match_their_wgsl_layouts() {
+        let camera = wgsl_layout(shader("face.wgsl"), "Camera");
+        let rust = [
+            ("view_proj", offset_of!(CameraUniform, view_proj)),
+            ("eye", offset_of!(CameraUniform, eye)),
+            ("viewport", offset_of!(CameraUniform, viewport)),
+        ];
+        assert_eq!(camera.0 as usize, size_of::<CameraUniform>());
+        assert_eq!(camera.1, rust.map(|(n, o)| (n.to_string(), o as u32)));
+        let params = wgsl_layout(shader("deform.wgsl"), "Params");
+        assert_eq!(params.0 as usize, size_of::<DeformParams>());
+        assert_eq!(params.1[..2], [("vertex_count".into(), 0), ("factor_count".into(), 4)]);
+    }
+}

@@ -230,3 +230,23 @@ impl KeyShadow {
         pass.dispatch_workgroups(self.vertex_count.div_ceil(WORKGROUP), 1, 1);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::mem::{offset_of, size_of};
+
+    use super::super::{shader, wgsl_layout};
+    use super::LightUniform;
+
+    #[test]
+    fn the_light_uniform_matches_its_wgsl_layout() {
+        let light = wgsl_layout(shader("shadow.wgsl"), "Light");
+        let rust = [
+            ("view_proj", offset_of!(LightUniform, view_proj)),
+            ("direction", offset_of!(LightUniform, direction)),
+            ("params", offset_of!(LightUniform, params)),
+        ];
+        assert_eq!(light.0 as usize, size_of::<LightUniform>());
+        assert_eq!(light.1, rust.map(|(n, o)| (n.to_string(), o as u32)));
+    }
+}

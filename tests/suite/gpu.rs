@@ -52,16 +52,19 @@ pub fn default_scene(gpu: &Gpu, model: &model::FactorModel) -> Scene {
 fn every_shader_validates_with_naga() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let mut names: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
-    names.retain(|p| p.extension().is_some_and(|e| e == "wgsl"));
+    names.retain(|p| p.extension().is_some_and(|e| e == "wgsl") && !p.ends_with("common.wgsl"));
     assert_eq!(names.len(), facefactor::gpu::SHADERS.len(), "every shader is embedded");
+    assert_eq!(std::fs::read_to_string(dir.join("common.wgsl")).unwrap(), facefactor::gpu::COMMON);
     for path in names {
         let source = std::fs::read_to_string(&path).unwrap();
-        let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let embedded = facefactor::gpu::SHADERS.iter().find(|s| path.ends_with(s.0)).expect("embedded");
+        assert_eq!(embedded.1, source);
+        // As compiled: the common prelude, then the file.
+        let composed = facefactor::gpu::shader(embedded.0);
+        let module = naga::front::wgsl::parse_str(composed).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
-        let embedded = facefactor::gpu::SHADERS.iter().find(|s| path.ends_with(s.0)).expect("embedded");
-        assert_eq!(embedded.1, source);
     }
 }
 
