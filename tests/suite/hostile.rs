@@ -546,3 +546,10 @@ fn wav_tone_helper_reads_as_its_length() {
     write_wav(&path, 0.75);
     assert!((wav_info(&path).unwrap().duration_s - 0.75).abs() < 1e-4);
 }
+
+#[test]
+fn a_take_path_holding_a_comma_is_explained() {
+    let dir = tempdir();
+    let out = s(&dir.path().join("sp.json"));
+    refused(&["learn-speech", "--take", "m.json,my,take.c3d,l.TextGrid", "-o", &out], &["MODEL,RECORDING,LABELS", "comma"]);
+}
