@@ -5,6 +5,7 @@
 
 mod blit;
 mod camera;
+mod deform;
 mod fxaa;
 mod material;
 mod renderer;
@@ -13,10 +14,10 @@ mod shadow;
 
 pub use blit::Blit;
 pub use camera::{Camera, View};
+pub use deform::incident_triangles;
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{
-    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS,
-    incident_triangles, max_factors,
+    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, max_factors,
 };
 pub use shadow::KEY_LIGHT;
 

@@ -5,6 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use super::deform::Deformation;
 use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
 use super::resources::{self, Slot, storage};
 use super::shadow::KeyShadow;
@@ -23,7 +24,6 @@ const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 /// The colour target viewed without sRGB decoding.
 const ENCODED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-const WORKGROUP: u32 = 64;
 
 /// What the renderer draws: the rest mesh, its surface, its parts and its factor basis.
 pub struct FaceBuffers<'a> {
@@ -66,36 +66,6 @@ pub enum Background {
     /// Linear RGB.
     Color([f32; 3]),
     Transparent,
-}
-
-/// For each vertex, the triangles that use it: `incident[offsets[v]..offsets[v + 1]]`.
-pub fn incident_triangles(vertices: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
-    let mut offsets = vec![0u32; vertices + 1];
-    for t in triangles {
-        for &v in t {
-            offsets[v as usize + 1] += 1;
-        }
-    }
-    for v in 0..vertices {
-        offsets[v + 1] += offsets[v];
-    }
-    let mut fill = offsets.clone();
-    let mut incident = vec![0u32; offsets[vertices] as usize];
-    for (i, t) in triangles.iter().enumerate() {
-        for &v in t {
-            incident[fill[v as usize] as usize] = i as u32;
-            fill[v as usize] += 1;
-        }
-    }
-    (offsets, incident)
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct DeformParams {
-    vertex_count: u32,
-    factor_count: u32,
-    _pad: [u32; 2],
 }
 
 #[repr(C)]
@@ -146,22 +116,10 @@ pub struct PendingFrame {
 }
 
 pub struct FaceRenderer {
-    vertex_count: u32,
-    factor_count: u32,
-    factor_values: wgpu::Buffer,
-    /// The rest positions the deformation starts from (rewritten when the eyes turn), each with
-    /// its occlusion at rest (kept here for the rewrite).
-    rest: wgpu::Buffer,
-    rest_occlusion: Vec<f32>,
-    deformed: wgpu::Buffer,
-    normals: wgpu::Buffer,
+    deformation: Deformation,
     surface: wgpu::Buffer,
     indices: wgpu::Buffer,
     camera: wgpu::Buffer,
-    deform_pipeline: wgpu::ComputePipeline,
-    deform_group: wgpu::BindGroup,
-    normals_pipeline: wgpu::ComputePipeline,
-    normals_group: wgpu::BindGroup,
     key_shadow: KeyShadow,
     /// Face pipelines by [blended][culled].
     face_pipelines: [[wgpu::RenderPipeline; 2]; 2],
@@ -180,31 +138,6 @@ pub struct FaceRenderer {
     fxaa: Option<super::fxaa::Fxaa>,
     target: Option<Target>,
     next_slot: usize,
-}
-
-/// Positions (or displacements) with the occlusion (or its change) as the fourth coordinate.
-fn vec4s(v: &[[f32; 3]], w: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
-    v.iter().zip(w).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
-}
-
-fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
-    let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(name),
-        source: wgpu::ShaderSource::Wgsl(shader(name).into()),
-    });
-    let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(name),
-        bind_group_layouts: &[Some(layout)],
-        immediate_size: 0,
-    });
-    gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(name),
-        layout: Some(&pipeline_layout),
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    })
 }
 
 /// Vertex attributes: positions and normals one vec4 each; the surface two; the key light seen one f32.
@@ -267,6 +200,129 @@ fn raster_pipeline(gpu: &Gpu, layout: &wgpu::PipelineLayout, spec: RasterSpec) -
     })
 }
 
+/// The face's pipelines by [blended][culled]: opaque parts write depth, blended ones are drawn
+/// over them; double-sided parts are not culled.
+fn face_pipelines(gpu: &Gpu, face_layout: &wgpu::PipelineLayout, samples: u32) -> [[wgpu::RenderPipeline; 2]; 2] {
+    let module = |name: &str| {
+        gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(name),
+            source: wgpu::ShaderSource::Wgsl(shader(name).into()),
+        })
+    };
+    let face_module = module("face.wgsl");
+    let vertex =
+        |i: usize, step_mode| wgpu::VertexBufferLayout { array_stride: 16, step_mode, attributes: &VEC4_LAYOUTS[i] };
+    let per_vertex = wgpu::VertexStepMode::Vertex;
+    let surface_layout =
+        wgpu::VertexBufferLayout { array_stride: 32, step_mode: per_vertex, attributes: &SURFACE_LAYOUT };
+    let seen_layout = wgpu::VertexBufferLayout { array_stride: 4, step_mode: per_vertex, attributes: &SEEN_LAYOUT };
+    let face_pipeline = |blended: bool, culled: bool| {
+        raster_pipeline(
+            gpu,
+            face_layout,
+            RasterSpec {
+                module: &face_module,
+                vs: "vs_main",
+                fs: "fs_main",
+                buffers: &[
+                    Some(vertex(0, per_vertex)),
+                    Some(vertex(1, per_vertex)),
+                    Some(surface_layout.clone()),
+                    Some(seen_layout.clone()),
+                ],
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                depth_write: !blended,
+                samples,
+                blend: blended.then_some(wgpu::BlendState {
+                    color: wgpu::BlendComponent {
+                        src_factor: wgpu::BlendFactor::SrcAlpha,
+                        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                        operation: wgpu::BlendOperation::Add,
+                    },
+                    alpha: wgpu::BlendComponent {
+                        src_factor: wgpu::BlendFactor::One,
+                        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                        operation: wgpu::BlendOperation::Add,
+                    },
+                }),
+                cull: culled.then_some(wgpu::Face::Back),
+            },
+        )
+    };
+    [[face_pipeline(false, false), face_pipeline(false, true)], [face_pipeline(true, false), face_pipeline(true, true)]]
+}
+
+/// The parts to draw: opaque and masked ones first, blended ones after (sorted far to near each
+/// frame by their centroids); hidden ones not at all.
+fn draws(face: &FaceBuffers) -> (Vec<Draw>, Vec<Draw>) {
+    let (mut opaque, mut blended) = (Vec::new(), Vec::new());
+    for part in face.parts {
+        let m = &face.materials[part.material];
+        let tris = &face.triangles[part.first as usize..(part.first + part.count) as usize];
+        let centroid = tris.iter().flatten().map(|&v| glam::Vec3::from(face.positions[v as usize])).sum::<glam::Vec3>()
+            / (3 * tris.len()).max(1) as f32;
+        let draw = Draw {
+            indices: part.first * 3..(part.first + part.count) * 3,
+            material: part.material,
+            culled: !m.double_sided,
+            centroid,
+        };
+        match m.blending {
+            Blending::Hidden => {}
+            Blending::Blend => blended.push(draw),
+            Blending::Opaque | Blending::Mask(_) => opaque.push(draw),
+        }
+    }
+    (opaque, blended)
+}
+
+/// The overlays' pipelines: markers as dots (one instance each), displacement vectors as lines.
+fn overlay_pipelines(
+    gpu: &Gpu,
+    raster_layout: &wgpu::PipelineLayout,
+    samples: u32,
+) -> (wgpu::RenderPipeline, wgpu::RenderPipeline) {
+    let overlay_module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("overlay.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(shader("overlay.wgsl").into()),
+    });
+    let per_vertex = wgpu::VertexStepMode::Vertex;
+    // Overlays: (position, colour) interleaved, 32 bytes per entry.
+    let paired = [wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4]];
+    let overlay_buffer = |step_mode| wgpu::VertexBufferLayout { array_stride: 32, step_mode, attributes: &paired[0] };
+    let dot_pipeline = raster_pipeline(
+        gpu,
+        raster_layout,
+        RasterSpec {
+            module: &overlay_module,
+            vs: "vs_dot",
+            fs: "fs_dot",
+            buffers: &[Some(overlay_buffer(wgpu::VertexStepMode::Instance))],
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            depth_write: false,
+            samples,
+            blend: None,
+            cull: None,
+        },
+    );
+    let line_pipeline = raster_pipeline(
+        gpu,
+        raster_layout,
+        RasterSpec {
+            module: &overlay_module,
+            vs: "vs_line",
+            fs: "fs_line",
+            buffers: &[Some(overlay_buffer(per_vertex))],
+            topology: wgpu::PrimitiveTopology::LineList,
+            depth_write: false,
+            samples,
+            blend: None,
+            cull: None,
+        },
+    );
+    (dot_pipeline, line_pipeline)
+}
+
 impl FaceRenderer {
     /// `samples`: 4 for 4× MSAA, 1 for none (a third of lavapipe's work at 1080p).
     pub fn new(gpu: &Gpu, face: &FaceBuffers, samples: u32) -> FaceRenderer {
@@ -276,49 +332,16 @@ impl FaceRenderer {
         assert_eq!(face.basis.len(), n * face.factors);
         assert_eq!(face.surface.len(), n);
         assert!(face.occlusion_motion.is_empty() || face.occlusion_motion.len() == face.basis.len());
-        // The occlusion is deformed with the positions, as their fourth coordinate.
-        let rest_occlusion: Vec<f32> = face.surface.iter().map(|s| s.occlusion).collect();
-        let rest_data = vec4s(face.positions, rest_occlusion.iter().copied());
-        let rest = storage(gpu, "rest", bytemuck::cast_slice(&rest_data), wgpu::BufferUsages::COPY_DST);
-        let basis_data = match (face.basis.is_empty(), face.occlusion_motion.is_empty()) {
-            (true, _) => vec![[0.0; 4]],
-            (false, true) => vec4s(face.basis, std::iter::repeat(0.0)),
-            (false, false) => vec4s(face.basis, face.occlusion_motion.iter().copied()),
-        };
-        let basis = storage(gpu, "basis", bytemuck::cast_slice(&basis_data), wgpu::BufferUsages::empty());
-        let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
-        let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&rest_data), both);
-        let normals = storage(gpu, "normals", &vec![0u8; n * 16], both);
+        let flat: Vec<u32> = face.triangles.iter().flatten().copied().collect();
+        let indices = storage(gpu, "corners", bytemuck::cast_slice(&flat), wgpu::BufferUsages::INDEX);
+        let deformation = Deformation::new(gpu, face, &indices);
         let surface = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("surface"),
             contents: bytemuck::cast_slice(face.surface),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let flat: Vec<u32> = face.triangles.iter().flatten().copied().collect();
-        let indices = storage(gpu, "corners", bytemuck::cast_slice(&flat), wgpu::BufferUsages::INDEX);
-        let (offsets, incident) = incident_triangles(n, face.triangles);
-        let offsets = storage(gpu, "offsets", bytemuck::cast_slice(&offsets), wgpu::BufferUsages::empty());
-        let incident_data = if incident.is_empty() { vec![0] } else { incident };
-        let incident = storage(gpu, "incident", bytemuck::cast_slice(&incident_data), wgpu::BufferUsages::empty());
 
         let uniform = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
-        let deform_params = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("deform params"),
-            contents: bytemuck::bytes_of(&DeformParams {
-                vertex_count: n as u32,
-                factor_count: face.factors as u32,
-                _pad: [0; 2],
-            }),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        // The factor values, read from a buffer so that a model may have any number of them.
-        let factor_values =
-            storage(gpu, "factor values", &vec![0u8; 4 * face.factors.max(1)], wgpu::BufferUsages::COPY_DST);
-        let normals_params = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("normals params"),
-            contents: bytemuck::cast_slice(&[n as u32, 0, 0, 0]),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
         let camera = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera"),
             size: std::mem::size_of::<CameraUniform>() as u64,
@@ -326,25 +349,7 @@ impl FaceRenderer {
             mapped_at_creation: false,
         });
 
-        use Slot::{Storage, StorageWritable, Uniform};
-        let cs = wgpu::ShaderStages::COMPUTE;
-        let deform_layout =
-            resources::layout(gpu, "deform", cs, &[Uniform, Storage, Storage, StorageWritable, Storage]);
-        let normals_layout =
-            resources::layout(gpu, "normals", cs, &[Uniform, Storage, Storage, Storage, Storage, StorageWritable]);
-        let camera_layout = resources::layout(gpu, "camera", wgpu::ShaderStages::VERTEX_FRAGMENT, &[Uniform]);
-        let deform_group = resources::buffer_group(
-            gpu,
-            "deform",
-            &deform_layout,
-            &[&deform_params, &rest, &basis, &deformed, &factor_values],
-        );
-        let normals_group = resources::buffer_group(
-            gpu,
-            "normals",
-            &normals_layout,
-            &[&normals_params, &deformed, &indices, &offsets, &incident, &normals],
-        );
+        let camera_layout = resources::layout(gpu, "camera", wgpu::ShaderStages::VERTEX_FRAGMENT, &[Slot::Uniform]);
         let camera_group = resources::buffer_group(gpu, "camera", &camera_layout, &[&camera]);
 
         let raster_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -356,135 +361,23 @@ impl FaceRenderer {
         let (lo, hi) = face.positions.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
             ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a])))
         });
-        let key_shadow = KeyShadow::new(gpu, (lo.into(), hi.into()), &deformed, &normals, n as u32);
+        let key_shadow =
+            KeyShadow::new(gpu, (lo.into(), hi.into()), &deformation.deformed, &deformation.normals, n as u32);
         let face_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("face"),
             bind_group_layouts: &[Some(&camera_layout), Some(&material_layout), Some(&key_shadow.light_layout)],
             immediate_size: 0,
         });
-        let module = |name: &str| {
-            gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(name),
-                source: wgpu::ShaderSource::Wgsl(shader(name).into()),
-            })
-        };
-        let (face_module, overlay_module) = (module("face.wgsl"), module("overlay.wgsl"));
-        let vertex = |i: usize, step_mode| wgpu::VertexBufferLayout {
-            array_stride: 16,
-            step_mode,
-            attributes: &VEC4_LAYOUTS[i],
-        };
-        let per_vertex = wgpu::VertexStepMode::Vertex;
-        let surface_layout =
-            wgpu::VertexBufferLayout { array_stride: 32, step_mode: per_vertex, attributes: &SURFACE_LAYOUT };
-        let seen_layout = wgpu::VertexBufferLayout { array_stride: 4, step_mode: per_vertex, attributes: &SEEN_LAYOUT };
-        let face_pipeline = |blended: bool, culled: bool| {
-            raster_pipeline(
-                gpu,
-                &face_layout,
-                RasterSpec {
-                    module: &face_module,
-                    vs: "vs_main",
-                    fs: "fs_main",
-                    buffers: &[
-                        Some(vertex(0, per_vertex)),
-                        Some(vertex(1, per_vertex)),
-                        Some(surface_layout.clone()),
-                        Some(seen_layout.clone()),
-                    ],
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    depth_write: !blended,
-                    samples,
-                    blend: blended.then_some(wgpu::BlendState {
-                        color: wgpu::BlendComponent {
-                            src_factor: wgpu::BlendFactor::SrcAlpha,
-                            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                            operation: wgpu::BlendOperation::Add,
-                        },
-                        alpha: wgpu::BlendComponent {
-                            src_factor: wgpu::BlendFactor::One,
-                            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                            operation: wgpu::BlendOperation::Add,
-                        },
-                    }),
-                    cull: culled.then_some(wgpu::Face::Back),
-                },
-            )
-        };
-        let face_pipelines = [
-            [face_pipeline(false, false), face_pipeline(false, true)],
-            [face_pipeline(true, false), face_pipeline(true, true)],
-        ];
+        let face_pipelines = face_pipelines(gpu, &face_layout, samples);
         let material_groups = material::bind_groups(gpu, &material_layout, face.materials);
-        let (mut opaque, mut blended) = (Vec::new(), Vec::new());
-        for part in face.parts {
-            let m = &face.materials[part.material];
-            let tris = &face.triangles[part.first as usize..(part.first + part.count) as usize];
-            let centroid =
-                tris.iter().flatten().map(|&v| glam::Vec3::from(face.positions[v as usize])).sum::<glam::Vec3>()
-                    / (3 * tris.len()).max(1) as f32;
-            let draw = Draw {
-                indices: part.first * 3..(part.first + part.count) * 3,
-                material: part.material,
-                culled: !m.double_sided,
-                centroid,
-            };
-            match m.blending {
-                Blending::Hidden => {}
-                Blending::Blend => blended.push(draw),
-                Blending::Opaque | Blending::Mask(_) => opaque.push(draw),
-            }
-        }
-        // Overlays: (position, colour) interleaved, 32 bytes per entry.
-        let paired = [wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4]];
-        let overlay_buffer =
-            |step_mode| wgpu::VertexBufferLayout { array_stride: 32, step_mode, attributes: &paired[0] };
-        let dot_pipeline = raster_pipeline(
-            gpu,
-            &raster_layout,
-            RasterSpec {
-                module: &overlay_module,
-                vs: "vs_dot",
-                fs: "fs_dot",
-                buffers: &[Some(overlay_buffer(wgpu::VertexStepMode::Instance))],
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                depth_write: false,
-                samples,
-                blend: None,
-                cull: None,
-            },
-        );
-        let line_pipeline = raster_pipeline(
-            gpu,
-            &raster_layout,
-            RasterSpec {
-                module: &overlay_module,
-                vs: "vs_line",
-                fs: "fs_line",
-                buffers: &[Some(overlay_buffer(per_vertex))],
-                topology: wgpu::PrimitiveTopology::LineList,
-                depth_write: false,
-                samples,
-                blend: None,
-                cull: None,
-            },
-        );
+        let (opaque, blended) = draws(face);
+        let (dot_pipeline, line_pipeline) = overlay_pipelines(gpu, &raster_layout, samples);
         let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
-        let renderer = FaceRenderer {
-            rest,
-            rest_occlusion,
-            vertex_count: n as u32,
-            factor_count: face.factors as u32,
-            factor_values,
-            deformed,
-            normals,
+        FaceRenderer {
+            deformation,
             surface,
             indices,
             camera,
-            deform_pipeline: compute_pipeline(gpu, "deform.wgsl", &deform_layout),
-            deform_group,
-            normals_pipeline: compute_pipeline(gpu, "normals.wgsl", &normals_layout),
-            normals_group,
             key_shadow,
             face_pipelines,
             material_groups,
@@ -498,9 +391,7 @@ impl FaceRenderer {
             fxaa: None,
             next_slot: 0,
             target: None,
-        };
-        renderer.set_factors(gpu, &[]);
-        renderer
+        }
     }
 
     /// Turns the post-process anti-aliasing pass on or off (see `gpu::fxaa`); with one sample per
@@ -520,36 +411,18 @@ impl FaceRenderer {
 
     /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
     pub fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
-        assert_eq!(positions.len(), self.vertex_count as usize);
-        let rest = vec4s(positions, self.rest_occlusion.iter().copied());
-        gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&rest));
+        self.deformation.set_rest(gpu, positions);
     }
 
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.
     pub fn set_factors(&self, gpu: &Gpu, values: &[f32]) {
-        let mut all = vec![0.0f32; (self.factor_count as usize).max(1)];
-        for (dst, src) in all.iter_mut().zip(values) {
-            *dst = *src;
-        }
-        gpu.queue.write_buffer(&self.factor_values, 0, bytemuck::cast_slice(&all));
-    }
-
-    fn encode_deform(&self, encoder: &mut wgpu::CommandEncoder) {
-        let groups = self.vertex_count.div_ceil(WORKGROUP);
-        let mut pass =
-            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("deform"), timestamp_writes: None });
-        pass.set_pipeline(&self.deform_pipeline);
-        pass.set_bind_group(0, &self.deform_group, &[]);
-        pass.dispatch_workgroups(groups, 1, 1);
-        pass.set_pipeline(&self.normals_pipeline);
-        pass.set_bind_group(0, &self.normals_group, &[]);
-        pass.dispatch_workgroups(groups, 1, 1);
+        self.deformation.set_factors(gpu, values);
     }
 
     /// Runs the two compute passes and waits for them (the compute-only benchmark).
     pub fn deform(&self, gpu: &Gpu) -> Result<(), GpuError> {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_deform(&mut encoder);
+        self.deformation.encode(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Readback(e.to_string()))?;
         Ok(())
@@ -558,7 +431,7 @@ impl FaceRenderer {
     /// The deformed positions, normals and occlusion as the GPU computed them (for checking
     /// against the CPU).
     pub fn read_deformed(&self, gpu: &Gpu) -> Result<Deformed, GpuError> {
-        let size = self.vertex_count as u64 * 16;
+        let size = self.deformation.vertex_count as u64 * 16;
         let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("deformed readback"),
             size: size * 2,
@@ -566,13 +439,13 @@ impl FaceRenderer {
             mapped_at_creation: false,
         });
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_deform(&mut encoder);
-        encoder.copy_buffer_to_buffer(&self.deformed, 0, &staging, 0, size);
-        encoder.copy_buffer_to_buffer(&self.normals, 0, &staging, size, size);
+        self.deformation.encode(&mut encoder);
+        encoder.copy_buffer_to_buffer(&self.deformation.deformed, 0, &staging, 0, size);
+        encoder.copy_buffer_to_buffer(&self.deformation.normals, 0, &staging, size, size);
         gpu.queue.submit([encoder.finish()]);
         let bytes = map_read(gpu, &staging)?;
         let all: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
-        let (p, n) = all.split_at(self.vertex_count as usize);
+        let (p, n) = all.split_at(self.deformation.vertex_count as usize);
         Ok(Deformed {
             positions: p.iter().map(|v| [v[0], v[1], v[2]]).collect(),
             normals: n.iter().map(|v| [v[0], v[1], v[2]]).collect(),
@@ -741,10 +614,10 @@ impl FaceRenderer {
         };
         let target = self.target.as_ref().expect("ensured above");
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        self.encode_deform(&mut encoder);
+        self.deformation.encode(&mut encoder);
         if self.key_shadow.on {
             let opaque = self.opaque.iter().map(|d| d.indices.clone());
-            self.key_shadow.encode(&mut encoder, &self.deformed, &self.indices, opaque);
+            self.key_shadow.encode(&mut encoder, &self.deformation.deformed, &self.indices, opaque);
         }
         {
             // The face's image: the frame itself, or FXAA's source.
@@ -771,8 +644,8 @@ impl FaceRenderer {
             });
             pass.set_bind_group(0, &self.camera_group, &[]);
             pass.set_bind_group(2, &self.key_shadow.light_group, &[]);
-            pass.set_vertex_buffer(0, self.deformed.slice(..));
-            pass.set_vertex_buffer(1, self.normals.slice(..));
+            pass.set_vertex_buffer(0, self.deformation.deformed.slice(..));
+            pass.set_vertex_buffer(1, self.deformation.normals.slice(..));
             pass.set_vertex_buffer(2, self.surface.slice(..));
             pass.set_vertex_buffer(3, self.key_shadow.seen.slice(..));
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -851,7 +724,7 @@ mod tests {
     use std::mem::{offset_of, size_of};
 
     use super::super::{shader, wgsl_layout};
-    use super::{CameraUniform, DeformParams};
+    use super::CameraUniform;
 
     #[test]
     fn the_uniforms_match_their_wgsl_layouts() {
@@ -863,8 +736,5 @@ mod tests {
         ];
         assert_eq!(camera.0 as usize, size_of::<CameraUniform>());
         assert_eq!(camera.1, rust.map(|(n, o)| (n.to_string(), o as u32)));
-        let params = wgsl_layout(shader("deform.wgsl"), "Params");
-        assert_eq!(params.0 as usize, size_of::<DeformParams>());
-        assert_eq!(params.1[..2], [("vertex_count".into(), 0), ("factor_count".into(), 4)]);
     }
 }

@@ -551,5 +551,8 @@ fn wav_tone_helper_reads_as_its_length() {
 fn a_take_path_holding_a_comma_is_explained() {
     let dir = tempdir();
     let out = s(&dir.path().join("sp.json"));
-    refused(&["learn-speech", "--take", "m.json,my,take.c3d,l.TextGrid", "-o", &out], &["MODEL,RECORDING,LABELS", "comma"]);
+    refused(
+        &["learn-speech", "--take", "m.json,my,take.c3d,l.TextGrid", "-o", &out],
+        &["MODEL,RECORDING,LABELS", "comma"],
+    );
 }
