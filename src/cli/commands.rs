@@ -436,37 +436,49 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
         markers: None,
         output: track.clone().into(),
     })?;
-    let frames = dir.join("unheard");
-    let mut argv: Vec<String> = vec![model.display().to_string(), "--track".into(), track.display().to_string()];
-    argv.extend(["--size", "640x360", "-o"].map(String::from));
-    argv.push(frames.display().to_string());
-    if facefactor::output::ffmpeg_available() {
-        argv.extend(["--video".into(), dir.join("unheard.mp4").display().to_string()]);
+    let video = facefactor::output::ffmpeg_available().then(|| dir.join("unheard.mp4"));
+    let args = demo_sequence(model, &track, &dir.join("unheard"), None, video.as_deref())?;
+    skip_without_gpu("the said sentence", super::sequence::run(&args, &[]))
+}
+
+/// The demo's `sequence`: `track` on the built-in face at 640×360, the rest at its defaults.
+fn demo_sequence(
+    model: &Path,
+    track: &Path,
+    frames: &Path,
+    duration_s: Option<f64>,
+    video: Option<&Path>,
+) -> Result<super::sequence::SequenceArgs> {
+    let mut args = super::sequence::SequenceArgs::playing(track, frames)?;
+    args.face.model = Some(model.to_path_buf());
+    args.size = (640, 360);
+    args.duration = duration_s;
+    args.video = video.map(|v| v.to_path_buf().into());
+    let mut line = format!("facefactor sequence {} --track {}", model.display(), track.display());
+    if let Some(d) = duration_s {
+        line.push_str(&format!(" --duration {d}"));
     }
-    eprintln!("facefactor sequence {}", argv.join(" "));
-    skip_without_gpu("the said sentence", super::sequence::run_argv(&argv))
+    line.push_str(&format!(" --size 640x360 -o {}", frames.display()));
+    if let Some(v) = video {
+        line.push_str(&format!(" --video {}", v.display()));
+    }
+    eprintln!("{line}");
+    Ok(args)
 }
 
 /// The demo's stimuli: three seconds of the speaker resynthesised from its scores, as recorded and
 /// with the jaw frozen (frames, and videos when ffmpeg is there).
 fn resynthesis(dir: &Path, model: &Path, track: &Path) -> Result<()> {
     let video = facefactor::output::ffmpeg_available();
-    for (name, manipulation) in [("resynthesis", None), ("resynthesis-jaw-frozen", Some("f1,f2,f3"))] {
-        let frames = dir.join(name);
-        let mut argv: Vec<String> = [model.to_str(), Some("--track"), track.to_str(), Some("--duration"), Some("3")]
-            .into_iter()
-            .map(|s| s.context("a UTF-8 path").map(String::from))
-            .collect::<Result<_>>()?;
-        argv.extend(["--size", "640x360", "-o"].map(String::from));
-        argv.push(frames.display().to_string());
-        if let Some(m) = manipulation {
-            argv.extend(["--freeze".into(), m.into()]);
+    let jaw = ["f1", "f2", "f3"].map(String::from).to_vec();
+    let frozen = facefactor::anim::Manipulation::Freeze { factors: jaw, value: 0.0 };
+    for (name, manipulations) in [("resynthesis", vec![]), ("resynthesis-jaw-frozen", vec![frozen])] {
+        let movie = video.then(|| dir.join(format!("{name}.mp4")));
+        let args = demo_sequence(model, track, &dir.join(name), Some(3.0), movie.as_deref())?;
+        if !manipulations.is_empty() {
+            eprintln!("  --freeze f1,f2,f3");
         }
-        if video {
-            argv.extend(["--video".into(), dir.join(format!("{name}.mp4")).display().to_string()]);
-        }
-        eprintln!("facefactor sequence {}", argv.join(" "));
-        super::sequence::run_argv(&argv)?;
+        super::sequence::run(&args, &manipulations)?;
     }
     if !video {
         eprintln!("ffmpeg is not on PATH: frames only (install ffmpeg for the videos)");

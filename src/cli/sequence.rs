@@ -2,7 +2,7 @@
 
 use std::io::IsTerminal;
 use std::ops::Range;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args, FromArgMatches};
@@ -130,12 +130,22 @@ pub fn manipulations(matches: &ArgMatches) -> Result<Vec<Manipulation>> {
     Ok(placed.into_iter().map(|(_, m)| m).collect())
 }
 
-/// Parses `argv` (after `facefactor sequence`) and runs it: the demo's way in.
-pub fn run_argv(argv: &[String]) -> Result<()> {
-    let full = ["facefactor".to_string(), "sequence".to_string()].into_iter().chain(argv.iter().cloned());
-    let matches = super::command().try_get_matches_from(full)?;
-    let sub = matches.subcommand_matches("sequence").expect("the sequence subcommand");
-    run(&SequenceArgs::from_arg_matches(sub)?, &manipulations(sub)?)
+impl SequenceArgs {
+    /// Every option at its default, as the command line defines them, playing `track` into the
+    /// folder `output`: where a caller in code (the demo) starts before setting its own values.
+    pub fn playing(track: &Path, output: &Path) -> Result<SequenceArgs> {
+        let argv = [
+            "facefactor".as_ref(),
+            "sequence".as_ref(),
+            "--track".as_ref(),
+            track.as_os_str(),
+            "-o".as_ref(),
+            output.as_os_str(),
+        ];
+        let matches = super::command().try_get_matches_from(argv)?;
+        let sub = matches.subcommand_matches("sequence").expect("the sequence subcommand");
+        Ok(SequenceArgs::from_arg_matches(sub)?)
+    }
 }
 
 /// The voice's options say speech from labels; a track played as it is would ignore them.
