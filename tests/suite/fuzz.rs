@@ -170,3 +170,15 @@ fn a_c3d_parameter_group_numbered_minus_128_is_read_not_a_panic() {
         assert!(e.to_string().contains("rec.c3d"), "{e}");
     }
 }
+
+#[test]
+fn a_texture_too_large_to_decode_says_its_size_and_what_to_do() {
+    use base64::Engine;
+    // 16385 × 1: one pixel wider than a side may be; tiny as a file.
+    let mut png = Vec::new();
+    image::RgbImage::new(16385, 1).write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    let uri = format!("data:image/png;base64,{}", base64::engine::general_purpose::STANDARD.encode(&png));
+    let text = gltf_with(|d| d["images"] = serde_json::json!([{ "uri": uri }]));
+    let e = read_gltf_text(&text, "big.gltf").unwrap_err();
+    assert!(e.contains("16385×1") && e.contains("scale it down") && !e.contains("Memory limit exceeded"), "{e}");
+}
