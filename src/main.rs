@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::FromArgMatches;
 
-use cli::{Cli, Command, commands, export, face, sequence, speech, view};
+use cli::{Cli, Command, align, commands, export, face, sequence, speech, view};
 
 /// The Vulkan loader complains on every start without a runtime directory (containers, CI, ssh
 /// sessions); give it a private one.
@@ -72,6 +72,7 @@ fn main() -> ExitCode {
         Command::Scores { model, input, output, rate } => commands::scores(model, input, output, *rate),
         Command::Figures { model, input, output, rate } => commands::figures(model, input, output, *rate),
         Command::Phones(args) => commands::phones(args),
+        Command::Align(args) => align::run(args),
         Command::LearnSpeech(args) => speech::learn_speech(args),
         Command::Speak(args) => speech::speak(args),
         Command::Synth(args) => commands::synth(args),

@@ -465,31 +465,45 @@ fn textgrid(path: &Path, text: &str, tier: Option<&str>, notes: &mut Vec<String>
 /// A Praat TextGrid (long text format) with one interval tier `tier` holding `intervals` (in
 /// time order, gaps written as empty intervals) from 0 to `end_s`.
 pub fn to_textgrid(intervals: &[Interval], tier: &str, end_s: f64) -> String {
-    let mut cells: Vec<(f64, f64, &str)> = Vec::new();
-    let mut at = 0.0;
-    for iv in intervals {
-        if iv.start_s > at + 1e-9 {
-            cells.push((at, iv.start_s, ""));
-        }
-        cells.push((iv.start_s.max(at), iv.end_s, &iv.label));
-        at = iv.end_s;
-    }
-    let end = end_s.max(at);
-    if end > at + 1e-9 {
-        cells.push((at, end, ""));
-    }
+    to_textgrid_tiers(&[(tier, intervals)], end_s)
+}
+
+/// A Praat TextGrid (long text format) with an interval tier per `(name, intervals)`, each in time
+/// order, gaps written as empty intervals, from 0 to `end_s` (or the last interval's end), as the
+/// Montreal Forced Aligner writes its `words` and `phones` tiers.
+pub fn to_textgrid_tiers(tiers: &[(&str, &[Interval])], end_s: f64) -> String {
+    let end = tiers.iter().flat_map(|(_, t)| t.last()).map(|i| i.end_s).fold(end_s, f64::max);
     let quote = |s: &str| s.replace('"', "\"\"");
     let mut out = format!(
-        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = {end}\ntiers? <exists>\nsize = 1\nitem []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"{}\"\n        xmin = 0\n        xmax = {end}\n        intervals: size = {}\n",
-        quote(tier),
-        cells.len()
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = {end}\ntiers? <exists>\nsize = {}\nitem []:\n",
+        tiers.len()
     );
-    for (i, (a, b, label)) in cells.iter().enumerate() {
+    for (t, (name, intervals)) in tiers.iter().enumerate() {
+        let mut cells: Vec<(f64, f64, &str)> = Vec::new();
+        let mut at = 0.0;
+        for iv in *intervals {
+            if iv.start_s > at + 1e-9 {
+                cells.push((at, iv.start_s, ""));
+            }
+            cells.push((iv.start_s.max(at), iv.end_s, &iv.label));
+            at = iv.end_s;
+        }
+        if end > at + 1e-9 {
+            cells.push((at, end, ""));
+        }
         out.push_str(&format!(
-            "        intervals [{}]:\n            xmin = {a}\n            xmax = {b}\n            text = \"{}\"\n",
-            i + 1,
-            quote(label)
+            "    item [{}]:\n        class = \"IntervalTier\"\n        name = \"{}\"\n        xmin = 0\n        xmax = {end}\n        intervals: size = {}\n",
+            t + 1,
+            quote(name),
+            cells.len()
         ));
+        for (i, (a, b, label)) in cells.iter().enumerate() {
+            out.push_str(&format!(
+                "        intervals [{}]:\n            xmin = {a}\n            xmax = {b}\n            text = \"{}\"\n",
+                i + 1,
+                quote(label)
+            ));
+        }
     }
     out
 }

@@ -5,6 +5,6 @@ mod labels;
 mod manipulate;
 mod track;
 
-pub use labels::{Interval, LabelError, LabelFile, read_label_file, read_labels, to_textgrid};
+pub use labels::{Interval, LabelError, LabelFile, read_label_file, read_labels, to_textgrid, to_textgrid_tiers};
 pub use manipulate::{FactorGroup, Manipulation, ManipulationError, Manipulations};
 pub use track::{Curve, FactorTrack, Interpolation, Keyframe, MAX_SIGMA, Track, TrackError, TrackFile};

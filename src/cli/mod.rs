@@ -1,6 +1,7 @@
 //! The command line: argument types (raw, as typed) and their resolution into the library's
 //! configuration structs; `commands` runs them.
 
+pub mod align;
 pub mod commands;
 pub mod export;
 pub mod face;
@@ -87,6 +88,9 @@ pub enum Command {
     },
     /// Per-phone factor statistics (CSV and charts) from recordings and their phone labels.
     Phones(PhonesArgs),
+    /// Align a recording and its words offline (PocketSphinx 5, US English): the words and their
+    /// phones with times, as labels that speak, sequence --labels and learn-speech read.
+    Align(align::AlignArgs),
     /// Learn a speech model from phone-labelled takes: per phone and factor a target and how
     /// strongly the phone holds it (Cohen & Massaro's dominance functions), for `speak`.
     LearnSpeech(speech::LearnSpeechArgs),

@@ -2,6 +2,7 @@
 //! numbers are checked against independent computations (closed forms, the synthetic speaker's
 //! ground truth, brute-force references), never against the code's own earlier output.
 
+mod align;
 mod anim;
 mod cli;
 mod export;

@@ -1,0 +1,243 @@
+//! Speech from the sound, its first step: a recording and its words in, the words and their
+//! phones with times out, as phone labels that `speech` says unchanged (alignment is a stage
+//! before speech, not inside it).
+//!
+//! PocketSphinx 5 does the acoustic work: its US-English acoustic model and CMUdict ship inside
+//! the `pocketsphinx` wheel from PyPI (nothing is fetched at run time), and it aligns at word and
+//! phone level; measured on HPRC's read sentences it puts about 80 % of the human phone boundaries
+//! within 25 ms (`tests/suite/align.rs`). It runs as a helper process (`helper.py`, embedded
+//! here) under a Python that has the wheel (`scripts/setup` makes one); ffmpeg turns any WAV
+//! (any rate, stereo, 8 to 32-bit or float) into the 16 kHz mono 16-bit samples it takes.
+//! Another language would bring its own acoustic model and dictionary to the same helper, and a
+//! phone table to `speech::phoneset`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde::Deserialize;
+
+use crate::anim::Interval;
+
+/// The helper, written to a temporary folder and run there.
+const HELPER: &str = include_str!("helper.py");
+/// PocketSphinx's frame rate.
+const FRAMES_PER_S: f64 = 100.0;
+/// Where `scripts/setup` puts the aligner's Python (below the user's data folder).
+const VENV: &str = "facefactor/align-venv";
+
+#[derive(Debug, thiserror::Error)]
+pub enum AlignError {
+    #[error("the transcript holds no words")]
+    NoWords,
+    #[error(
+        "the transcript's `{0}` is not a word to align: spell numbers and symbols out as words (e.g. \"forty two\")"
+    )]
+    NotAWord(String),
+    #[error(
+        "the aligner's dictionary lacks {}: spell them as they are said in known words, or split them",
+        .0.join(", ")
+    )]
+    Unknown(Vec<String>),
+    #[error(
+        "no Python with PocketSphinx 5 found (looked for $FACEFACTOR_PYTHON, {venv}, and python3 on PATH): run scripts/setup, or `pip install pocketsphinx==5.1.1` and set FACEFACTOR_PYTHON"
+    )]
+    NoAligner { venv: String },
+    #[error("ffmpeg could not read {}: {message}", path.display())]
+    Audio { path: PathBuf, message: String },
+    #[error("the aligner failed: {0}")]
+    Helper(String),
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// One word as aligned, with its phones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlignedWord {
+    pub word: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    /// The acoustic log-likelihood per 10 ms frame (higher is a better fit).
+    pub score_per_frame: f64,
+    pub phones: Vec<Interval>,
+}
+
+/// A recording's words and phones in time order, silences included (as `sil`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Alignment {
+    pub words: Vec<AlignedWord>,
+}
+
+impl Alignment {
+    /// The words' intervals, silences left out (a TextGrid's empty intervals).
+    pub fn word_intervals(&self) -> Vec<Interval> {
+        self.words
+            .iter()
+            .filter(|w| w.word != SILENCE)
+            .map(|w| Interval { start_s: w.start_s, end_s: w.end_s, label: w.word.clone() })
+            .collect()
+    }
+
+    /// The phones' intervals, the silences as `sil` (ARPAbet, without stress digits).
+    pub fn phone_intervals(&self) -> Vec<Interval> {
+        self.words.iter().flat_map(|w| w.phones.iter().cloned()).collect()
+    }
+
+    /// The end of the last interval.
+    pub fn end_s(&self) -> f64 {
+        self.words.last().map_or(0.0, |w| w.end_s)
+    }
+}
+
+/// How the helper names a silence.
+const SILENCE: &str = "<sil>";
+
+/// The words of `text` as the dictionary spells them: lower case, punctuation dropped, curly
+/// apostrophes straightened, hyphens splitting words. A token holding digits or other symbols is
+/// refused (the dictionary has no entry for "42" or "U.S.": it must be spelled as said).
+pub fn transcript_words(text: &str) -> Result<Vec<String>, AlignError> {
+    let mut words = Vec::new();
+    for token in text.split(|c: char| c.is_whitespace() || c == '-' || c == '—' || c == '–') {
+        let token = token.replace(['’', '‘'], "'");
+        let token = token.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'');
+        let token = token.trim_matches('\'');
+        if token.is_empty() {
+            continue;
+        }
+        if !token.chars().all(|c| c.is_alphabetic() || c == '\'') {
+            return Err(AlignError::NotAWord(token.to_string()));
+        }
+        words.push(token.to_lowercase());
+    }
+    if words.is_empty() {
+        return Err(AlignError::NoWords);
+    }
+    Ok(words)
+}
+
+/// The Python that runs the helper: `$FACEFACTOR_PYTHON`, the virtual environment
+/// `scripts/setup` makes, or `python3` on PATH, the first that imports `pocketsphinx`.
+pub fn aligner_python() -> Result<PathBuf, AlignError> {
+    let data = std::env::var_os("XDG_DATA_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")));
+    let venv = data.map(|d| d.join(VENV).join("bin/python"));
+    let candidates: Vec<PathBuf> = std::env::var_os("FACEFACTOR_PYTHON")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(venv.clone())
+        .chain([PathBuf::from("python3")])
+        .collect();
+    for python in candidates {
+        let imports = Command::new(&python).args(["-c", "import pocketsphinx"]).output();
+        if imports.is_ok_and(|o| o.status.success()) {
+            return Ok(python);
+        }
+    }
+    Err(AlignError::NoAligner {
+        venv: venv.map_or_else(|| format!("~/.local/share/{VENV}"), |v| v.display().to_string()),
+    })
+}
+
+#[derive(Deserialize)]
+struct HelperOutput {
+    #[serde(default)]
+    words: Vec<HelperWord>,
+    #[serde(default)]
+    unknown: Vec<String>,
+}
+
+#[derive(Deserialize)]
+struct HelperWord {
+    word: String,
+    start: i64,
+    frames: i64,
+    score: f64,
+    phones: Vec<HelperPhone>,
+}
+
+#[derive(Deserialize)]
+struct HelperPhone {
+    phone: String,
+    start: i64,
+    frames: i64,
+}
+
+/// Aligns `words` (see [`transcript_words`]) to the recording at `audio`.
+pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
+    if words.is_empty() {
+        return Err(AlignError::NoWords);
+    }
+    let python = aligner_python()?;
+    let scratch = tempfile::tempdir()?;
+    let raw = scratch.path().join("audio.raw");
+    let decoded = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y", "-i"])
+        .arg(audio)
+        .args(["-ac", "1", "-ar", "16000", "-f", "s16le", "-acodec", "pcm_s16le"])
+        .arg(&raw)
+        .output()
+        .map_err(|e| AlignError::Audio { path: audio.into(), message: format!("ffmpeg: {e} (install ffmpeg)") })?;
+    if !decoded.status.success() {
+        let message = String::from_utf8_lossy(&decoded.stderr).trim().to_string();
+        return Err(AlignError::Audio { path: audio.into(), message });
+    }
+    if std::fs::metadata(&raw)?.len() < 2 {
+        return Err(AlignError::Audio { path: audio.into(), message: "it holds no samples".into() });
+    }
+    let helper = scratch.path().join("facefactor_align.py");
+    std::fs::write(&helper, HELPER)?;
+    let words_file = scratch.path().join("words.txt");
+    std::fs::write(&words_file, words.join(" "))?;
+    let out = Command::new(&python).arg(&helper).arg(&raw).arg(&words_file).output()?;
+    if !out.status.success() {
+        return Err(AlignError::Helper(String::from_utf8_lossy(&out.stderr).trim().to_string()));
+    }
+    let parsed: HelperOutput =
+        serde_json::from_slice(&out.stdout).map_err(|e| AlignError::Helper(format!("its output: {e}")))?;
+    if !parsed.unknown.is_empty() {
+        return Err(AlignError::Unknown(parsed.unknown));
+    }
+    let seconds = |frames: i64| frames as f64 / FRAMES_PER_S;
+    let words = parsed
+        .words
+        .into_iter()
+        .map(|w| AlignedWord {
+            start_s: seconds(w.start),
+            end_s: seconds(w.start + w.frames),
+            score_per_frame: w.score / w.frames.max(1) as f64,
+            phones: w
+                .phones
+                .into_iter()
+                .map(|p| Interval {
+                    start_s: seconds(p.start),
+                    end_s: seconds(p.start + p.frames),
+                    label: phone_label(&p.phone),
+                })
+                .collect(),
+            word: w.word,
+        })
+        .collect();
+    Ok(Alignment { words })
+}
+
+/// PocketSphinx's phone names as facefactor's ARPAbet reads them: silence and noise as `sil`.
+fn phone_label(name: &str) -> String {
+    if name == "SIL" || name.starts_with('+') { "sil".into() } else { name.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transcripts_become_dictionary_words() {
+        let words = transcript_words("The birch canoe — slid on the “smooth” planks. Don’t re-use it!").unwrap();
+        assert_eq!(
+            words,
+            ["the", "birch", "canoe", "slid", "on", "the", "smooth", "planks", "don't", "re", "use", "it"]
+        );
+        assert!(matches!(transcript_words(" .,;! "), Err(AlignError::NoWords)));
+        assert!(matches!(transcript_words("pay 42 now"), Err(AlignError::NotAWord(w)) if w == "42"));
+        assert!(matches!(transcript_words("the U.S. flag"), Err(AlignError::NotAWord(w)) if w == "U.S"));
+    }
+}

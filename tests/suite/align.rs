@@ -1,0 +1,129 @@
+//! Forced alignment against human labels: on HPRC's three read sentences, every human phone
+//! boundary's distance to the nearest aligned one, and every aligned boundary's distance to the
+//! nearest human one (so that extra boundaries cost). For scale: spreading the known phones
+//! evenly between the known speech onset and offset puts 68–72 % of the boundaries within 25 ms.
+
+use std::path::Path;
+
+use facefactor::align::{self, AlignError};
+use facefactor::anim::{Interval, read_labels};
+
+use crate::util::{facefactor, hprc_dir, tempdir};
+
+const IDS: [&str; 3] = ["F01_B01_S01_R01_N", "M01_B01_S01_R01_N", "M04_B02_S44_R01_N"];
+
+/// The boundaries of the phones that are not silences.
+fn boundaries(labels: &[Interval]) -> Vec<f64> {
+    let silent = |l: &str| matches!(l.to_ascii_lowercase().as_str(), "sil" | "sp" | "spn" | "");
+    let mut b: Vec<f64> = labels.iter().filter(|i| !silent(&i.label)).flat_map(|i| [i.start_s, i.end_s]).collect();
+    b.sort_by(f64::total_cmp);
+    b.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    b
+}
+
+/// Distances (s) from each of `from` to the nearest of `to`.
+fn nearest(from: &[f64], to: &[f64]) -> Vec<f64> {
+    from.iter().map(|a| to.iter().map(|b| (a - b).abs()).fold(f64::INFINITY, f64::min)).collect()
+}
+
+fn share_within(d: &[f64], ms: f64) -> f64 {
+    d.iter().filter(|&&x| x <= ms / 1000.0 + 1e-9).count() as f64 / d.len() as f64
+}
+
+fn median(d: &[f64]) -> f64 {
+    let mut v = d.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn hprc_phone_boundaries_fall_within_25_ms_of_the_human_ones() {
+    let Some(dir) = hprc_dir() else { return };
+    let (mut human_to_aligned, mut aligned_to_human) = (Vec::new(), Vec::new());
+    for id in IDS {
+        let text = std::fs::read_to_string(dir.join(format!("{id}.txt"))).unwrap();
+        let words = align::transcript_words(&text).unwrap();
+        let alignment = align::align(&dir.join(format!("{id}.wav")), &words)
+            .unwrap_or_else(|e| panic!("{id}: {e} (scripts/setup installs the aligner)"));
+        assert_eq!(alignment.word_intervals().len(), words.len(), "{id}: every word aligned");
+        let human = boundaries(&read_labels(&dir.join(format!("{id}.phones.csv")), None).unwrap());
+        let aligned = boundaries(&alignment.phone_intervals());
+        human_to_aligned.extend(nearest(&human, &aligned));
+        aligned_to_human.extend(nearest(&aligned, &human));
+    }
+    for (name, d) in [("human → aligned", &human_to_aligned), ("aligned → human", &aligned_to_human)] {
+        eprintln!(
+            "{name}: {} boundaries, median {:.1} ms, within 20/25/50 ms: {:.1} / {:.1} / {:.1} %",
+            d.len(),
+            1000.0 * median(d),
+            100.0 * share_within(d, 20.0),
+            100.0 * share_within(d, 25.0),
+            100.0 * share_within(d, 50.0)
+        );
+        assert!(share_within(d, 25.0) >= 0.75, "{name}: {:.3} within 25 ms", share_within(d, 25.0));
+    }
+}
+
+#[test]
+fn align_writes_labels_that_speak_says() {
+    let Some(dir) = hprc_dir() else { return };
+    let out = tempdir();
+    let grid = out.path().join("f01.TextGrid");
+    let wav = dir.join("F01_B01_S01_R01_N.wav");
+    let run = facefactor(&[
+        "align",
+        wav.to_str().unwrap(),
+        "--text",
+        "The birch canoe slid on the smooth planks.",
+        "-o",
+        grid.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let words = read_labels(&grid, Some("words")).unwrap();
+    let said: Vec<&str> = words.iter().map(|w| w.label.as_str()).collect();
+    assert_eq!(said, ["the", "birch", "canoe", "slid", "on", "the", "smooth", "planks"]);
+    let track = out.path().join("t.csv");
+    let speak = facefactor(&[
+        "speak",
+        "--labels",
+        grid.to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "-o",
+        track.to_str().unwrap(),
+    ]);
+    assert!(speak.status.success(), "{}", String::from_utf8_lossy(&speak.stderr));
+    for ext in ["csv", "lab"] {
+        let labels = out.path().join(format!("f01.{ext}"));
+        let run = facefactor(&[
+            "align",
+            wav.to_str().unwrap(),
+            "--text",
+            "the birch canoe slid on the smooth planks",
+            "-o",
+            labels.to_str().unwrap(),
+        ]);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let phones = read_labels(&labels, None).unwrap();
+        assert_eq!(phones.iter().find(|p| p.label != "sil").map(|p| p.label.as_str()), Some("DH"), "{ext}");
+    }
+}
+
+#[test]
+fn words_the_aligner_cannot_say_are_refused_by_name() {
+    let Some(dir) = hprc_dir() else { return };
+    let wav = dir.join("F01_B01_S01_R01_N.wav");
+    let e = align::align(&wav, &["the".into(), "qxzzv".into()]).unwrap_err();
+    assert!(matches!(&e, AlignError::Unknown(w) if w == &["qxzzv"]), "{e}");
+    assert!(matches!(align::transcript_words("--- ..."), Err(AlignError::NoWords)));
+    let out = tempdir();
+    let grid = out.path().join("x.TextGrid");
+    let run = facefactor(&["align", wav.to_str().unwrap(), "--text", "call 911", "-o", grid.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("911") && err.contains("spell"), "{err}");
+    let empty = out.path().join("empty.wav");
+    crate::util::write_wav(&empty, 0.0);
+    let e = align::align(&empty, &["the".into()]).unwrap_err().to_string();
+    assert!(e.contains("empty.wav") && !e.contains("panicked"), "{e}");
+    assert!(!Path::new(&grid).exists());
+}
