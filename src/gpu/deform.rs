@@ -5,9 +5,9 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use super::Gpu;
 use super::renderer::FaceBuffers;
 use super::resources::{self, Slot, storage};
-use super::{Gpu, shader};
 
 /// Invocations per workgroup of both compute passes.
 const WORKGROUP: u32 = 64;
@@ -45,26 +45,6 @@ pub fn incident_triangles(vertices: usize, triangles: &[[u32; 3]]) -> (Vec<u32>,
 /// Positions (or displacements) with the occlusion (or its change) as the fourth coordinate.
 fn vec4s(v: &[[f32; 3]], w: impl IntoIterator<Item = f32>) -> Vec<[f32; 4]> {
     v.iter().zip(w).map(|(p, w)| [p[0], p[1], p[2], w]).collect()
-}
-
-fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
-    let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(name),
-        source: wgpu::ShaderSource::Wgsl(shader(name).into()),
-    });
-    let pipeline_layout = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(name),
-        bind_group_layouts: &[Some(layout)],
-        immediate_size: 0,
-    });
-    gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(name),
-        layout: Some(&pipeline_layout),
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    })
 }
 
 /// The deformed positions and normals of a face, and the passes that compute them.
@@ -150,9 +130,9 @@ impl Deformation {
             rest_occlusion,
             deformed,
             normals,
-            deform_pipeline: compute_pipeline(gpu, "deform.wgsl", &deform_layout),
+            deform_pipeline: resources::compute_pipeline(gpu, "deform.wgsl", &deform_layout),
             deform_group,
-            normals_pipeline: compute_pipeline(gpu, "normals.wgsl", &normals_layout),
+            normals_pipeline: resources::compute_pipeline(gpu, "normals.wgsl", &normals_layout),
             normals_group,
         };
         deformation.set_factors(gpu, &[]);

@@ -92,14 +92,13 @@ pub(super) fn storage(gpu: &Gpu, label: &str, contents: &[u8], extra: wgpu::Buff
     })
 }
 
-/// The pipeline of a full-screen pass: `shaders/NAME` with `vs_main` (the full-screen triangle)
-/// and `fs_main`, one bind group of `layout`, drawing into `target`.
-pub(super) fn fullscreen_pipeline(
+/// Shader `shaders/NAME` (with the common prelude) as a module, and a pipeline layout of one
+/// bind group of `layout`: what a single-group pass is built from.
+fn module_and_layout(
     gpu: &Gpu,
     name: &str,
     layout: &wgpu::BindGroupLayout,
-    target: wgpu::ColorTargetState,
-) -> wgpu::RenderPipeline {
+) -> (wgpu::ShaderModule, wgpu::PipelineLayout) {
     let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(name),
         source: wgpu::ShaderSource::Wgsl(shader(name).into()),
@@ -109,6 +108,31 @@ pub(super) fn fullscreen_pipeline(
         bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
+    (module, pipeline_layout)
+}
+
+/// The compute pipeline of `shaders/NAME`'s `main`, one bind group of `layout`.
+pub(super) fn compute_pipeline(gpu: &Gpu, name: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+    let (module, pipeline_layout) = module_and_layout(gpu, name, layout);
+    gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: Some(&pipeline_layout),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// The pipeline of a full-screen pass: `shaders/NAME` with `vs_main` (the full-screen triangle)
+/// and `fs_main`, one bind group of `layout`, drawing into `target`.
+pub(super) fn fullscreen_pipeline(
+    gpu: &Gpu,
+    name: &str,
+    layout: &wgpu::BindGroupLayout,
+    target: wgpu::ColorTargetState,
+) -> wgpu::RenderPipeline {
+    let (module, pipeline_layout) = module_and_layout(gpu, name, layout);
     gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(name),
         layout: Some(&pipeline_layout),
