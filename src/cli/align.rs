@@ -1,7 +1,7 @@
 //! `facefactor align`: a recording and its words → words and phones with times, as labels that
 //! `speak`, `sequence --labels` and `learn-speech` read.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -30,21 +30,73 @@ pub struct AlignArgs {
     pub output: OutFile,
 }
 
-pub fn run(args: &AlignArgs) -> Result<()> {
-    let ext = args.output.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-    if !matches!(ext.as_str(), "textgrid" | "csv" | "lab") {
-        bail!("{}: the labels end in .TextGrid, .csv or .lab", args.output.display());
+/// The words said in an `--audio` recording, aligned offline instead of reading `--labels`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct WordsArgs {
+    /// The words said in the --audio recording, e.g. "The birch canoe slid on the smooth planks":
+    /// aligned offline, as `align` does, instead of reading --labels.
+    #[arg(long, conflicts_with_all = ["transcript", "labels"], requires = "audio", help_heading = "Speech from the sound")]
+    pub text: Option<String>,
+    /// A text file holding the words said in the --audio recording.
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with = "labels",
+        requires = "audio",
+        help_heading = "Speech from the sound"
+    )]
+    pub transcript: Option<PathBuf>,
+    /// Also write the aligned labels here (.TextGrid, .csv or .lab), to check or reuse them.
+    #[arg(long, value_name = "LABELS", help_heading = "Speech from the sound")]
+    pub labels_out: Option<OutFile>,
+}
+
+/// The labels to say: the file given, or the recording aligned with its words, written to
+/// `--labels-out` or to a temporary file (kept as long as the returned folder).
+pub fn labels_to_say(
+    labels: Option<&Path>,
+    words: &WordsArgs,
+    audio: Option<&Path>,
+) -> Result<(PathBuf, Option<tempfile::TempDir>)> {
+    if let Some(labels) = labels {
+        if words.labels_out.is_some() {
+            bail!("--labels-out writes aligned labels: it goes with --text or --transcript, not --labels");
+        }
+        return Ok((labels.to_path_buf(), None));
     }
-    let text = match (&args.text, &args.transcript) {
-        (Some(text), _) => text.clone(),
-        (None, Some(path)) => facefactor::text::read(path).with_context(|| format!("reading {}", path.display()))?,
-        (None, None) => bail!("give the words with --text or --transcript"),
+    let audio = audio.context("--text and --transcript align the --audio recording: give it")?;
+    let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
+    let alignment = align::align(audio, &align::transcript_words(&text)?)?;
+    let (path, scratch) = match &words.labels_out {
+        Some(out) => (out.to_path_buf(), None),
+        None => {
+            let scratch = tempfile::tempdir()?;
+            (scratch.path().join("aligned.TextGrid"), Some(scratch))
+        }
     };
-    let words = align::transcript_words(&text)?;
-    let alignment = align::align(&args.audio, &words)?;
-    if alignment.word_intervals().is_empty() {
-        bail!("{}: the aligner found none of the words in the recording", args.audio.display());
+    write_labels(&alignment, &path)?;
+    eprintln!(
+        "aligned {} words of {} (PocketSphinx 5, US English){}",
+        alignment.word_intervals().len(),
+        audio.display(),
+        words.labels_out.as_ref().map_or(String::new(), |o| format!(", labels written to {}", o.display()))
+    );
+    Ok((path, scratch))
+}
+
+/// The words said: `--text` as given, or the `--transcript` file's.
+fn transcript(text: Option<&str>, file: Option<&Path>) -> Result<String> {
+    match (text, file) {
+        (Some(text), _) => Ok(text.to_string()),
+        (None, Some(path)) => facefactor::text::read(path).with_context(|| format!("reading {}", path.display())),
+        (None, None) => bail!("give the words with --text or --transcript"),
     }
+}
+
+/// The alignment as labels, by the extension of `path`: a TextGrid with `words` and `phones`
+/// tiers, or the phones as CSV or `.lab` (seconds).
+fn write_labels(alignment: &align::Alignment, path: &Path) -> Result<()> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
     let phones = alignment.phone_intervals();
     let body = match ext.as_str() {
         "textgrid" => {
@@ -57,10 +109,24 @@ pub fn run(args: &AlignArgs) -> Result<()> {
                 phones.iter().map(|p| format!("{:.6},{:.6},{}\n", p.start_s, p.end_s, p.label)).collect();
             format!("start,end,label\n{rows}")
         }
-        _ => phones.iter().map(|p| format!("{:.6} {:.6} {}\n", p.start_s, p.end_s, p.label)).collect(),
+        "lab" => phones.iter().map(|p| format!("{:.6} {:.6} {}\n", p.start_s, p.end_s, p.label)).collect(),
+        _ => bail!("{}: the labels end in .TextGrid, .csv or .lab", path.display()),
     };
-    write_atomically(&args.output, |w| w.write_all(body.as_bytes()))
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    write_atomically(path, |w| w.write_all(body.as_bytes())).with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn run(args: &AlignArgs) -> Result<()> {
+    let ext = args.output.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if !matches!(ext.as_str(), "textgrid" | "csv" | "lab") {
+        bail!("{}: the labels end in .TextGrid, .csv or .lab", args.output.display());
+    }
+    let text = transcript(args.text.as_deref(), args.transcript.as_deref())?;
+    let words = align::transcript_words(&text)?;
+    let alignment = align::align(&args.audio, &words)?;
+    if alignment.word_intervals().is_empty() {
+        bail!("{}: the aligner found none of the words in the recording", args.audio.display());
+    }
+    write_labels(&alignment, &args.output)?;
     eprintln!("{:<16} {:>8} {:>8} {:>14}", "word", "start s", "end s", "score / frame");
     for w in alignment.words.iter().filter(|w| w.word != "<sil>") {
         eprintln!("{:<16} {:>8.2} {:>8.2} {:>14.1}", w.word, w.start_s, w.end_s, w.score_per_frame);

@@ -423,7 +423,8 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
     );
     super::speech::speak(&super::speech::SpeakArgs {
         speech: Some(speech_path),
-        labels,
+        labels: Some(labels),
+        words: Default::default(),
         voice: super::speech::VoiceArgs {
             phones: Default::default(),
             exaggerate: Vec::new(),

@@ -75,9 +75,12 @@ pub struct VoiceArgs {
 pub struct SpeakArgs {
     /// The speech model (from `learn-speech`); without one, the built-in synthetic speaker's.
     pub speech: Option<PathBuf>,
-    /// The phone labels to say: .TextGrid, .lab or .csv (start,end,label).
-    #[arg(long, required = true)]
-    pub labels: PathBuf,
+    /// The phone labels to say: .TextGrid, .lab or .csv (start,end,label); or give the words said
+    /// in --audio with --text or --transcript.
+    #[arg(long, required_unless_present_any = ["text", "transcript"])]
+    pub labels: Option<PathBuf>,
+    #[command(flatten)]
+    pub words: super::align::WordsArgs,
     #[command(flatten)]
     pub voice: VoiceArgs,
     /// A WAV recording of the utterance: the track lasts as long as it.
@@ -416,7 +419,8 @@ pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
 
 pub fn speak(args: &SpeakArgs) -> Result<()> {
     let (speech, face, face_path) = load(args.speech.as_deref(), args.model.as_deref())?;
-    let said = say(&speech, &face, &args.labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
+    let (labels, _aligned) = super::align::labels_to_say(args.labels.as_deref(), &args.words, args.audio.as_deref())?;
+    let said = say(&speech, &face, &labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
     let (voice, times) = (&said.voice, &said.times);
     let csv = said.csv(&face);
     write_atomically(&args.output, |w| w.write_all(csv.as_bytes()))

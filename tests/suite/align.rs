@@ -127,3 +127,40 @@ fn words_the_aligner_cannot_say_are_refused_by_name() {
     assert!(e.contains("empty.wav") && !e.contains("panicked"), "{e}");
     assert!(!Path::new(&grid).exists());
 }
+
+#[test]
+fn speak_aligns_a_recording_and_its_words_in_one_command() {
+    let Some(dir) = hprc_dir() else { return };
+    let out = tempdir();
+    let wav = dir.join("M01_B01_S01_R01_N.wav");
+    let (labels, track) = (out.path().join("m01.TextGrid"), out.path().join("t.csv"));
+    let text = dir.join("M01_B01_S01_R01_N.txt");
+    let run = facefactor(&[
+        "speak",
+        "--audio",
+        wav.to_str().unwrap(),
+        "--transcript",
+        text.to_str().unwrap(),
+        "--labels-out",
+        labels.to_str().unwrap(),
+        "-o",
+        track.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    // The same as saying the labels it wrote.
+    let again = out.path().join("again.csv");
+    let run = facefactor(&[
+        "speak",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert_eq!(std::fs::read(&track).unwrap(), std::fs::read(&again).unwrap());
+    // Words need the recording they were said in.
+    let run = facefactor(&["speak", "--text", "the birch", "-o", again.to_str().unwrap()]);
+    assert!(!run.status.success() && String::from_utf8_lossy(&run.stderr).contains("--audio"));
+}
