@@ -4,9 +4,10 @@
 #   python3 helper.py AUDIO.raw WORDS.txt
 # and reads one JSON object from its standard output: {"words": [{"word", "start", "frames",
 # "score", "phones": [{"phone", "start", "frames", "score"}]}]} in 10 ms frames, or
-# {"unknown": [WORD, ...]} for words its dictionary lacks.
+# {"unknown": [WORD, ...]} for words its dictionary lacks; "aligner" names it and its version.
 import json
 import sys
+from importlib.metadata import version
 
 from pocketsphinx import Decoder
 
@@ -36,7 +37,7 @@ def main():
     for w in alignment:
         phones = [{"phone": p.name, "start": p.start, "frames": p.duration, "score": p.score} for p in w]
         out.append({"word": w.name, "start": w.start, "frames": w.duration, "score": w.score, "phones": phones})
-    json.dump({"words": out}, sys.stdout)
+    json.dump({"words": out, "aligner": "PocketSphinx " + version("pocketsphinx") + ", US English"}, sys.stdout)
 
 
 main()

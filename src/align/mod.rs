@@ -65,6 +65,8 @@ pub struct AlignedWord {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Alignment {
     pub words: Vec<AlignedWord>,
+    /// The aligner and its version, e.g. "PocketSphinx 5.1.1, US English".
+    pub aligner: String,
 }
 
 impl Alignment {
@@ -144,6 +146,8 @@ struct HelperOutput {
     words: Vec<HelperWord>,
     #[serde(default)]
     unknown: Vec<String>,
+    #[serde(default)]
+    aligner: String,
 }
 
 #[derive(Deserialize)]
@@ -198,6 +202,7 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
         return Err(AlignError::Unknown(parsed.unknown));
     }
     let seconds = |frames: i64| frames as f64 / FRAMES_PER_S;
+    let aligner = parsed.aligner;
     let words = parsed
         .words
         .into_iter()
@@ -217,7 +222,7 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
             word: w.word,
         })
         .collect();
-    Ok(Alignment { words })
+    Ok(Alignment { words, aligner })
 }
 
 /// PocketSphinx's phone names as facefactor's ARPAbet reads them: silence and noise as `sil`.

@@ -51,22 +51,29 @@ pub struct WordsArgs {
     pub labels_out: Option<OutFile>,
 }
 
+/// Labels to say, as given or as aligned.
+pub struct LabelsToSay {
+    pub path: PathBuf,
+    /// The words and the aligner, where the labels were aligned.
+    pub aligned: Option<facefactor::output::AlignedFrom>,
+    /// Whether `path` is a file the user named (not a temporary one).
+    pub named: bool,
+    _scratch: Option<tempfile::TempDir>,
+}
+
 /// The labels to say: the file given, or the recording aligned with its words, written to
-/// `--labels-out` or to a temporary file (kept as long as the returned folder).
-pub fn labels_to_say(
-    labels: Option<&Path>,
-    words: &WordsArgs,
-    audio: Option<&Path>,
-) -> Result<(PathBuf, Option<tempfile::TempDir>)> {
+/// `--labels-out` or to a temporary file (kept as long as the returned value).
+pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Path>) -> Result<LabelsToSay> {
     if let Some(labels) = labels {
         if words.labels_out.is_some() {
             bail!("--labels-out writes aligned labels: it goes with --text or --transcript, not --labels");
         }
-        return Ok((labels.to_path_buf(), None));
+        return Ok(LabelsToSay { path: labels.to_path_buf(), aligned: None, named: true, _scratch: None });
     }
     let audio = audio.context("--text and --transcript align the --audio recording: give it")?;
     let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
-    let alignment = align::align(audio, &align::transcript_words(&text)?)?;
+    let said = align::transcript_words(&text)?;
+    let alignment = align::align(audio, &said)?;
     let (path, scratch) = match &words.labels_out {
         Some(out) => (out.to_path_buf(), None),
         None => {
@@ -81,7 +88,8 @@ pub fn labels_to_say(
         audio.display(),
         words.labels_out.as_ref().map_or(String::new(), |o| format!(", labels written to {}", o.display()))
     );
-    Ok((path, scratch))
+    let aligned = facefactor::output::AlignedFrom { words: said.join(" "), aligner: alignment.aligner.clone() };
+    Ok(LabelsToSay { path, aligned: Some(aligned), named: scratch.is_none(), _scratch: scratch })
 }
 
 /// The words said: `--text` as given, or the `--transcript` file's.

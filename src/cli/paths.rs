@@ -203,7 +203,7 @@ fn expected_extensions(command: &str, id: &str) -> &'static [&'static str] {
         ("export", "output") => &["glb", "gltf"],
         ("synth", "output") => &["c3d", "trc", "csv"],
         ("view", "save") => &["json"],
-        ("align", "output") | ("speak", "labels_out") => &["textgrid", "csv", "lab"],
+        ("align", "output") | ("speak", "labels_out") | ("sequence", "labels_out") => &["textgrid", "csv", "lab"],
         _ => &[],
     }
 }

@@ -26,16 +26,18 @@ pub struct SequenceArgs {
     pub face: FaceArgs,
     /// The track: keyframes (`.json`: times in s, values in σ, step/linear/smooth per key), or a CSV
     /// of `time,f1,...` such as `facefactor scores` or `speak` writes.
-    #[arg(long, required_unless_present = "labels", conflicts_with = "labels")]
+    #[arg(long, required_unless_present_any = ["labels", "text", "transcript"], conflicts_with_all = ["labels", "text", "transcript"])]
     pub track: Option<PathBuf>,
     /// Say these phone labels instead of playing a track (.TextGrid, .lab, .csv): `speak` and
     /// `sequence` in one.
     #[arg(long, help_heading = "Speech")]
     pub labels: Option<PathBuf>,
-    /// The speech model that says --labels [default: the built-in speaker's]. Without MODEL, the
-    /// face is the first face model it was learned with.
-    #[arg(long, value_name = "SPEECH.json", requires = "labels", help_heading = "Speech")]
+    /// The speech model that says --labels (or --text) [default: the built-in speaker's]. Without
+    /// MODEL, the face is the first face model it was learned with.
+    #[arg(long, value_name = "SPEECH.json", conflicts_with = "track", help_heading = "Speech")]
     pub speech: Option<PathBuf>,
+    #[command(flatten)]
+    pub words: super::align::WordsArgs,
     #[command(flatten)]
     pub voice: super::speech::VoiceArgs,
     /// Frames per second; frame i shows the track at i / fps.
@@ -191,19 +193,23 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
             let model = args.face.load_model()?;
             (model, args.face.model.clone(), Track::read(path)?, file_source(path)?, None)
         }
-        (None, Some(labels)) => {
+        (None, labels) => {
+            let labels = super::align::labels_to_say(labels.as_deref(), &args.words, args.audio.as_deref())?;
             let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.face.model_path())?;
-            let said = super::speech::say(&speech, &model, labels, &args.voice, args.audio.as_deref(), |end| {
+            let said = super::speech::say(&speech, &model, &labels.path, &args.voice, args.audio.as_deref(), |end| {
                 super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
             })?;
             let csv = said.csv(&model);
-            let track = Track::from_csv(labels, &csv)?;
+            let track = Track::from_csv(&labels.path, &csv)?;
             let source = Provenance { path: None, sha256: sha256_hex(csv.as_bytes()) };
-            let spoken =
-                super::speech::speech_source(args.speech.as_deref(), &speech, labels, said.phoneset, said.voice)?;
+            let mut spoken =
+                super::speech::speech_source(args.speech.as_deref(), &speech, &labels.path, said.phoneset, said.voice)?;
+            if !labels.named {
+                spoken.labels.path = None;
+            }
+            spoken.aligned = labels.aligned;
             (model, model_path, track, source, Some(spoken))
         }
-        (None, None) => bail!("give --track or --labels"),
     };
     let model_source = model_source(model_path.as_deref(), &model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();

@@ -419,8 +419,8 @@ pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
 
 pub fn speak(args: &SpeakArgs) -> Result<()> {
     let (speech, face, face_path) = load(args.speech.as_deref(), args.model.as_deref())?;
-    let (labels, _aligned) = super::align::labels_to_say(args.labels.as_deref(), &args.words, args.audio.as_deref())?;
-    let said = say(&speech, &face, &labels, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
+    let labels = super::align::labels_to_say(args.labels.as_deref(), &args.words, args.audio.as_deref())?;
+    let said = say(&speech, &face, &labels.path, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
     let (voice, times) = (&said.voice, &said.times);
     let csv = said.csv(&face);
     write_atomically(&args.output, |w| w.write_all(csv.as_bytes()))
@@ -487,5 +487,5 @@ pub fn speech_source(
         Some(p) => file_source(p)?,
         None => output::Provenance { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },
     };
-    Ok(SpeechSource { model, labels: file_source(labels)?, phoneset, voice })
+    Ok(SpeechSource { model, labels: file_source(labels)?, phoneset, voice, aligned: None })
 }

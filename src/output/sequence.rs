@@ -32,6 +32,16 @@ pub struct SpeechSource {
     pub labels: Provenance,
     pub phoneset: crate::speech::PhoneSet,
     pub voice: crate::speech::Voice,
+    /// Set when the labels were aligned from the audio and its words (`--text`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aligned: Option<AlignedFrom>,
+}
+
+/// Labels aligned from a recording and its words: the words as given and the aligner.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AlignedFrom {
+    pub words: String,
+    pub aligner: String,
 }
 
 /// The mesh's shapes that drove it as a prior (`--prior`): their names, the ridge, and one

@@ -164,3 +164,32 @@ fn speak_aligns_a_recording_and_its_words_in_one_command() {
     let run = facefactor(&["speak", "--text", "the birch", "-o", again.to_str().unwrap()]);
     assert!(!run.status.success() && String::from_utf8_lossy(&run.stderr).contains("--audio"));
 }
+
+#[test]
+fn sequence_says_a_recording_from_its_words_and_its_manifest_records_how() {
+    let Some(dir) = hprc_dir() else { return };
+    let out = tempdir();
+    let wav = dir.join("F01_B01_S01_R01_N.wav");
+    let frames = out.path().join("frames");
+    let run = facefactor(&[
+        "sequence",
+        "--audio",
+        wav.to_str().unwrap(),
+        "--text",
+        "The birch canoe slid on the smooth planks.",
+        "--size",
+        "64x36",
+        "--fps",
+        "10",
+        "-o",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames.join("manifest.json")).unwrap()).unwrap();
+    let speech = &manifest["speech"];
+    assert_eq!(speech["aligned"]["words"], "the birch canoe slid on the smooth planks");
+    assert!(speech["aligned"]["aligner"].as_str().unwrap().starts_with("PocketSphinx 5.1.1"), "{speech}");
+    assert!(speech["labels"]["path"].is_null() && speech["labels"]["sha256"].is_string(), "{speech}");
+    assert_eq!(manifest["frame_count"], 26, "2.59 s of audio at 10 fps");
+}
