@@ -105,16 +105,16 @@ fn folder_of(path: &Path) -> &Path {
 
 /// A temporary file for what will become `path` (see [`persist`]): beside the file it replaces,
 /// or, for standard output and devices, in the system's temporary folder.
-pub fn temporary_for(path: &Path, suffix: &str) -> io::Result<tempfile::NamedTempFile> {
+pub fn temporary_for(path: &Path, prefix: &str, suffix: &str) -> io::Result<tempfile::NamedTempFile> {
     match Destination::of(path)? {
         Destination::File(file) => {
             let dir = folder_of(&file);
             if !dir.is_dir() {
                 return Err(missing_folder(dir));
             }
-            temporary_in(dir, ".facefactor-", suffix)
+            temporary_in(dir, prefix, suffix)
         }
-        Destination::Stdout | Destination::Stream(_) => temporary_in(&std::env::temp_dir(), ".facefactor-", suffix),
+        Destination::Stdout | Destination::Stream(_) => temporary_in(&std::env::temp_dir(), prefix, suffix),
     }
 }
 
@@ -134,11 +134,7 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&mut dyn Write) -> io::Re
         }
         Destination::File(file) => file,
     };
-    let dir = folder_of(&file);
-    if !dir.is_dir() {
-        return Err(missing_folder(dir));
-    }
-    let tmp = temporary_in(dir, ".tmp", "")?;
+    let tmp = temporary_for(&file, ".tmp", "")?;
     let written = (|| {
         let mut w = BufWriter::new(tmp.as_file());
         fill(&mut w)?;

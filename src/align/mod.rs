@@ -69,12 +69,19 @@ pub struct Alignment {
     pub aligner: String,
 }
 
+impl AlignedWord {
+    /// Whether the aligner put a silence here rather than a word.
+    pub fn is_silence(&self) -> bool {
+        self.word == SILENCE
+    }
+}
+
 impl Alignment {
     /// The words' intervals, silences left out (a TextGrid's empty intervals).
     pub fn word_intervals(&self) -> Vec<Interval> {
         self.words
             .iter()
-            .filter(|w| w.word != SILENCE)
+            .filter(|w| !w.is_silence())
             .map(|w| Interval { start_s: w.start_s, end_s: w.end_s, label: w.word.clone() })
             .collect()
     }

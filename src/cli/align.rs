@@ -71,6 +71,9 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
         return Ok(LabelsToSay { path: labels.to_path_buf(), aligned: None, named: true, _scratch: None });
     }
     let audio = audio.context("--text and --transcript align the --audio recording: give it")?;
+    if let Some(out) = &words.labels_out {
+        check_labels_path(out)?;
+    }
     let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
     let said = align::transcript_words(&text)?;
     let alignment = align::align(audio, &said)?;
@@ -92,6 +95,15 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
     Ok(LabelsToSay { path, aligned: Some(aligned), named: scratch.is_none(), _scratch: scratch })
 }
 
+/// Refuses a labels path of a format `write_labels` cannot write, before any work.
+fn check_labels_path(path: &Path) -> Result<()> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if !matches!(ext.as_str(), "textgrid" | "csv" | "lab") {
+        bail!("{}: the labels end in .TextGrid, .csv or .lab", path.display());
+    }
+    Ok(())
+}
+
 /// The words said: `--text` as given, or the `--transcript` file's.
 fn transcript(text: Option<&str>, file: Option<&Path>) -> Result<String> {
     match (text, file) {
@@ -102,7 +114,7 @@ fn transcript(text: Option<&str>, file: Option<&Path>) -> Result<String> {
 }
 
 /// The alignment as labels, by the extension of `path`: a TextGrid with `words` and `phones`
-/// tiers, or the phones as CSV or `.lab` (seconds).
+/// tiers, or the phones as CSV or `.lab` (seconds); [`check_labels_path`] has refused any other.
 fn write_labels(alignment: &align::Alignment, path: &Path) -> Result<()> {
     let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
     let phones = alignment.phone_intervals();
@@ -117,17 +129,13 @@ fn write_labels(alignment: &align::Alignment, path: &Path) -> Result<()> {
                 phones.iter().map(|p| format!("{:.6},{:.6},{}\n", p.start_s, p.end_s, p.label)).collect();
             format!("start,end,label\n{rows}")
         }
-        "lab" => phones.iter().map(|p| format!("{:.6} {:.6} {}\n", p.start_s, p.end_s, p.label)).collect(),
-        _ => bail!("{}: the labels end in .TextGrid, .csv or .lab", path.display()),
+        _ => phones.iter().map(|p| format!("{:.6} {:.6} {}\n", p.start_s, p.end_s, p.label)).collect(),
     };
     write_atomically(path, |w| w.write_all(body.as_bytes())).with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(args: &AlignArgs) -> Result<()> {
-    let ext = args.output.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-    if !matches!(ext.as_str(), "textgrid" | "csv" | "lab") {
-        bail!("{}: the labels end in .TextGrid, .csv or .lab", args.output.display());
-    }
+    check_labels_path(&args.output)?;
     let text = transcript(args.text.as_deref(), args.transcript.as_deref())?;
     let words = align::transcript_words(&text)?;
     let alignment = align::align(&args.audio, &words)?;
@@ -136,7 +144,7 @@ pub fn run(args: &AlignArgs) -> Result<()> {
     }
     write_labels(&alignment, &args.output)?;
     eprintln!("{:<16} {:>8} {:>8} {:>14}", "word", "start s", "end s", "score / frame");
-    for w in alignment.words.iter().filter(|w| w.word != "<sil>") {
+    for w in alignment.words.iter().filter(|w| !w.is_silence()) {
         eprintln!("{:<16} {:>8.2} {:>8.2} {:>14.1}", w.word, w.start_s, w.end_s, w.score_per_frame);
     }
     eprintln!(

@@ -47,7 +47,7 @@ pub fn encode_video(
         let path = path.to_path_buf();
         move |error| VideoError::Io { path, error }
     };
-    let tmp = crate::fsutil::temporary_for(output, ".mp4").map_err(io(output))?;
+    let tmp = crate::fsutil::temporary_for(output, ".facefactor-", ".mp4").map_err(io(output))?;
     let mut cmd = Command::new("ffmpeg");
     cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-framerate", &fps.to_string(), "-start_number", "0"]);
     cmd.arg("-i").arg(dir.join(FRAME_PATTERN));
