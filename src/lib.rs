@@ -41,6 +41,7 @@ pub mod prep;
 pub mod rig;
 pub mod scene;
 pub mod speech;
+pub mod stimuli;
 pub mod synth;
 pub mod text;
 mod untrusted;

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::FromArgMatches;
 
-use cli::{Cli, Command, align, commands, export, face, sequence, speech, view};
+use cli::{Cli, Command, align, commands, export, face, sequence, speech, stimuli, view};
 
 /// The Vulkan loader complains on every start without a runtime directory (containers, CI, ssh
 /// sessions); give it a private one.
@@ -82,6 +82,7 @@ fn main() -> ExitCode {
             let sub = matches.subcommand_matches("sequence").expect("clap matched the sequence subcommand");
             sequence::manipulations(sub).and_then(|m| sequence::run(args, &m))
         }
+        Command::Stimuli(args) => stimuli::run(args),
         Command::Export(args) => {
             let sub = matches.subcommand_matches("export").expect("clap matched the export subcommand");
             sequence::manipulations(sub).and_then(|m| export::run(args, &m))

@@ -89,35 +89,47 @@ pub fn report(path: &Path, json: bool) -> Result<()> {
 }
 
 pub fn scores(model_path: &Path, input: &Path, output: &Path, rate: Option<f64>) -> Result<()> {
+    let scored = scores_csv(model_path, input, rate)?;
+    write_atomically(output, |w| w.write_all(scored.csv.as_bytes()))
+        .with_context(|| format!("writing {}", output.display()))?;
+    eprintln!(
+        "{} frames scored, {} skipped (unaligned or too many markers missing); written to {}",
+        scored.frames,
+        scored.skipped,
+        output.display()
+    );
+    Ok(())
+}
+
+/// A recording's factor scores as a track CSV (frame,time,f1,...).
+pub struct Scored {
+    pub csv: String,
+    pub frames: usize,
+    pub skipped: usize,
+}
+
+/// Scores the recording at `input` with the model at `model_path` (prepared as the model was).
+pub fn scores_csv(model_path: &Path, input: &Path, rate: Option<f64>) -> Result<Scored> {
+    use std::fmt::Write as _;
     let model = FactorModel::load(model_path)?;
     let set = read_recording(input, &ReadOptions { rate_hz: rate })?;
     let prepared =
         model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
     let (frames, values) =
         model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
-    write_atomically(output, |w| {
-        write!(w, "frame,time")?;
-        for f in &model.factors {
-            write!(w, ",{}", f.name)?;
+    let mut csv = String::from("frame,time");
+    for f in &model.factors {
+        write!(csv, ",{}", f.name).expect("a string takes it");
+    }
+    csv.push('\n');
+    for (i, &frame) in frames.iter().enumerate() {
+        write!(csv, "{frame},{:.6}", prepared.markers.time_s(frame)).expect("a string takes it");
+        for k in 0..values.ncols() {
+            write!(csv, ",{:.6}", values[(i, k)]).expect("a string takes it");
         }
-        writeln!(w)?;
-        for (i, &frame) in frames.iter().enumerate() {
-            write!(w, "{frame},{:.6}", prepared.markers.time_s(frame))?;
-            for k in 0..values.ncols() {
-                write!(w, ",{:.6}", values[(i, k)])?;
-            }
-            writeln!(w)?;
-        }
-        Ok(())
-    })
-    .with_context(|| format!("writing {}", output.display()))?;
-    let skipped = prepared.markers.frames() - frames.len();
-    eprintln!(
-        "{} frames scored, {skipped} skipped (unaligned or too many markers missing); written to {}",
-        frames.len(),
-        output.display()
-    );
-    Ok(())
+        csv.push('\n');
+    }
+    Ok(Scored { csv, frames: frames.len(), skipped: prepared.markers.frames() - frames.len() })
 }
 
 pub fn figures(model_path: &Path, input: &Path, dir: &Path, rate: Option<f64>) -> Result<()> {

@@ -111,7 +111,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     }
 
     let mut rig = args.face.rig()?;
-    let (mesh_source, binding_source) = args.face.sources(&rig)?;
+    let (mesh_source, binding_source) = args.face.sources()?;
     let basis = args.face.driven(&mut rig, &model)?;
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);

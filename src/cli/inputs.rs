@@ -47,8 +47,8 @@ impl FaceArgs {
     }
 
     /// The identities of the mesh and the binding, for a manifest or an export's extras.
-    pub fn sources(&self, rig: &Rig) -> Result<(Provenance, Provenance)> {
-        rig_sources(self.mesh.as_deref(), self.binding.as_deref(), rig)
+    pub fn sources(&self) -> Result<(Provenance, Provenance)> {
+        rig_sources(self.mesh.as_deref(), self.binding.as_deref())
     }
 
     /// The rig driven by `model`, holding the lips' contact unless told not to.
@@ -250,8 +250,18 @@ pub fn shape_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
     match path {
         Some(p) => Ok(FactorModel::load(p)?),
-        None => Ok(builtin::speaker_model(&synth::SpeakerConfig::default())?.0),
+        None => builtin_model(),
     }
+}
+
+/// The built-in speaker's model, fitted once per process (a stimulus set asks for it per cell).
+pub fn builtin_model() -> Result<FactorModel> {
+    static FITTED: std::sync::OnceLock<FactorModel> = std::sync::OnceLock::new();
+    if let Some(model) = FITTED.get() {
+        return Ok(model.clone());
+    }
+    let model = builtin::speaker_model(&synth::SpeakerConfig::default())?.0;
+    Ok(FITTED.get_or_init(|| model).clone())
 }
 
 /// The rig from a mesh and binding (and the mesh's shapes as a prior); a binding alone binds the
@@ -322,12 +332,13 @@ pub fn prior_source(prior: &PriorArgs) -> Result<Option<output::PriorSource>> {
 }
 
 /// The identities of the mesh and the binding (files, or the default face's).
-pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>, rig: &Rig) -> Result<(Provenance, Provenance)> {
+pub fn rig_sources(mesh: Option<&Path>, binding: Option<&Path>) -> Result<(Provenance, Provenance)> {
     let mesh = match mesh {
         Some(p) => file_source(p)?,
         None => {
-            let mut bytes: Vec<u8> = bytemuck::cast_slice(&rig.mesh.positions).to_vec();
-            bytes.extend_from_slice(bytemuck::cast_slice(&rig.mesh.triangles));
+            let mesh = synth::default_face();
+            let mut bytes: Vec<u8> = bytemuck::cast_slice(&mesh.positions).to_vec();
+            bytes.extend_from_slice(bytemuck::cast_slice(&mesh.triangles));
             built_in(&bytes)
         }
     };

@@ -9,6 +9,7 @@ pub mod inputs;
 pub mod paths;
 pub mod sequence;
 pub mod speech;
+pub mod stimuli;
 pub mod view;
 
 use std::path::PathBuf;
@@ -108,6 +109,10 @@ pub enum Command {
     /// Render a track (keyframes or scores) as numbered PNG frames with a manifest, optionally a
     /// video with the recording's audio: audiovisual stimuli.
     Sequence(sequence::SequenceArgs),
+    /// Make an experiment's stimulus set from one design file (items × conditions): a folder per
+    /// stimulus (video, silent video or sound), the trial list (trials.csv, trials.json), resumable
+    /// and in shares for a job array.
+    Stimuli(stimuli::StimuliArgs),
     /// Write the driven face as glTF 2.0 (GLB or glTF + bin): its parts and materials, one morph
     /// target per factor (weight = the factor in σ), and a track as its animation, for Blender,
     /// Unity, Unreal, three.js and every other engine.

@@ -10,6 +10,7 @@ use clap::{ArgMatches, Args, FromArgMatches};
 use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
+use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Provenance, sha256_hex};
 use facefactor::rig::LipContact;
 use facefactor::scene::{OverlayKind, Scene};
@@ -185,8 +186,49 @@ fn fps_checked(fps: f64) -> Result<f64> {
 }
 
 pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()> {
+    let plan = plan(args, manipulation_list)?;
+    plan.prepare_dir(args.force)?;
+    let bar = progress_bar(plan.pending(args.force).len());
+    if let Some(stats) = plan.render(&mut Renderers::default(), args.force, &|| bar.inc(1))? {
+        bar.finish_and_clear();
+        let seconds = stats.elapsed.as_secs_f64();
+        eprintln!(
+            "{} frames ({}×{}) in {seconds:.1} s ({:.1} frames/s; {:.1} s of it waiting on the GPU) written to {}",
+            stats.frames,
+            args.size.0,
+            args.size.1,
+            stats.frames as f64 / seconds,
+            stats.render.as_secs_f64(),
+            args.output.display()
+        );
+    }
+    if let Some(video) = &args.video {
+        let audio = plan.audio.as_ref().map(|(p, d)| (p.as_path(), *d));
+        plan.encode_video(audio, video)?;
+        let (count, fps) = (plan.manifest.frame_count, plan.manifest.fps);
+        let duration = audio.map_or(count as f64 / fps, |a| a.1);
+        eprintln!("video ({count} frames at {fps} fps, {duration:.2} s) written to {}", video.display());
+    }
+    Ok(())
+}
+
+/// A sequence resolved from its arguments, everything read and checked, before the GPU: what
+/// `stimuli` makes of every cell before it renders any.
+pub struct Plan<'a> {
+    args: &'a SequenceArgs,
+    pub manifest: Manifest,
+    model: FactorModel,
+    track: FactorTrack,
+    manipulate: Manipulations,
+    overlay: Option<OverlayKind>,
+    range: Range<usize>,
+    /// The audio that sets the length, and its duration.
+    pub audio: Option<(PathBuf, f64)>,
+}
+
+/// Reads and checks everything `args` names and works out the manifest.
+pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> Result<Plan<'a>> {
     fps_checked(args.fps)?;
-    let background = args.look.background.color;
     let (model, model_path, track, track_source, speech_source) = match (&args.track, &args.labels) {
         (Some(path), _) => {
             refuse_voice_with_track(&args.voice)?;
@@ -247,8 +289,7 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
     };
     let range = frame_range(args.frames, count)?;
 
-    let rig = args.face.rig()?;
-    let (mesh_source, binding_source) = args.face.sources(&rig)?;
+    let (mesh_source, binding_source) = args.face.sources()?;
     // The manifest comes before the device, which a folder with every frame never opens.
     let (msaa, fxaa) = antialiasing(args.look.msaa, args.frame.fxaa, Gpu::preferred_is_cpu)?;
     let manifest = Manifest {
@@ -275,54 +316,90 @@ pub fn run(args: &SequenceArgs, manipulation_list: &[Manipulation]) -> Result<()
         audio: audio.as_ref().map(|a| a.2.clone()),
         times_s: (0..count).map(|i| i as f64 / fps).collect(),
     };
-    output::prepare_dir(&args.output, &manifest, args.force)?;
-    let pending = output::pending_frames(&args.output, range.clone(), args.force);
-    let skipped = range.len() - pending.len();
-    if skipped > 0 {
-        eprintln!("{skipped} of frames {}..{} already there: skipped", range.start, range.end);
+    let audio = audio.map(|(path, duration, _)| (path, duration));
+    Ok(Plan { args, manifest, model, track: values_at, manipulate, overlay, range, audio })
+}
+
+/// One GPU device and the scenes made on it, kept from one sequence to the next: a stimulus set
+/// opens the device once and binds each face (model, mesh, binding, samples) once.
+#[derive(Default)]
+pub struct Renderers {
+    gpu: Option<Gpu>,
+    scenes: Vec<(String, Scene)>,
+}
+
+impl Plan<'_> {
+    /// Makes the output folder ready: creates it with the manifest, or checks the manifest there
+    /// (`replace`: a folder holding another sequence has its frames removed instead).
+    pub fn prepare_dir(&self, replace: bool) -> Result<()> {
+        Ok(output::prepare_dir(&self.args.output, &self.manifest, replace)?)
     }
 
-    if !pending.is_empty() {
-        let gpu = Gpu::new()?;
-        eprintln!("GPU: {}", gpu.describe());
-        let mut scene = face::scene(&gpu, &model, rig, msaa, args.face.contact)?;
-        scene.renderer.set_fxaa(&gpu, fxaa);
-        scene.renderer.set_key_shadow(&gpu, args.look.shadows);
-        scene.gaze = args.look.gaze;
-        let bar = progress_bar(pending.len());
+    /// The frames of the range asked still to render (all of them with `rerender`).
+    pub fn pending(&self, rerender: bool) -> Vec<usize> {
+        output::pending_frames(&self.args.output, self.range.clone(), rerender)
+    }
+
+    /// Renders the pending frames into the prepared folder (`None` when none were pending),
+    /// calling `done` after each frame written.
+    pub fn render(
+        &self,
+        renderers: &mut Renderers,
+        rerender: bool,
+        done: &(dyn Fn() + Sync),
+    ) -> Result<Option<output::FrameStats>> {
+        let args = self.args;
+        let pending = self.pending(rerender);
+        let skipped = self.range.len() - pending.len();
+        if skipped > 0 && !pending.is_empty() {
+            eprintln!("{skipped} of frames {}..{} already there: skipped", self.range.start, self.range.end);
+        }
+        if pending.is_empty() {
+            return Ok(None);
+        }
+        if renderers.gpu.is_none() {
+            let gpu = Gpu::new()?;
+            eprintln!("GPU: {}", gpu.describe());
+            renderers.gpu = Some(gpu);
+        }
+        let gpu = renderers.gpu.as_ref().expect("opened above");
+        let m = &self.manifest;
+        let key = format!(
+            "{} {} {} {:?} {} {}",
+            m.model.sha256, m.mesh.sha256, m.binding.sha256, m.prior, m.msaa, m.lip_contact
+        );
+        let at = match renderers.scenes.iter().position(|(k, _)| *k == key) {
+            Some(at) => at,
+            None => {
+                let scene = face::scene(gpu, &self.model, args.face.rig()?, m.msaa, args.face.contact)?;
+                renderers.scenes.push((key, scene));
+                renderers.scenes.len() - 1
+            }
+        };
+        let scene = &mut renderers.scenes[at].1;
+        scene.renderer.set_fxaa(gpu, m.fxaa);
+        scene.renderer.set_key_shadow(gpu, m.shadows);
+        scene.gaze = m.gaze;
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
         let mut source = Frames {
-            gpu: &gpu,
-            scene: &mut scene,
-            track: &values_at,
-            manipulate: &manipulate,
-            fps,
+            gpu,
+            scene,
+            track: &self.track,
+            manipulate: &self.manipulate,
+            fps: m.fps,
             args,
-            background,
-            overlay: overlay.as_ref(),
+            background: args.look.background.color,
+            overlay: self.overlay.as_ref(),
         };
-        let stats = output::write_frames(&args.output, &pending, workers, &mut source, &|| bar.inc(1))?;
-        bar.finish_and_clear();
-        let seconds = stats.elapsed.as_secs_f64();
-        eprintln!(
-            "{} frames ({}×{}) in {seconds:.1} s ({:.1} frames/s; {:.1} s of it waiting on the GPU) written to {}",
-            stats.frames,
-            args.size.0,
-            args.size.1,
-            stats.frames as f64 / seconds,
-            stats.render.as_secs_f64(),
-            args.output.display()
-        );
+        Ok(Some(output::write_frames(&args.output, &pending, workers, &mut source, done)?))
     }
 
-    if let Some(video) = &args.video {
-        let audio = audio.as_ref().map(|(p, d, _)| (p.as_path(), *d));
-        output::encode_video(&args.output, fps, count, audio, video)
-            .with_context(|| format!("writing {}", video.display()))?;
-        let duration = audio.map_or(count as f64 / fps, |a| a.1);
-        eprintln!("video ({count} frames at {fps} fps, {duration:.2} s) written to {}", video.display());
+    /// Encodes every frame of the folder into `video`, with `audio` (a WAV and its duration).
+    pub fn encode_video(&self, audio: Option<(&Path, f64)>, video: &Path) -> Result<()> {
+        let m = &self.manifest;
+        output::encode_video(&self.args.output, m.fps, m.frame_count, audio, video)
+            .with_context(|| format!("writing {}", video.display()))
     }
-    Ok(())
 }
 
 /// The sequence's frames: the track at frame i / fps, manipulated, on the scene.

@@ -254,7 +254,7 @@ pub fn load(
         }
         None => {
             let builtin_face = load_model(None)?;
-            let speech = builtin::speech_model(&builtin_face)?;
+            let speech = builtin_speech(&builtin_face)?;
             let face = match face_path {
                 Some(f) => FactorModel::load(f)?,
                 None => builtin_face,
@@ -262,6 +262,16 @@ pub fn load(
             Ok((speech, face, face_path.map(Path::to_path_buf)))
         }
     }
+}
+
+/// The built-in speech model, learned once per process.
+fn builtin_speech(builtin_face: &FactorModel) -> Result<SpeechModel> {
+    static LEARNED: std::sync::OnceLock<SpeechModel> = std::sync::OnceLock::new();
+    if let Some(speech) = LEARNED.get() {
+        return Ok(speech.clone());
+    }
+    let speech = builtin::speech_model(builtin_face)?;
+    Ok(LEARNED.get_or_init(|| speech).clone())
 }
 
 impl VoiceArgs {

@@ -19,7 +19,7 @@ pub use face::{
     EYE, EYE_RADIUS, HPRC_ON_LAYOUT, default_face, default_face_hprc_binding, default_face_with_binding, hprc_binding,
 };
 pub use layout::{CHIN, JAW_MARKER, LIPS, MOUTH_HALF_WIDTH, MOUTH_Z, MarkerSpec, NECK, REFERENCE, layout};
-pub use motion::{Gestures, HeadPose};
+pub use motion::{Gestures, HeadPose, normal};
 pub use speech::SENTENCES;
 
 /// Rotation axis of the jaw: lateral, through the condyles (mm, head frame).

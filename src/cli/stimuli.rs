@@ -1,0 +1,491 @@
+//! `facefactor stimuli`: an experiment's whole stimulus set from one design file, in one process
+//! (one GPU device, each face bound once), resumable, and in shares for a cluster's job array.
+
+use std::collections::HashMap;
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, FromArgMatches};
+
+use facefactor::output::sha256_hex;
+use facefactor::stimuli::sound::{self, Sound};
+use facefactor::stimuli::{self, Design, FRAMES_DIR, Level, Modality, Record, Stimulus};
+
+use super::paths::OutDir;
+use super::sequence::{self, Plan, Renderers, SequenceArgs};
+
+#[derive(Args, Debug)]
+pub struct StimuliArgs {
+    /// The design (TOML): [[items]] (what is said: labels with audio, audio with text, a track,
+    /// or a recording with its model), [conditions] (lists of levels, crossed) or [[cells]]
+    /// (listed), [render] (options every stimulus takes) and [audio] (rms_dbfs, noise, seed).
+    /// docs/guide/stimuli.md describes every field.
+    pub design: PathBuf,
+    /// The set's folder: one folder per stimulus, frames/, trials.csv, trials.json and set.json.
+    #[arg(short, long, required_unless_present = "list")]
+    pub output: Option<OutDir>,
+    /// Print the stimulus ids (of --shard's share, if given) and stop.
+    #[arg(long)]
+    pub list: bool,
+    /// Make only share K of N (0-based: 0/4 … 3/4), e.g. one task of a job array. Shares write
+    /// into one folder; the last to end writes the trial list.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Check that every stimulus is made and write the trial list (after shares that ended
+    /// without it).
+    #[arg(long, conflicts_with_all = ["shard", "list"])]
+    pub finish: bool,
+    /// Make the set in a folder that holds other files.
+    #[arg(long)]
+    pub force: bool,
+    /// Threads encoding PNGs while the GPU renders (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{text}` is not a share K/N (0 ≤ K < N), e.g. 0/4");
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || k >= n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+/// Keys the set or the item sets, which a condition or [render] cannot.
+const RESERVED: &[&str] = &[
+    "output",
+    "frames",
+    "force",
+    "video",
+    "jobs",
+    "audio",
+    "labels",
+    "track",
+    "text",
+    "transcript",
+    "labels_out",
+    "speech",
+    "model",
+];
+/// Options naming files: relative to the design file.
+const PATH_KEYS: &[&str] = &["mesh", "binding", "prior"];
+
+/// The `sequence` command line that renders the frames of `stimulus`.
+fn sequence_argv(design: &Design, stimulus: &Stimulus, track: Option<&Path>, frames: &Path) -> Result<Vec<OsString>> {
+    let item = &design.items[stimulus.item];
+    let base = design.path.parent().unwrap_or(Path::new(""));
+    let mut argv: Vec<OsString> = vec!["facefactor".into(), "sequence".into()];
+    if let Some(model) = &item.model {
+        argv.push(model.into());
+    }
+    let mut flag = |name: &str, value: &Path| {
+        argv.push(format!("--{name}").into());
+        argv.push(value.into());
+    };
+    match (&item.labels, &item.text, &item.transcript, &item.track, track) {
+        (Some(labels), ..) => flag("labels", labels),
+        (_, Some(text), ..) => flag("text", Path::new(text)),
+        (_, _, Some(transcript), ..) => flag("transcript", transcript),
+        (_, _, _, Some(track), _) => flag("track", track),
+        (.., Some(scored)) => flag("track", scored),
+        _ => unreachable!("Design::read requires a source"),
+    }
+    if let Some(speech) = &item.speech {
+        flag("speech", speech);
+    }
+    if let Some(audio) = &item.audio {
+        flag("audio", audio);
+    }
+    let command = super::command();
+    let sequence = command.find_subcommand("sequence").expect("sequence is a subcommand");
+    for (key, level) in stimulus.options(design) {
+        let where_ = || format!("{}: `{key}`", design.path.display());
+        let frozen = |level: &Level| match level.text.as_str() {
+            "free" => Ok(false),
+            "frozen" => Ok(true),
+            other => bail!("{}: `{other}` is not a level here: free or frozen", where_()),
+        };
+        match key {
+            "jaw" | "lips" => {
+                if frozen(level)? {
+                    argv.extend(["--only".into(), if key == "jaw" { "lips" } else { "jaw" }.into()]);
+                }
+                continue;
+            }
+            "av_offset_ms" => {
+                argv.extend(["--av-offset".into(), level.text.clone().into()]);
+                continue;
+            }
+            _ => {}
+        }
+        if RESERVED.contains(&key) {
+            bail!("{}: set by each item or by the set itself, not by a condition or [render]", where_());
+        }
+        let long = key.replace('_', "-");
+        let Some(arg) = sequence.get_arguments().find(|a| a.get_long() == Some(long.as_str())) else {
+            bail!(
+                "{}: `sequence` has no option --{long} (a condition is any option of `facefactor sequence --help`, with _ for -, or jaw, lips, av_offset_ms, modality, snr_db)",
+                where_()
+            );
+        };
+        let takes_value = arg.get_num_args().is_none_or(|n| n.takes_values());
+        match &level.value {
+            toml::Value::Boolean(b) if !takes_value => {
+                if *b {
+                    argv.push(format!("--{long}").into());
+                }
+            }
+            _ if !takes_value => bail!("{}: a switch: true or false", where_()),
+            toml::Value::Array(values) => {
+                argv.push(format!("--{long}").into());
+                for v in values {
+                    let text = Level { text: String::new(), value: v.clone() };
+                    let text = match &text.value {
+                        toml::Value::String(s) => s.clone(),
+                        other => other.to_string(),
+                    };
+                    argv.push(if PATH_KEYS.contains(&key) { base.join(text).into() } else { text.into() });
+                }
+            }
+            _ => {
+                argv.push(format!("--{long}").into());
+                argv.push(if PATH_KEYS.contains(&key) {
+                    base.join(&level.text).into()
+                } else {
+                    level.text.clone().into()
+                });
+            }
+        }
+    }
+    argv.push("-o".into());
+    argv.push(frames.into());
+    Ok(argv)
+}
+
+/// The sequence arguments and manipulations of one stimulus's frames, as `sequence` parses them.
+fn sequence_args(argv: &[OsString], id: &str) -> Result<(SequenceArgs, Vec<facefactor::anim::Manipulation>)> {
+    let matches = super::command().try_get_matches_from(argv).map_err(|e| {
+        let text = e.render().to_string();
+        let first = text.lines().next().unwrap_or_default().trim_start_matches("error: ").to_string();
+        anyhow::anyhow!("stimulus `{id}`: `sequence` refuses its options: {first}")
+    })?;
+    let sub = matches.subcommand_matches("sequence").expect("the sequence subcommand");
+    super::paths::check(&super::command(), "sequence", sub).with_context(|| format!("stimulus `{id}`"))?;
+    let args = SequenceArgs::from_arg_matches(sub)?;
+    let manipulations = sequence::manipulations(sub)?;
+    Ok((args, manipulations))
+}
+
+/// A seed for the noise of `item` at `snr` in a set seeded `seed`.
+fn noise_seed(seed: u64, item: &str, snr: &str) -> u64 {
+    let hash = sha256_hex(format!("{seed}/{item}/{snr}").as_bytes());
+    u64::from_str_radix(&hash[..16], 16).expect("hex")
+}
+
+/// The sound of a stimulus, made once per item and SNR in a run.
+struct Sounds<'a> {
+    design: &'a Design,
+    made: HashMap<(usize, String), Sound>,
+    noise: Option<Sound>,
+}
+
+impl Sounds<'_> {
+    fn get(&mut self, stimulus: &Stimulus) -> Result<&Sound> {
+        let snr_text = stimulus.snr_db.map_or("none".to_string(), |s| s.to_string());
+        let key = (stimulus.item, snr_text.clone());
+        if !self.made.contains_key(&key) {
+            let item = &self.design.items[stimulus.item];
+            let path = item.audio.as_ref().expect("Design::read gives sound only to items with audio");
+            let speech = sound::read(path)?;
+            let audio = &self.design.audio;
+            let noise = match stimulus.snr_db {
+                None => None,
+                Some(snr) => {
+                    let seed = noise_seed(audio.seed, &item.name, &snr_text);
+                    let frames = speech.frames();
+                    let samples = match &audio.noise {
+                        Some(file) => {
+                            if self.noise.is_none() {
+                                self.noise = Some(sound::read(file)?);
+                            }
+                            sound::noise_segment(self.noise.as_ref().expect("read above"), frames, seed)
+                        }
+                        None => sound::shaped_noise(&sound::long_term_spectrum(&speech.mono()), frames, seed),
+                    };
+                    Some((samples, snr))
+                }
+            };
+            let mixed =
+                sound::mix(&speech, noise.as_ref().map(|(n, s)| (n.as_slice(), *s)), audio.rms_dbfs, &stimulus.id)?;
+            self.made.insert(key.clone(), mixed);
+        }
+        Ok(&self.made[&key])
+    }
+}
+
+/// What a stimulus is made from, by hash: its frames' manifest, its sound's source and settings.
+fn recipe(
+    design: &Design,
+    stimulus: &Stimulus,
+    frames_manifest: Option<&str>,
+    noise_sha: Option<&str>,
+) -> Result<String> {
+    let item = &design.items[stimulus.item];
+    let sound = match (stimulus.modality.has_sound(), &item.audio) {
+        (true, Some(path)) => Some(serde_json::json!({
+            "audio": super::inputs::file_source(path)?.sha256,
+            "rms_dbfs": design.audio.rms_dbfs,
+            "snr_db": stimulus.snr_db,
+            "noise": stimulus.snr_db.map(|_| noise_sha.unwrap_or("speech-shaped")),
+            "seed": design.audio.seed,
+        })),
+        _ => None,
+    };
+    let recipe = serde_json::json!({
+        "facefactor_version": env!("CARGO_PKG_VERSION"),
+        "modality": format!("{:?}", stimulus.modality),
+        "frames": frames_manifest.map(|m| sha256_hex(m.as_bytes())),
+        "sound": sound,
+    });
+    Ok(sha256_hex(recipe.to_string().as_bytes()))
+}
+
+pub fn run(args: &StimuliArgs) -> Result<()> {
+    let design = Design::read(&args.design)?;
+    let chosen: Vec<usize> = match args.shard {
+        Some((k, n)) => stimuli::shard_of(&design, k, n),
+        None => (0..design.stimuli.len()).collect(),
+    };
+    if args.list {
+        for &i in &chosen {
+            println!("{}", design.stimuli[i].id);
+        }
+        return Ok(());
+    }
+    let dir: &Path = args.output.as_deref().expect("clap requires -o without --list");
+    for item in &design.items {
+        for file in item.files() {
+            if let (Ok(f), Ok(d)) = (file.canonicalize(), dir.canonicalize())
+                && f.starts_with(&d)
+            {
+                bail!(
+                    "{} is inside the set folder {}: keep the design's inputs outside it",
+                    file.display(),
+                    dir.display()
+                );
+            }
+        }
+    }
+    let noise_sha = design.audio.noise.as_deref().map(super::inputs::file_source).transpose()?.map(|p| p.sha256);
+
+    // Every stimulus checked and planned before any renders: a level `sequence` refuses stops here.
+    let scratch = tempfile::tempdir().context("making a temporary folder for the scored recordings")?;
+    let mut tracks: HashMap<usize, PathBuf> = HashMap::new();
+    let mut visuals: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, s) in design.stimuli.iter().enumerate() {
+        match visuals.iter_mut().find(|(v, _)| *v == s.visual) {
+            Some((_, members)) => members.push(i),
+            None => visuals.push((s.visual.clone(), vec![i])),
+        }
+    }
+    let needs_frames = |members: &[usize]| members.iter().any(|&i| design.stimuli[i].modality.has_video());
+    let mut parsed = Vec::new();
+    for (visual, members) in &visuals {
+        let first = &design.stimuli[members[0]];
+        let item = &design.items[first.item];
+        if let (Some(recording), Some(model)) = (&item.recording, &item.model)
+            && !tracks.contains_key(&first.item)
+        {
+            let scored =
+                super::commands::scores_csv(model, recording, None).with_context(|| format!("item `{}`", item.name))?;
+            let path = scratch.path().join(format!("{}.csv", stimuli::design::file_safe(&item.name)));
+            std::fs::write(&path, &scored.csv).with_context(|| format!("writing {}", path.display()))?;
+            tracks.insert(first.item, path);
+        }
+        let frames = dir.join(FRAMES_DIR).join(visual);
+        let argv = sequence_argv(&design, first, tracks.get(&first.item).map(PathBuf::as_path), &frames)?;
+        let (seq, manipulations) = sequence_args(&argv, &first.id)?;
+        parsed.push((seq, manipulations, needs_frames(members)));
+    }
+    let mut plans: Vec<Plan> = Vec::new();
+    for ((seq, manipulations, _), (_, members)) in parsed.iter().zip(&visuals) {
+        let mut plan = sequence::plan(seq, manipulations)
+            .with_context(|| format!("stimulus `{}`", design.stimuli[members[0]].id))?;
+        if let Some(recording) = &design.items[design.stimuli[members[0]].item].recording {
+            plan.manifest.track.path = Some(recording.display().to_string());
+        }
+        plans.push(plan);
+    }
+
+    stimuli::prepare(dir, &design, args.force)?;
+    let recipes: Vec<Vec<String>> = visuals
+        .iter()
+        .zip(&plans)
+        .map(|((_, members), plan)| {
+            let manifest = serde_json::to_string(&plan.manifest).expect("serialises");
+            members
+                .iter()
+                .map(|&i| {
+                    let s = &design.stimuli[i];
+                    recipe(&design, s, s.modality.has_video().then_some(manifest.as_str()), noise_sha.as_deref())
+                })
+                .collect::<Result<Vec<String>>>()
+        })
+        .collect::<Result<_>>()?;
+    let todo: Vec<(usize, usize)> = visuals
+        .iter()
+        .enumerate()
+        .flat_map(|(g, (_, members))| (0..members.len()).map(move |m| (g, m)))
+        .filter(|&(g, m)| !args.finish && chosen.contains(&visuals[g].1[m]))
+        .filter(|&(g, m)| stimuli::finished(dir, &design.stimuli[visuals[g].1[m]].id, &recipes[g][m]).is_none())
+        .collect();
+    let frames_todo: usize = visuals
+        .iter()
+        .enumerate()
+        .filter(|(g, _)| todo.iter().any(|t| t.0 == *g) && parsed[*g].2)
+        .map(|(g, _)| plans[g].manifest.frame_count)
+        .sum();
+    eprintln!(
+        "{} stimuli ({} of them to make, {} frames to render) from {}",
+        chosen.len(),
+        todo.len(),
+        frames_todo,
+        args.design.display()
+    );
+
+    let bar = progress_bar(frames_todo as u64, todo.len());
+    let mut renderers = Renderers::default();
+    let mut sounds = Sounds { design: &design, made: HashMap::new(), noise: None };
+    let start = Instant::now();
+    let mut render_s = 0.0;
+    let mut made = 0usize;
+    for (g, (visual, members)) in visuals.iter().enumerate() {
+        if !todo.iter().any(|t| t.0 == g) {
+            continue;
+        }
+        let plan = &plans[g];
+        if parsed[g].2 {
+            // The frames folder is the set's own: a changed input replaces its frames.
+            plan.prepare_dir(true)?;
+            let t = Instant::now();
+            plan.render(&mut renderers, false, &|| bar.inc(1))?;
+            render_s += t.elapsed().as_secs_f64();
+        }
+        for (m, &i) in members.iter().enumerate() {
+            let s = &design.stimuli[i];
+            if !todo.contains(&(g, m)) {
+                continue;
+            }
+            let folder = dir.join(&s.id);
+            std::fs::create_dir_all(&folder).with_context(|| format!("making {}", folder.display()))?;
+            let (file, duration_s) = match s.modality {
+                Modality::Audio => {
+                    let file = folder.join("stimulus.wav");
+                    let sound = sounds.get(s)?;
+                    sound::write_wav(&file, sound)?;
+                    (file, sound.duration_s())
+                }
+                Modality::AudioVisual => {
+                    let file = folder.join("stimulus.mp4");
+                    let sound = sounds.get(s)?;
+                    let wav = tempfile::Builder::new()
+                        .prefix(".sound-")
+                        .suffix(".wav")
+                        .tempfile_in(&folder)
+                        .with_context(|| format!("a temporary file in {}", folder.display()))?;
+                    sound::write_wav(wav.path(), sound)?;
+                    plan.encode_video(Some((wav.path(), sound.duration_s())), &file)?;
+                    (file, sound.duration_s())
+                }
+                Modality::Visual => {
+                    let file = folder.join("stimulus.mp4");
+                    plan.encode_video(None, &file)?;
+                    let m = &plan.manifest;
+                    let duration = plan.audio.as_ref().map_or(m.frame_count as f64 / m.fps, |a| a.1);
+                    (file, duration)
+                }
+            };
+            let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
+            let relative = |p: &Path| p.strip_prefix(dir).unwrap_or(p).to_string_lossy().into_owned();
+            let record = Record {
+                id: s.id.clone(),
+                item: design.items[s.item].name.clone(),
+                levels: s.levels.iter().map(|(k, l)| (k.clone(), l.text.clone())).collect(),
+                file: relative(&file),
+                frames: if s.modality.has_video() { format!("{FRAMES_DIR}/{visual}") } else { String::new() },
+                frame_count: if s.modality.has_video() { plan.manifest.frame_count } else { 0 },
+                duration_s,
+                sha256: sha256_hex(&bytes),
+                recipe: recipes[g][m].clone(),
+            };
+            stimuli::write_record(dir, &record)?;
+            made += 1;
+            bar.set_message(format!("{made}/{} stimuli", todo.len()));
+        }
+    }
+    bar.finish_and_clear();
+    if made > 0 {
+        let total = start.elapsed().as_secs_f64();
+        eprintln!("{made} stimuli made in {total:.1} s ({render_s:.1} s of it rendering frames)");
+    }
+    finish(dir, &design, &visuals, &recipes, args.finish || args.shard.is_none())
+}
+
+/// Writes the trial list once every stimulus of the design is made; says what is missing when
+/// `required` (one process, or --finish), and leaves it to a later share otherwise.
+fn finish(
+    dir: &Path,
+    design: &Design,
+    visuals: &[(String, Vec<usize>)],
+    recipes: &[Vec<String>],
+    required: bool,
+) -> Result<()> {
+    let mut records = vec![None; design.stimuli.len()];
+    for ((_, members), recipes) in visuals.iter().zip(recipes) {
+        for (&i, recipe) in members.iter().zip(recipes) {
+            records[i] = stimuli::finished(dir, &design.stimuli[i].id, recipe);
+        }
+    }
+    let missing: Vec<&str> =
+        design.stimuli.iter().zip(&records).filter(|(_, r)| r.is_none()).map(|(s, _)| s.id.as_str()).collect();
+    if !missing.is_empty() {
+        if required {
+            bail!(
+                "{} of {} stimuli are not made yet (first: {}): run the shares that make them, then --finish",
+                missing.len(),
+                design.stimuli.len(),
+                missing[0]
+            );
+        }
+        eprintln!(
+            "this share is made; {} stimuli of other shares are still to come (the last share to end writes the trial list, or run --finish)",
+            missing.len()
+        );
+        return Ok(());
+    }
+    let records: Vec<Record> = records.into_iter().flatten().collect();
+    stimuli::write_trials(dir, design, &records)?;
+    for name in stimuli::remove_stale(dir, design)? {
+        eprintln!("removed {name}: the design no longer has it");
+    }
+    eprintln!("{} stimuli listed in {}", records.len(), dir.join("trials.csv").display());
+    Ok(())
+}
+
+fn progress_bar(frames: u64, stimuli: usize) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() || frames == 0 {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(frames);
+    let style =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {msg}  {elapsed} elapsed, {eta} left")
+            .expect("a valid template");
+    bar.set_style(style);
+    bar.set_message(format!("0/{stimuli} stimuli"));
+    bar
+}
