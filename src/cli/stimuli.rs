@@ -103,7 +103,10 @@ fn sequence_argv(design: &Design, stimulus: &Stimulus, track: Option<&Path>, fra
     let command = super::command();
     let sequence = command.find_subcommand("sequence").expect("sequence is a subcommand");
     for (key, level) in stimulus.options(design) {
-        let where_ = || format!("{}: `{key}`", design.path.display());
+        let where_ = || {
+            let line = design.line_of(key).map_or(String::new(), |l| format!(":{l}"));
+            format!("{}{line}: `{key}`", design.path.display())
+        };
         let frozen = |level: &Level| match level.text.as_str() {
             "free" => Ok(false),
             "frozen" => Ok(true),

@@ -155,6 +155,7 @@ pub struct Design {
     pub render: Vec<(String, Level)>,
     pub audio: AudioSettings,
     pub stimuli: Vec<Stimulus>,
+    text: String,
 }
 
 /// Names that become file and folder names: letters, digits and `.` `_` `+` `-` stay, anything
@@ -310,7 +311,7 @@ impl Design {
             Some(listed) => {
                 if !file.conditions.is_empty() {
                     return Err(fail(
-                        line_of_key(text, None, "[conditions]").or(Some(1)),
+                        text.find("[conditions]").map(|at| line_at(text, at)),
                         "give [conditions] (crossed) or [[cells]] (listed), not both".into(),
                     ));
                 }
@@ -423,7 +424,12 @@ impl Design {
                 ),
             ));
         }
-        Ok(Design { path: path.into(), sha256, items, conditions, render, audio, stimuli })
+        Ok(Design { path: path.into(), sha256, items, conditions, render, audio, stimuli, text: text.to_string() })
+    }
+
+    /// The line giving condition or setting `key`, for messages about its levels.
+    pub fn line_of(&self, key: &str) -> Option<usize> {
+        ["conditions", "cells", "render"].iter().find_map(|s| line_of_key(&self.text, Some(s), key))
     }
 }
 
@@ -476,4 +482,108 @@ fn stimulus(index: usize, item: &Item, levels: Vec<(String, Level)>) -> Result<S
         name
     };
     Ok(Stimulus { id: name(false), item: index, visual: name(true), levels, modality, snr_db })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A design in a folder with the files it names (`a.csv`, `a.wav`, `t.json`).
+    fn parse(toml: &str) -> Result<Design, DesignError> {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["a.csv", "a.wav", "t.json"] {
+            std::fs::write(dir.path().join(name), "x").unwrap();
+        }
+        let path = dir.path().join("design.toml");
+        Design::parse(&path, toml, "0".into())
+    }
+
+    fn message(toml: &str) -> String {
+        let e = parse(toml).unwrap_err();
+        format!("{}|{}", e.line.map_or("-".into(), |l| l.to_string()), e.message)
+    }
+
+    const ITEM: &str = "[[items]]\nname = \"birch\"\nlabels = \"a.csv\"\naudio = \"a.wav\"\n";
+
+    #[test]
+    fn conditions_cross_in_order_and_name_each_cell() {
+        let design = parse(&format!(
+            "{ITEM}[[items]]\nname = \"sole\"\ntrack = \"t.json\"\n\n[conditions]\nexaggerate = [0.7, 1]\nview = [\"front\", \"yaw=30\"]\n"
+        ))
+        .unwrap();
+        assert_eq!(design.conditions, ["exaggerate", "view"]);
+        let ids: Vec<&str> = design.stimuli.iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "birch__exaggerate=0.7__view=front",
+                "birch__exaggerate=0.7__view=yaw-30",
+                "birch__exaggerate=1__view=front",
+                "birch__exaggerate=1__view=yaw-30",
+                "sole__exaggerate=0.7__view=front",
+                "sole__exaggerate=0.7__view=yaw-30",
+                "sole__exaggerate=1__view=front",
+                "sole__exaggerate=1__view=yaw-30",
+            ]
+        );
+        // An item with audio is heard and seen; one without is seen.
+        assert_eq!(design.stimuli[0].modality, Modality::AudioVisual);
+        assert_eq!(design.stimuli[4].modality, Modality::Visual);
+    }
+
+    #[test]
+    fn modality_and_snr_share_frames() {
+        let design =
+            parse(&format!("{ITEM}[conditions]\njaw = [\"free\"]\nmodality = [\"av\", \"a\"]\nsnr_db = [inf, -3]\n"))
+                .unwrap();
+        assert_eq!(design.stimuli.len(), 4);
+        assert!(design.stimuli.iter().all(|s| s.visual == "birch__jaw=free"));
+        assert_eq!(design.stimuli[1].snr_db, Some(-3.0));
+        assert_eq!(design.stimuli[0].snr_db, None);
+        assert_eq!(design.stimuli[2].modality, Modality::Audio);
+    }
+
+    #[test]
+    fn listed_cells_are_taken_as_given() {
+        let design = parse(&format!(
+            "{ITEM}[[cells]]\njaw = \"free\"\nav_offset_ms = 0\n[[cells]]\njaw = \"frozen\"\nav_offset_ms = 150\n"
+        ))
+        .unwrap();
+        let ids: Vec<&str> = design.stimuli.iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(ids, ["birch__jaw=free__av_offset_ms=0", "birch__jaw=frozen__av_offset_ms=150"]);
+        assert!(
+            message(&format!("{ITEM}[[cells]]\njaw = \"free\"\n[[cells]]\nview = \"front\"\n"))
+                .contains("lacks `view`")
+        );
+    }
+
+    #[test]
+    fn bad_designs_are_refused_with_their_line() {
+        let cases = [
+            (format!("{ITEM}[conditons]\njaw = [\"free\"]\n"), "5|", "unknown field `conditons`"),
+            ("[[items]]\nname = \"x\"\naudio = \"a.wav\"\n".to_string(), "1|", "says nothing"),
+            ("[[items]]\nname = \"x\"\nlabels = \"missing.csv\"\n".to_string(), "1|", "missing.csv: no such file"),
+            (format!("{ITEM}[conditions]\njaw = [\"free\", \"free\"]\n"), "6|", "given twice"),
+            (format!("{ITEM}[conditions]\njaw = \"free\"\n"), "6|", "a list of levels"),
+            (format!("{ITEM}[conditions]\nmodality = [\"audio\"]\n"), "6|", "one of av"),
+            (format!("{ITEM}[conditions]\nsnr_db = [100]\n"), "6|", "from -40 to 60"),
+            (format!("{ITEM}[conditions]\nview = [\"a b\", \"a-b\"]\n"), "6|", "given twice"),
+            (format!("{ITEM}[conditions]\nsize = [\"1x1\"]\n[render]\nsize = \"2x2\"\n"), "8|", "both a condition"),
+            (format!("{ITEM}[audio]\nrms_dbfs = 0\n"), "6|", "from -60 to -6"),
+            (
+                "[[items]]\nname = \"x\"\ntrack = \"t.json\"\n[conditions]\nmodality = [\"av\"]\n".to_string(),
+                "5|",
+                "has no audio",
+            ),
+            (format!("{ITEM}{ITEM}"), "5|", "two items have this name"),
+            (format!("{ITEM}[conditions]\njaw = [\"free\"]\n[[cells]]\njaw = \"free\"\n"), "5|", "not both"),
+        ];
+        for (toml, line, text) in cases {
+            let got = message(&toml);
+            assert!(
+                got.starts_with(line) && got.contains(text),
+                "{toml}\nexpected line {line} and `{text}`, got `{got}`"
+            );
+        }
+    }
 }

@@ -22,6 +22,7 @@ mod prep;
 mod sequence;
 mod space;
 mod speech;
+mod stimuli;
 mod synth;
 mod util;
 #[cfg(feature = "viewer")]
