@@ -181,25 +181,38 @@ pub fn write_trials(dir: &Path, design: &Design, records: &[Record]) -> Result<(
 }
 
 /// Removes what an earlier design of this set made and this one does not: stimulus folders
-/// (those holding a record) and frame folders (those holding a manifest) under other names.
+/// (holding a record) and frame folders (holding a manifest) under other names, where they hold
+/// only what the set writes there; any other file keeps its folder, with a warning.
 pub fn remove_stale(dir: &Path, design: &Design) -> Result<Vec<String>, SetError> {
-    let mut removed = Vec::new();
     let ids: Vec<&str> = design.stimuli.iter().map(|s| s.id.as_str()).collect();
     let visuals: Vec<&str> = design.stimuli.iter().map(|s| s.visual.as_str()).collect();
-    let mut sweep = |folder: &Path, marker: &str, keep: &[&str], prefix: &str| -> Result<(), SetError> {
+    let ours_in_stimulus = |name: &str| [RECORD_FILE, "stimulus.mp4", "stimulus.wav"].contains(&name);
+    let ours_in_frames = |name: &str| name == "manifest.json" || (name.starts_with("frame_") && name.ends_with(".png"));
+    let mut removed = Vec::new();
+    let mut sweep = |folder: &Path, marker: &str, keep: &[&str], ours: &dyn Fn(&str) -> bool| -> Result<(), SetError> {
         let Ok(entries) = std::fs::read_dir(folder) else { return Ok(()) };
         for entry in entries.filter_map(|e| e.ok()) {
             let name = entry.file_name().to_string_lossy().into_owned();
             let path = entry.path();
-            if path.is_dir() && path.join(marker).is_file() && !keep.contains(&name.as_str()) {
+            if !path.is_dir() || !path.join(marker).is_file() || keep.contains(&name.as_str()) {
+                continue;
+            }
+            let names: Vec<String> = std::fs::read_dir(&path)
+                .map_err(io(&path))?
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect();
+            if names.iter().all(|n| ours(n)) {
                 std::fs::remove_dir_all(&path).map_err(io(&path))?;
-                removed.push(format!("{prefix}{name}"));
+                removed.push(path.strip_prefix(dir).unwrap_or(&path).display().to_string());
+            } else {
+                eprintln!("warning: {} is no longer in the design but holds other files: kept", path.display());
             }
         }
         Ok(())
     };
-    sweep(dir, RECORD_FILE, &ids, "")?;
-    sweep(&dir.join(FRAMES_DIR), "manifest.json", &visuals, "frames/")?;
+    sweep(dir, RECORD_FILE, &ids, &ours_in_stimulus)?;
+    sweep(&dir.join(FRAMES_DIR), "manifest.json", &visuals, &ours_in_frames)?;
     removed.sort();
     Ok(removed)
 }

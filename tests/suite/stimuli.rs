@@ -254,3 +254,69 @@ fn killed_and_sharded_sets_end_as_one_uninterrupted_run() {
     ok(&["stimuli", d, "-o", s, "--finish"]);
     assert!(tree(&shared) == reference, "the shares' set differs from one run");
 }
+
+/// Stops the one-node cluster of `scripts/slurm-local` however the test ends.
+struct Cluster(PathBuf);
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        let _ = Command::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm-local"))
+            .arg("stop")
+            .arg(&self.0)
+            .status();
+    }
+}
+
+#[test]
+fn a_slurm_job_array_makes_the_set_that_one_process_makes() {
+    let dir = tempdir();
+    let design = design(dir.path(), "av_offset_ms = [0, 100, 200, 300]\nmodality = [\"av\", \"a\"]\n");
+    let d = design.to_str().unwrap();
+    let reference = dir.path().join("reference");
+    ok(&["stimuli", d, "-o", reference.to_str().unwrap()]);
+    let set = dir.path().join("set");
+    let bin = env!("CARGO_BIN_EXE_facefactor");
+
+    let cluster = dir.path().join("cluster");
+    let started = Command::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm-local"))
+        .arg("start")
+        .arg(&cluster)
+        .output()
+        .unwrap();
+    if !started.status.success() {
+        eprintln!(
+            "Slurm cannot start here ({}): the four shares run as plain processes instead",
+            String::from_utf8_lossy(&started.stderr).trim()
+        );
+        let shares: Vec<_> =
+            (0..4).map(|k| start(&["stimuli", d, "-o", set.to_str().unwrap(), "--shard", &format!("{k}/4")])).collect();
+        for share in shares {
+            assert!(share.wait_with_output().unwrap().status.success());
+        }
+    } else {
+        let _stop = Cluster(cluster.clone());
+        let conf = String::from_utf8_lossy(&started.stdout).trim().to_string();
+        // The README's recipe: one array task per share, each rendering its share into one folder.
+        let job = dir.path().join("job.sh");
+        std::fs::write(
+            &job,
+            format!("#!/bin/bash\nexec {bin} stimuli {d} -o {} --shard $SLURM_ARRAY_TASK_ID/4\n", set.display()),
+        )
+        .unwrap();
+        let log = dir.path().join("task-%a.log");
+        let out = Command::new("sbatch")
+            .args(["--array=0-3", "--wait", "--parsable", "-o"])
+            .arg(&log)
+            .arg(&job)
+            .env("SLURM_CONF", &conf)
+            .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+            .output()
+            .unwrap();
+        let logs: String = (0..4)
+            .map(|k| std::fs::read_to_string(dir.path().join(format!("task-{k}.log"))).unwrap_or_default())
+            .collect();
+        assert!(out.status.success(), "sbatch: {}\n{logs}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert!(set.join("trials.csv").is_file(), "the last task wrote the trial list");
+    assert!(tree(&set) == tree(&reference), "the job array's set differs from one process's");
+}
