@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use facefactor::gpu::Background;
@@ -54,6 +54,30 @@ impl FaceArgs {
     /// The rig driven by `model`, holding the lips' contact unless told not to.
     pub fn driven(&self, rig: &mut Rig, model: &FactorModel) -> Result<FaceBasis> {
         driven(rig, model, self.contact)
+    }
+
+    /// Refuses a model whose markers the binding does not place, before the mesh is read (the
+    /// rig would refuse it only when a frame is rendered).
+    pub fn check_binds(&self, model: &FactorModel) -> Result<()> {
+        let binding = match &self.binding {
+            Some(path) => Binding::read(path)?,
+            None => synth::default_face_with_binding().1,
+        };
+        let missing: Vec<&str> = model
+            .markers
+            .iter()
+            .filter(|m| !binding.markers.iter().any(|b| &b.name == *m))
+            .map(String::as_str)
+            .collect();
+        if !missing.is_empty() {
+            let which =
+                self.binding.as_ref().map_or("the default face's binding".to_string(), |p| p.display().to_string());
+            bail!(
+                "{which} does not place the model's markers {} (give the binding made for this model's markers with --binding, e.g. assets/bindings/default-face-hprc.json for the HPRC sensors)",
+                missing.join(", ")
+            );
+        }
+        Ok(())
     }
 
     pub fn model_path(&self) -> Option<&Path> {

@@ -254,6 +254,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         }
     };
     let model_source = model_source(model_path.as_deref(), &model)?;
+    args.face.check_binds(&model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let values_at = track.for_factors(&names)?;
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
