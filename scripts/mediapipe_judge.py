@@ -8,7 +8,7 @@ its own jaw and mouth shapes as a prior, `ict_prior`) it reports
 - the inner-lip aperture (landmarks 13–14) over the eye-corner distance (33–263) at f1 = +2 … −3σ
   from the front, which should grow as the jaw opens (`monotone`), and the same signed, negative
   where 14 lies above 13 as lips pressed together put it (`monotone_signed`);
-- on the HPRC F01 resynthesis (640×480 frames, the README's worked example), the Pearson r of that
+- on the HPRC F01 resynthesis (640×480 frames, the worked example of docs/guide/sequences.md), the Pearson r of that
   aperture with the EMA lip aperture (UL.z − LL.z), and of the chin drop (landmarks 1–152, over the
   eye-corner distance) with the EMA jaw height (JAW.z);
 - beside them, what bounds those readings independently of MediaPipe: the same correlations for

@@ -28,7 +28,7 @@ pub struct ViewArgs {
     #[command(flatten)]
     pub look: super::inputs::LookArgs,
     /// Run the steps of a script (JSON: set sliders, move the time, add keys, save the track,
-    /// take screenshots, quit) instead of waiting for the user; see the README.
+    /// take screenshots, quit) instead of waiting for the user; see docs/guide/viewer.md.
     #[arg(long, value_name = "SCRIPT")]
     pub script: Option<PathBuf>,
     /// Write the window (face and panels) to this PNG and quit: after the script if there is

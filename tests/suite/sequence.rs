@@ -338,7 +338,7 @@ fn the_hprc_binding_holds_the_upper_face_still() {
     assert!(worst < 0.15, "the skin under the eyes follows the mouth by {worst:.3}");
 }
 
-/// The README's worked example: a real utterance's kinematics, scored by a model of the speaker,
+/// The guide's worked example (docs/guide/sequences.md): a real utterance's kinematics, scored by a model of the speaker,
 /// rendered on the default face with the utterance's own audio.
 #[test]
 fn an_hprc_utterance_is_resynthesised_on_the_default_face_with_its_audio() {

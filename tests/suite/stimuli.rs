@@ -296,7 +296,7 @@ fn a_slurm_job_array_makes_the_set_that_one_process_makes() {
     } else {
         let _stop = Cluster(cluster.clone());
         let conf = String::from_utf8_lossy(&started.stdout).trim().to_string();
-        // The README's recipe: one array task per share, each rendering its share into one folder.
+        // The guide's recipe (docs/guide/stimuli.md): one array task per share, each rendering its share into one folder.
         let job = dir.path().join("job.sh");
         std::fs::write(
             &job,

@@ -12,7 +12,7 @@ use facefactor::{builtin, model, prep};
 pub const SPEAKER_FIT: [&str; 8] =
     ["--reference", "A1,A2,A3,A4,A5,B5", "--exclude", "F1,F2,F3,F4", "--jaw", "E7", "--lips", "L4,L10"];
 
-/// How `fit` is told an HPRC take's frame and jaw, as the README's worked example fits F01: lateral x
+/// How `fit` is told an HPRC take's frame and jaw, as the guide's worked example fits F01 (docs/guide/sequences.md): lateral x
 /// to the speaker's right, no skull markers to align on, the jaw factors guided by JAW.
 pub const HPRC_FIT: [&str; 5] = ["--axes", "x=-y,y=x,z=z", "--no-align", "--jaw", "JAW"];
 
