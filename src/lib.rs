@@ -1,8 +1,17 @@
-//! facefactor: a functional face model from speech motion capture.
+//! facefactor: a functional face model from speech motion capture, and a face it animates.
 //!
-//! The pipeline runs one way: [`mocap`] reads marker recordings, [`prep`] aligns, fills and
-//! filters them, [`model`] fits three jaw factors guided by a chin marker and principal lip factors
-//! of what remains, and [`synth`] provides a synthetic speaker with known ground truth.
+//! The pipeline runs one way; each module knows only those before it:
+//!
+//! | stage | modules |
+//! |---|---|
+//! | recordings in | [`mocap`] reads C3D, TRC and CSV markers (missing samples are `NaN`); [`synth`] makes a synthetic speaker with known ground truth and the default head; [`builtin`] fits and teaches that speaker |
+//! | preparation | [`prep`] removes head motion (Kabsch on skull markers), fills short gaps and low-passes |
+//! | the model | [`model`] fits three jaw factors guided by a chin marker and principal lip factors of what remains, with PCA, JADE ICA and the report; [`figures`] draws the method's figures; [`phones`] computes per-phone statistics |
+//! | time | [`anim`] reads phone labels and tracks (keyframes, scores) and applies manipulations; [`align`] aligns a recording and its words offline; [`speech`] learns a speaker's coarticulation and says labels as tracks |
+//! | the face | [`rig`] reads meshes and bindings and skins the markers' motion over the surface; [`appearance`] decides how each part looks; [`scene`] joins a driven rig to the renderer |
+//! | the GPU | [`gpu`] deforms the mesh in a WGSL compute pass and rasterises it with wgpu (lavapipe without a GPU); `viewer` (feature `viewer`) is the animator's window |
+//! | out | [`output`] writes frame folders with their manifest, videos and WAV headers; [`stimuli`] makes whole stimulus sets from a design file; [`export`] writes glTF with a morph target per factor |
+//! | shared | [`fsutil`] writes files whole or not at all and never over a user's; [`text`] decodes text files; [`numbers`] prints numbers for messages; [`fuzzing`] is what the fuzz targets call |
 //!
 //! ```no_run
 //! use facefactor::{mocap, model, prep};

@@ -413,3 +413,93 @@ impl FitArgs {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// Every `facefactor …` command the README and the guide show parses with today's flags: the
+    /// documentation cannot drift from the command line unnoticed. Lines with placeholders
+    /// (`[…]`, `...`) are skipped; `cargo run --release --` counts as `facefactor`.
+    #[test]
+    fn documented_commands_parse() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut pages = vec![root.join("README.md")];
+        let mut guide: Vec<_> = std::fs::read_dir(root.join("docs/guide"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "md"))
+            .collect();
+        guide.sort();
+        pages.extend(guide);
+        let mut checked = 0;
+        let mut failures = Vec::new();
+        for page in &pages {
+            let text = std::fs::read_to_string(page).unwrap();
+            let mut in_code = false;
+            let mut pending = String::new();
+            for line in text.lines() {
+                if line.starts_with("```") {
+                    in_code = !in_code;
+                    continue;
+                }
+                if !in_code {
+                    continue;
+                }
+                let line = line.split(" # ").next().unwrap_or_default().trim_end();
+                if !pending.is_empty() || line.starts_with("facefactor ") || line.starts_with("cargo run --release -- ")
+                {
+                    pending.push_str(line.trim_end_matches('\\'));
+                    pending.push(' ');
+                    if line.ends_with('\\') {
+                        continue;
+                    }
+                }
+                let command = std::mem::take(&mut pending);
+                if command.is_empty() || command.contains('[') || command.contains("...") || command.contains('…') {
+                    continue;
+                }
+                // A job array's task index is a number when the shell runs the line.
+                let command =
+                    command.replace("cargo run --release -- ", "facefactor ").replace("$SLURM_ARRAY_TASK_ID", "0");
+                let words = shell_words(&command);
+                checked += 1;
+                if let Err(e) = super::command().try_get_matches_from(&words) {
+                    let first = e.render().to_string().lines().next().unwrap_or_default().to_string();
+                    failures.push(format!("{}: `{}`: {first}", page.display(), command.trim()));
+                }
+            }
+        }
+        assert!(checked > 40, "only {checked} documented commands found");
+        eprintln!("{checked} documented commands parse");
+        assert!(failures.is_empty(), "documented commands that do not parse:\n{}", failures.join("\n"));
+    }
+
+    /// Splits a command line as a POSIX shell would for these examples: spaces, and single or double
+    /// quotes around words.
+    fn shell_words(line: &str) -> Vec<String> {
+        let mut words = Vec::new();
+        let mut word = String::new();
+        let mut quote: Option<char> = None;
+        let mut any = false;
+        for c in line.chars() {
+            match (quote, c) {
+                (Some(q), c) if c == q => quote = None,
+                (Some(_), c) => word.push(c),
+                (None, '"' | '\'') => {
+                    quote = Some(c);
+                    any = true;
+                }
+                (None, c) if c.is_whitespace() => {
+                    if any || !word.is_empty() {
+                        words.push(std::mem::take(&mut word));
+                        any = false;
+                    }
+                }
+                (None, c) => word.push(c),
+            }
+        }
+        if any || !word.is_empty() {
+            words.push(word);
+        }
+        words
+    }
+}

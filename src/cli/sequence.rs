@@ -352,7 +352,7 @@ impl Plan<'_> {
         let args = self.args;
         let pending = self.pending(rerender);
         let skipped = self.range.len() - pending.len();
-        if skipped > 0 && !pending.is_empty() {
+        if skipped > 0 {
             eprintln!("{skipped} of frames {}..{} already there: skipped", self.range.start, self.range.end);
         }
         if pending.is_empty() {

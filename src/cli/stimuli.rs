@@ -75,7 +75,13 @@ const RESERVED: &[&str] = &[
 const PATH_KEYS: &[&str] = &["mesh", "binding", "prior"];
 
 /// The `sequence` command line that renders the frames of `stimulus`.
-fn sequence_argv(design: &Design, stimulus: &Stimulus, track: Option<&Path>, frames: &Path) -> Result<Vec<OsString>> {
+fn sequence_argv(
+    design: &Design,
+    stimulus: &Stimulus,
+    track: Option<&Path>,
+    frames: &Path,
+    jobs: Option<usize>,
+) -> Result<Vec<OsString>> {
     let item = &design.items[stimulus.item];
     let base = design.path.parent().unwrap_or(Path::new(""));
     let mut argv: Vec<OsString> = vec!["facefactor".into(), "sequence".into()];
@@ -163,6 +169,9 @@ fn sequence_argv(design: &Design, stimulus: &Stimulus, track: Option<&Path>, fra
                 });
             }
         }
+    }
+    if let Some(jobs) = jobs {
+        argv.extend(["--jobs".into(), jobs.to_string().into()]);
     }
     argv.push("-o".into());
     argv.push(frames.into());
@@ -310,7 +319,7 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
             tracks.insert(first.item, path);
         }
         let frames = dir.join(FRAMES_DIR).join(visual);
-        let argv = sequence_argv(&design, first, tracks.get(&first.item).map(PathBuf::as_path), &frames)?;
+        let argv = sequence_argv(&design, first, tracks.get(&first.item).map(PathBuf::as_path), &frames, args.jobs)?;
         let (seq, manipulations) = sequence_args(&argv, &first.id)?;
         parsed.push((seq, manipulations, needs_frames(members)));
     }
