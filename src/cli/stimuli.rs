@@ -18,10 +18,10 @@ use super::sequence::{self, Plan, Renderers, SequenceArgs};
 
 #[derive(Args, Debug)]
 pub struct StimuliArgs {
-    /// The design (TOML): [[items]] (what is said: labels with audio, audio with text, a track,
-    /// or a recording with its model), [conditions] (lists of levels, crossed) or [[cells]]
-    /// (listed), [render] (options every stimulus takes) and [audio] (rms_dbfs, noise, seed).
-    /// docs/guide/stimuli.md describes every field.
+    /// The design (TOML): the items (what is said: labels with audio, audio with text, a track,
+    /// or a recording with its model), the conditions (lists of levels, crossed) or the cells
+    /// (listed), the render table (options every stimulus takes) and the audio table (rms_dbfs,
+    /// noise, seed). docs/guide/stimuli.md describes every field.
     pub design: PathBuf,
     /// The set's folder: one folder per stimulus, frames/, trials.csv, trials.json and set.json.
     #[arg(short, long, required_unless_present = "list")]

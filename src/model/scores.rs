@@ -14,7 +14,7 @@ pub enum ScoreError {
 }
 
 /// Scores of complete standardised frames (frames × variables) → frames × factors.
-/// Arbitrary factor j: f = z[g] / √R_before[g,g], then z ← z − a f; principal: f = bᵀz / λ.
+/// Arbitrary factor j: f = z\[g\] / √R_before\[g,g\], then z ← z − a f; principal: f = bᵀz / λ.
 pub fn score_standardized(model: &FactorModel, z: MatRef<'_, f64>) -> Mat<f64> {
     let n = z.nrows();
     let k = model.factors.len();

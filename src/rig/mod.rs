@@ -234,7 +234,7 @@ pub struct FaceBasis {
 }
 
 impl FaceBasis {
-    /// p' = p + Σ f_k B[v][k], on the CPU (the reference for the compute shader).
+    /// p' = p + Σ f_k B\[v\]\[k\], on the CPU (the reference for the compute shader).
     pub fn deform(&self, rest: &[[f32; 3]], values: &[f32]) -> Vec<[f32; 3]> {
         displaced(rest, &self.basis, self.factors, values)
     }

@@ -613,7 +613,7 @@ const SKULL_FIXED: f64 = 0.03;
 /// on its layout marker's vertex ([`HPRC_ON_LAYOUT`]), the jaw fitted to JAW and JAWL and carrying
 /// the layout's chin markers on the bone (E5–E9, which the sensors do not measure), and the layout's
 /// lip contour kept for the vermilion (the five sensors do not outline the lips). The vertices of
-/// the layout's skull-fixed markers ([`SKULL_FIXED`]) are held still: the sensors, corrected
+/// the layout's skull-fixed markers (`SKULL_FIXED`) are held still: the sensors, corrected
 /// for head motion, say nothing of the upper face, and interpolated from the lips alone the nose
 /// and cheekbones moved with the upper lip.
 pub fn hprc_binding(layout_binding: &Binding, description: &str) -> Binding {
