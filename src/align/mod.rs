@@ -46,6 +46,10 @@ pub enum AlignError {
     Audio { path: PathBuf, message: String },
     #[error("the aligner failed: {0}")]
     Helper(String),
+    #[error(
+        "the words cannot be said in this recording: the aligner found no way through it (is a word missing or extra, or is it another recording?)"
+    )]
+    NoFit,
     #[error("{0}")]
     Io(#[from] std::io::Error),
 }
@@ -56,8 +60,11 @@ pub struct AlignedWord {
     pub word: String,
     pub start_s: f64,
     pub end_s: f64,
-    /// The acoustic log-likelihood per 10 ms frame (higher is a better fit).
-    pub score_per_frame: f64,
+    /// How well the audio fits the word: the mean per-frame log-likelihood ratio of its phones
+    /// against the best phones of a free phone loop over the same frames (PocketSphinx's scaled
+    /// units, ×1000). 0 fits as well as free recognition; below [`POOR_FIT`] the word is
+    /// probably not what was said there.
+    pub fit: f64,
     pub phones: Vec<Interval>,
 }
 
@@ -94,6 +101,18 @@ impl Alignment {
     /// The end of the last interval.
     pub fn end_s(&self) -> f64 {
         self.words.last().map_or(0.0, |w| w.end_s)
+    }
+}
+
+/// The fit below which a word aligned badly. On HPRC's three sentences every word said fits at
+/// −1.3 or above; words swapped for others fit at −2.6 and below (docs/guide/speech.md).
+pub const POOR_FIT: f64 = -2.0;
+
+impl Alignment {
+    /// The words that aligned badly (fit below [`POOR_FIT`]), and the silences of 50 ms or more
+    /// that fit badly: speech where the transcript has no word (one missing from it).
+    pub fn poorly_aligned(&self) -> Vec<&AlignedWord> {
+        self.words.iter().filter(|w| w.fit < POOR_FIT && (!w.is_silence() || w.end_s - w.start_s >= 0.05)).collect()
     }
 }
 
@@ -155,6 +174,8 @@ struct HelperOutput {
     unknown: Vec<String>,
     #[serde(default)]
     aligner: String,
+    #[serde(default)]
+    failed: bool,
 }
 
 #[derive(Deserialize)]
@@ -162,7 +183,7 @@ struct HelperWord {
     word: String,
     start: i64,
     frames: i64,
-    score: f64,
+    fit: f64,
     phones: Vec<HelperPhone>,
 }
 
@@ -208,6 +229,9 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
     if !parsed.unknown.is_empty() {
         return Err(AlignError::Unknown(parsed.unknown));
     }
+    if parsed.failed {
+        return Err(AlignError::NoFit);
+    }
     let seconds = |frames: i64| frames as f64 / FRAMES_PER_S;
     let aligner = parsed.aligner;
     let words = parsed
@@ -216,7 +240,7 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
         .map(|w| AlignedWord {
             start_s: seconds(w.start),
             end_s: seconds(w.start + w.frames),
-            score_per_frame: w.score / w.frames.max(1) as f64,
+            fit: w.fit,
             phones: w
                 .phones
                 .into_iter()
@@ -226,10 +250,22 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
                     label: phone_label(&p.phone),
                 })
                 .collect(),
-            word: w.word,
+            word: dictionary_word(&w.word).to_string(),
         })
         .collect();
     Ok(Alignment { words, aligner })
+}
+
+/// A word without the dictionary's pronunciation variant (`the(2)` is `the`).
+fn dictionary_word(name: &str) -> &str {
+    match name.rsplit_once('(') {
+        Some((word, variant))
+            if variant.ends_with(')') && variant[..variant.len() - 1].chars().all(|c| c.is_ascii_digit()) =>
+        {
+            word
+        }
+        _ => name,
+    }
 }
 
 /// PocketSphinx's phone names as facefactor's ARPAbet reads them: silence and noise as `sil`.

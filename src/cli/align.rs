@@ -77,6 +77,7 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
     let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
     let said = align::transcript_words(&text)?;
     let alignment = align::align(audio, &said)?;
+    check_fit(&alignment, audio)?;
     let (path, scratch) = match &words.labels_out {
         Some(out) => (out.to_path_buf(), None),
         None => {
@@ -93,6 +94,38 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
     );
     let aligned = facefactor::output::AlignedFrom { words: said.join(" "), aligner: alignment.aligner.clone() };
     Ok(LabelsToSay { path, aligned: Some(aligned), named: scratch.is_none(), _scratch: scratch })
+}
+
+/// Warns of the words that aligned badly, naming them with their times and fits; refuses an
+/// alignment where most did (the words are not what the recording says).
+fn check_fit(alignment: &align::Alignment, audio: &Path) -> Result<()> {
+    let poor = alignment.poorly_aligned();
+    if poor.is_empty() {
+        return Ok(());
+    }
+    let named: Vec<String> = poor
+        .iter()
+        .map(|w| {
+            let what =
+                if w.is_silence() { "speech where the words have none".to_string() } else { format!("`{}`", w.word) };
+            format!("{what} at {:.2}–{:.2} s (fit {:.1})", w.start_s, w.end_s, w.fit)
+        })
+        .collect();
+    let words = alignment.words.iter().filter(|w| !w.is_silence()).count();
+    let poor_words = poor.iter().filter(|w| !w.is_silence()).count();
+    if 2 * poor_words > words {
+        bail!(
+            "{}: {poor_words} of the {words} words aligned badly ({}): the words do not seem to be what the recording says",
+            audio.display(),
+            named.join(", ")
+        );
+    }
+    eprintln!(
+        "warning: {}: aligned badly (a word not said, or one missing from the words?): {}",
+        audio.display(),
+        named.join("; ")
+    );
+    Ok(())
 }
 
 /// Refuses a labels path of a format `write_labels` cannot write, before any work.
@@ -122,7 +155,14 @@ fn write_labels(alignment: &align::Alignment, path: &Path) -> Result<()> {
         "textgrid" => {
             let words = alignment.word_intervals();
             let phones: Vec<Interval> = phones.into_iter().filter(|p| p.label != "sil").collect();
-            to_textgrid_tiers(&[("words", &words), ("phones", &phones)], alignment.end_s())
+            // Each word's fit beside it (see `align::AlignedWord::fit`).
+            let fits: Vec<Interval> = alignment
+                .words
+                .iter()
+                .filter(|w| !w.is_silence())
+                .map(|w| Interval { start_s: w.start_s, end_s: w.end_s, label: format!("{:.2}", w.fit) })
+                .collect();
+            to_textgrid_tiers(&[("words", &words), ("phones", &phones), ("fit", &fits)], alignment.end_s())
         }
         "csv" => {
             let rows: String =
@@ -142,11 +182,15 @@ pub fn run(args: &AlignArgs) -> Result<()> {
     if alignment.word_intervals().is_empty() {
         bail!("{}: the aligner found none of the words in the recording", args.audio.display());
     }
-    write_labels(&alignment, &args.output)?;
-    eprintln!("{:<16} {:>8} {:>8} {:>14}", "word", "start s", "end s", "score / frame");
-    for w in alignment.words.iter().filter(|w| !w.is_silence()) {
-        eprintln!("{:<16} {:>8.2} {:>8.2} {:>14.1}", w.word, w.start_s, w.end_s, w.score_per_frame);
+    eprintln!("{:<16} {:>8} {:>8} {:>6}", "word", "start s", "end s", "fit");
+    for w in &alignment.words {
+        let poor = if w.fit < align::POOR_FIT { "  ← poor" } else { "" };
+        if !w.is_silence() || !poor.is_empty() {
+            eprintln!("{:<16} {:>8.2} {:>8.2} {:>6.1}{poor}", w.word, w.start_s, w.end_s, w.fit);
+        }
     }
+    check_fit(&alignment, &args.audio)?;
+    write_labels(&alignment, &args.output)?;
     eprintln!(
         "{} words, {} phones aligned by PocketSphinx 5 (US English) in {}, written to {}",
         alignment.word_intervals().len(),

@@ -193,3 +193,42 @@ fn sequence_says_a_recording_from_its_words_and_its_manifest_records_how() {
     assert!(speech["labels"]["path"].is_null() && speech["labels"]["sha256"].is_string(), "{speech}");
     assert_eq!(manifest["frame_count"], 26, "2.59 s of audio at 10 fps");
 }
+
+/// A transcript that is not what was said: a swapped word is named, a missing one is found as
+/// speech where the words have none, another sentence is refused, an extra word cannot be said;
+/// the true transcripts of all three recordings align with no word flagged.
+#[test]
+fn words_that_were_not_said_are_named_or_refused() {
+    let Some(dir) = hprc_dir() else { return };
+    let f01 = dir.join("F01_B01_S01_R01_N.wav");
+    let aligned = |audio: &Path, text: &str| align::align(audio, &align::transcript_words(text).unwrap());
+    for id in IDS {
+        let text = std::fs::read_to_string(dir.join(format!("{id}.txt"))).unwrap();
+        let alignment = aligned(&dir.join(format!("{id}.wav")), &text).unwrap();
+        let poor: Vec<String> = alignment.poorly_aligned().iter().map(|w| format!("{} {:.1}", w.word, w.fit)).collect();
+        assert!(poor.is_empty(), "{id}: the true words flagged: {poor:?}");
+    }
+    let swapped = aligned(&f01, "The birch boat slid on the smooth planks.").unwrap();
+    let poor: Vec<&str> = swapped.poorly_aligned().iter().map(|w| w.word.as_str()).collect();
+    assert_eq!(poor, ["boat"]);
+    let missing = aligned(&f01, "The birch canoe slid on the planks.").unwrap();
+    let poor = missing.poorly_aligned();
+    assert!(
+        poor.len() == 1 && poor[0].is_silence() && poor[0].start_s > 1.5 && poor[0].end_s < 2.0,
+        "the missing `smooth` (1.57–1.87 s) is speech where the words have none: {poor:?}"
+    );
+    assert!(matches!(aligned(&f01, "The birch canoe slid on the big smooth planks."), Err(AlignError::NoFit)));
+
+    let out_dir = tempdir();
+    let out = out_dir.path().join("x.TextGrid");
+    let run = |text: &str| facefactor(&["align", f01.to_str().unwrap(), "--text", text, "-o", out.to_str().unwrap()]);
+    let other = run("Open the crate but don't break the glass.");
+    let text = String::from_utf8_lossy(&other.stderr);
+    assert!(!other.status.success() && text.contains("do not seem to be what the recording says"), "{text}");
+    assert!(!out.exists(), "nothing written for a refused alignment");
+    let swapped = run("The birch boat slid on the smooth planks.");
+    let text = String::from_utf8_lossy(&swapped.stderr);
+    assert!(swapped.status.success() && text.contains("aligned badly") && text.contains("`boat` at 0.6"), "{text}");
+    let grid = std::fs::read_to_string(&out).unwrap();
+    assert!(grid.contains("name = \"fit\""), "the TextGrid holds each word's fit");
+}
