@@ -304,8 +304,9 @@ fn a_slurm_job_array_makes_the_set_that_one_process_makes() {
         )
         .unwrap();
         let log = dir.path().join("task-%a.log");
-        let out = Command::new("sbatch")
-            .args(["--array=0-3", "--wait", "--parsable", "-o"])
+        // A node that never takes the jobs must fail the test, not hang it.
+        let out = Command::new("timeout")
+            .args(["600", "sbatch", "--array=0-3", "--wait", "--parsable", "-o"])
             .arg(&log)
             .arg(&job)
             .env("SLURM_CONF", &conf)
