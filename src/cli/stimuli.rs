@@ -106,6 +106,12 @@ fn sequence_argv(
     if let Some(audio) = &item.audio {
         flag("audio", audio);
     }
+    if let Some(mesh) = &item.mesh {
+        flag("mesh", mesh);
+    }
+    if let Some(binding) = &item.binding {
+        flag("binding", binding);
+    }
     let command = super::command();
     let sequence = command.find_subcommand("sequence").expect("sequence is a subcommand");
     for (key, level) in stimulus.options(design) {
@@ -130,6 +136,9 @@ fn sequence_argv(
                 continue;
             }
             _ => {}
+        }
+        if (key == "mesh" && item.mesh.is_some()) || (key == "binding" && item.binding.is_some()) {
+            bail!("{}: item `{}` gives its own {key}; give it per item or for the set, not both", where_(), item.name);
         }
         if RESERVED.contains(&key) {
             bail!("{}: set by each item or by the set itself, not by a condition or [render]", where_());

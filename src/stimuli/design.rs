@@ -37,15 +37,31 @@ pub struct Item {
     pub track: Option<PathBuf>,
     /// A recording scored with `model`: the speaker's own motion replayed.
     pub recording: Option<PathBuf>,
+    /// The face mesh this item's model drives (with `binding`) [default: the set's, or the
+    /// default head].
+    pub mesh: Option<PathBuf>,
+    /// Where this item's model's markers sit on the mesh: items of different speakers each bring
+    /// their own.
+    pub binding: Option<PathBuf>,
 }
 
 impl Item {
     /// The files the item names, for the check that the set folder holds none of them.
     pub fn files(&self) -> impl Iterator<Item = &Path> {
-        [&self.labels, &self.audio, &self.transcript, &self.speech, &self.model, &self.track, &self.recording]
-            .into_iter()
-            .flatten()
-            .map(PathBuf::as_path)
+        [
+            &self.labels,
+            &self.audio,
+            &self.transcript,
+            &self.speech,
+            &self.model,
+            &self.track,
+            &self.recording,
+            &self.mesh,
+            &self.binding,
+        ]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
     }
 }
 
@@ -285,6 +301,8 @@ impl Design {
                 &mut item.model,
                 &mut item.track,
                 &mut item.recording,
+                &mut item.mesh,
+                &mut item.binding,
             ]
             .into_iter()
             .flatten()

@@ -188,6 +188,22 @@ fn levels_that_sequence_refuses_stop_the_set_before_it_starts() {
         assert!(!out.status.success() && text.contains(expected), "{conditions}: {text}");
         assert!(!set.exists(), "{conditions}: the set folder was made");
     }
+    // An item's own binding, and the set's too.
+    let binding = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/default-face-hprc.json");
+    let both = dir.path().join("both.toml");
+    std::fs::write(
+        &both,
+        format!(
+            "[[items]]\nname = \"bam\"\nlabels = \"voice.csv\"\naudio = \"voice.wav\"\nbinding = \"{}\"\n[render]\nbinding = \"{}\"\n",
+            binding.display(),
+            binding.display()
+        ),
+    )
+    .unwrap();
+    let out = facefactor(&["stimuli", both.to_str().unwrap(), "-o", set.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && text.contains("item `bam` gives its own binding"), "{text}");
+    assert!(!set.exists());
     // A folder of someone else's files is not a set's.
     std::fs::create_dir(&set).unwrap();
     std::fs::write(set.join("notes.txt"), "mine").unwrap();
