@@ -281,11 +281,16 @@ pub fn load_model(path: Option<&Path>) -> Result<FactorModel> {
 /// The built-in speaker's model, fitted once per process (a stimulus set asks for it per cell).
 pub fn builtin_model() -> Result<FactorModel> {
     static FITTED: std::sync::OnceLock<FactorModel> = std::sync::OnceLock::new();
-    if let Some(model) = FITTED.get() {
-        return Ok(model.clone());
+    once_per_process(&FITTED, || Ok(builtin::speaker_model(&synth::SpeakerConfig::default())?.0))
+}
+
+/// `cell`'s value, made by `make` the first time it is asked for (a failure is not kept).
+pub fn once_per_process<T: Clone>(cell: &std::sync::OnceLock<T>, make: impl FnOnce() -> Result<T>) -> Result<T> {
+    if let Some(value) = cell.get() {
+        return Ok(value.clone());
     }
-    let model = builtin::speaker_model(&synth::SpeakerConfig::default())?.0;
-    Ok(FITTED.get_or_init(|| model).clone())
+    let value = make()?;
+    Ok(cell.get_or_init(|| value).clone())
 }
 
 /// The rig from a mesh and binding (and the mesh's shapes as a prior); a binding alone binds the

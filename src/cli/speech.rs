@@ -267,11 +267,7 @@ pub fn load(
 /// The built-in speech model, learned once per process.
 fn builtin_speech(builtin_face: &FactorModel) -> Result<SpeechModel> {
     static LEARNED: std::sync::OnceLock<SpeechModel> = std::sync::OnceLock::new();
-    if let Some(speech) = LEARNED.get() {
-        return Ok(speech.clone());
-    }
-    let speech = builtin::speech_model(builtin_face)?;
-    Ok(LEARNED.get_or_init(|| speech).clone())
+    super::inputs::once_per_process(&LEARNED, || Ok(builtin::speech_model(builtin_face)?))
 }
 
 impl VoiceArgs {

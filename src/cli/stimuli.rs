@@ -2,6 +2,7 @@
 //! (one GPU device, each face bound once), resumable, and in shares for a cluster's job array.
 
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -13,6 +14,7 @@ use facefactor::output::sha256_hex;
 use facefactor::stimuli::sound::{self, Sound};
 use facefactor::stimuli::{self, Design, FRAMES_DIR, Level, Modality, Record, Stimulus};
 
+use super::inputs::file_source;
 use super::paths::OutDir;
 use super::sequence::{self, Plan, Renderers, SequenceArgs};
 
@@ -161,8 +163,7 @@ fn sequence_argv(
             toml::Value::Array(values) => {
                 argv.push(format!("--{long}").into());
                 for v in values {
-                    let text = Level { text: String::new(), value: v.clone() };
-                    let text = match &text.value {
+                    let text = match v {
                         toml::Value::String(s) => s.clone(),
                         other => other.to_string(),
                     };
@@ -207,9 +208,10 @@ fn noise_seed(seed: u64, item: &str, snr: &str) -> u64 {
     u64::from_str_radix(&hash[..16], 16).expect("hex")
 }
 
-/// The sound of a stimulus, made once per item and SNR in a run.
+/// The sound of a stimulus, made once per item and SNR in a run (each recording decoded once).
 struct Sounds<'a> {
     design: &'a Design,
+    decoded: HashMap<usize, Sound>,
     made: HashMap<(usize, String), Sound>,
     noise: Option<Sound>,
 }
@@ -220,8 +222,13 @@ impl Sounds<'_> {
         let key = (stimulus.item, snr_text.clone());
         if !self.made.contains_key(&key) {
             let item = &self.design.items[stimulus.item];
-            let path = item.audio.as_ref().expect("Design::read gives sound only to items with audio");
-            let speech = sound::read(path)?;
+            let speech: &Sound = match self.decoded.entry(stimulus.item) {
+                Entry::Occupied(decoded) => decoded.into_mut(),
+                Entry::Vacant(slot) => {
+                    let path = item.audio.as_ref().expect("Design::read gives sound only to items with audio");
+                    slot.insert(sound::read(path)?)
+                }
+            };
             let audio = &self.design.audio;
             let noise = match stimulus.snr_db {
                 None => None,
@@ -241,7 +248,7 @@ impl Sounds<'_> {
                 }
             };
             let mixed =
-                sound::mix(&speech, noise.as_ref().map(|(n, s)| (n.as_slice(), *s)), audio.rms_dbfs, &stimulus.id)?;
+                sound::mix(speech, noise.as_ref().map(|(n, s)| (n.as_slice(), *s)), audio.rms_dbfs, &stimulus.id)?;
             self.made.insert(key.clone(), mixed);
         }
         Ok(&self.made[&key])
@@ -253,12 +260,12 @@ fn recipe(
     design: &Design,
     stimulus: &Stimulus,
     frames_manifest: Option<&str>,
+    audio_sha: Option<&str>,
     noise_sha: Option<&str>,
-) -> Result<String> {
-    let item = &design.items[stimulus.item];
-    let sound = match (stimulus.modality.has_sound(), &item.audio) {
-        (true, Some(path)) => Some(serde_json::json!({
-            "audio": super::inputs::file_source(path)?.sha256,
+) -> String {
+    let sound = match (stimulus.modality.has_sound(), audio_sha) {
+        (true, Some(audio_sha)) => Some(serde_json::json!({
+            "audio": audio_sha,
             "rms_dbfs": design.audio.rms_dbfs,
             "snr_db": stimulus.snr_db,
             "noise": stimulus.snr_db.map(|_| noise_sha.unwrap_or("speech-shaped")),
@@ -272,7 +279,29 @@ fn recipe(
         "frames": frames_manifest.map(|m| sha256_hex(m.as_bytes())),
         "sound": sound,
     });
-    Ok(sha256_hex(recipe.to_string().as_bytes()))
+    sha256_hex(recipe.to_string().as_bytes())
+}
+
+/// Stimuli that share one frames folder: they differ only in modality and SNR.
+struct Group {
+    visual: String,
+    members: Vec<usize>,
+    /// Whether any of them is a video; a group of sounds alone renders no frame.
+    video: bool,
+}
+
+fn groups(design: &Design) -> Vec<Group> {
+    let mut groups: Vec<Group> = Vec::new();
+    for (i, s) in design.stimuli.iter().enumerate() {
+        match groups.iter_mut().find(|g| g.visual == s.visual) {
+            Some(g) => {
+                g.members.push(i);
+                g.video |= s.modality.has_video();
+            }
+            None => groups.push(Group { visual: s.visual.clone(), members: vec![i], video: s.modality.has_video() }),
+        }
+    }
+    groups
 }
 
 pub fn run(args: &StimuliArgs) -> Result<()> {
@@ -301,22 +330,20 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
             }
         }
     }
-    let noise_sha = design.audio.noise.as_deref().map(super::inputs::file_source).transpose()?.map(|p| p.sha256);
+    let noise_sha = design.audio.noise.as_deref().map(file_source).transpose()?.map(|p| p.sha256);
+    let audio_sha: Vec<Option<String>> = design
+        .items
+        .iter()
+        .map(|item| item.audio.as_deref().map(file_source).transpose().map(|p| p.map(|p| p.sha256)))
+        .collect::<Result<_>>()?;
 
     // Every stimulus checked and planned before any renders: a level `sequence` refuses stops here.
     let scratch = tempfile::tempdir().context("making a temporary folder for the scored recordings")?;
     let mut tracks: HashMap<usize, PathBuf> = HashMap::new();
-    let mut visuals: Vec<(String, Vec<usize>)> = Vec::new();
-    for (i, s) in design.stimuli.iter().enumerate() {
-        match visuals.iter_mut().find(|(v, _)| *v == s.visual) {
-            Some((_, members)) => members.push(i),
-            None => visuals.push((s.visual.clone(), vec![i])),
-        }
-    }
-    let needs_frames = |members: &[usize]| members.iter().any(|&i| design.stimuli[i].modality.has_video());
+    let groups = groups(&design);
     let mut parsed = Vec::new();
-    for (visual, members) in &visuals {
-        let first = &design.stimuli[members[0]];
+    for group in &groups {
+        let first = &design.stimuli[group.members[0]];
         let item = &design.items[first.item];
         if let (Some(recording), Some(model)) = (&item.recording, &item.model)
             && !tracks.contains_key(&first.item)
@@ -327,80 +354,68 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
             std::fs::write(&path, &scored.csv).with_context(|| format!("writing {}", path.display()))?;
             tracks.insert(first.item, path);
         }
-        let frames = dir.join(FRAMES_DIR).join(visual);
+        let frames = dir.join(FRAMES_DIR).join(&group.visual);
         let argv = sequence_argv(&design, first, tracks.get(&first.item).map(PathBuf::as_path), &frames, args.jobs)?;
-        let (seq, manipulations) = sequence_args(&argv, &first.id)?;
-        parsed.push((seq, manipulations, needs_frames(members)));
+        parsed.push(sequence_args(&argv, &first.id)?);
     }
     let mut plans: Vec<Plan> = Vec::new();
-    for ((seq, manipulations, _), (_, members)) in parsed.iter().zip(&visuals) {
-        let mut plan = sequence::plan(seq, manipulations)
-            .with_context(|| format!("stimulus `{}`", design.stimuli[members[0]].id))?;
-        if let Some(recording) = &design.items[design.stimuli[members[0]].item].recording {
+    for ((seq, manipulations), group) in parsed.iter().zip(&groups) {
+        let first = &design.stimuli[group.members[0]];
+        let mut plan = sequence::plan(seq, manipulations).with_context(|| format!("stimulus `{}`", first.id))?;
+        if let Some(recording) = &design.items[first.item].recording {
             plan.manifest.track.path = Some(recording.display().to_string());
         }
         plans.push(plan);
     }
 
     stimuli::prepare(dir, &design, args.force)?;
-    let recipes: Vec<Vec<String>> = visuals
-        .iter()
-        .zip(&plans)
-        .map(|((_, members), plan)| {
-            let manifest = serde_json::to_string(&plan.manifest).expect("serialises");
-            members
-                .iter()
-                .map(|&i| {
-                    let s = &design.stimuli[i];
-                    recipe(&design, s, s.modality.has_video().then_some(manifest.as_str()), noise_sha.as_deref())
-                })
-                .collect::<Result<Vec<String>>>()
-        })
-        .collect::<Result<_>>()?;
-    let todo: Vec<(usize, usize)> = visuals
-        .iter()
-        .enumerate()
-        .flat_map(|(g, (_, members))| (0..members.len()).map(move |m| (g, m)))
-        .filter(|&(g, m)| !args.finish && chosen.contains(&visuals[g].1[m]))
-        .filter(|&(g, m)| stimuli::finished(dir, &design.stimuli[visuals[g].1[m]].id, &recipes[g][m]).is_none())
-        .collect();
-    let frames_todo: usize = visuals
-        .iter()
-        .enumerate()
-        .filter(|(g, _)| todo.iter().any(|t| t.0 == *g) && parsed[*g].2)
-        .map(|(g, _)| plans[g].manifest.frame_count)
-        .sum();
+    let mut recipes = vec![String::new(); design.stimuli.len()];
+    for (group, plan) in groups.iter().zip(&plans) {
+        let manifest = serde_json::to_string(&plan.manifest).expect("serialises");
+        for &i in &group.members {
+            let s = &design.stimuli[i];
+            let frames = s.modality.has_video().then_some(manifest.as_str());
+            recipes[i] = recipe(&design, s, frames, audio_sha[s.item].as_deref(), noise_sha.as_deref());
+        }
+    }
+    // What is made already, each stimulus's file read once; what this run makes.
+    let mut records: Vec<Option<Record>> =
+        design.stimuli.iter().zip(&recipes).map(|(s, r)| stimuli::finished(dir, &s.id, r)).collect();
+    let mut todo = vec![false; design.stimuli.len()];
+    if !args.finish {
+        for &i in &chosen {
+            todo[i] = records[i].is_none();
+        }
+    }
+    let to_make = todo.iter().filter(|&&t| t).count();
+    let renders = |g: &Group| g.video && g.members.iter().any(|&i| todo[i]);
+    let frames_todo: usize =
+        groups.iter().zip(&plans).filter(|(g, _)| renders(g)).map(|(_, p)| p.manifest.frame_count).sum();
     eprintln!(
-        "{} stimuli ({} of them to make, {} frames to render) from {}",
+        "{} stimuli ({to_make} of them to make, {frames_todo} frames to render) from {}",
         chosen.len(),
-        todo.len(),
-        frames_todo,
         args.design.display()
     );
 
-    let bar = progress_bar(frames_todo as u64, todo.len());
+    let bar = progress_bar(frames_todo as u64, to_make);
     let mut renderers = Renderers::default();
-    let mut sounds = Sounds { design: &design, made: HashMap::new(), noise: None };
+    let mut sounds = Sounds { design: &design, decoded: HashMap::new(), made: HashMap::new(), noise: None };
     let start = Instant::now();
     let mut render_s = 0.0;
     let mut made = 0usize;
-    for (g, (visual, members)) in visuals.iter().enumerate() {
-        if !todo.iter().any(|t| t.0 == g) {
+    for (group, plan) in groups.iter().zip(&plans) {
+        if !group.members.iter().any(|&i| todo[i]) {
             continue;
         }
-        let plan = &plans[g];
-        if parsed[g].2 {
+        if group.video {
             // The frames folder is the set's own: a changed input replaces its frames.
             plan.prepare_dir(true)?;
             let t = Instant::now();
             plan.render(&mut renderers, false, &|| bar.inc(1))?;
             render_s += t.elapsed().as_secs_f64();
         }
-        for (m, &i) in members.iter().enumerate() {
+        for &i in group.members.iter().filter(|&&i| todo[i]) {
             let s = &design.stimuli[i];
-            if !todo.contains(&(g, m)) {
-                continue;
-            }
             let folder = dir.join(&s.id);
             std::fs::create_dir_all(&folder).with_context(|| format!("making {}", folder.display()))?;
             let (file, duration_s) = match s.modality {
@@ -437,15 +452,16 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
                 item: design.items[s.item].name.clone(),
                 levels: s.levels.iter().map(|(k, l)| (k.clone(), l.text.clone())).collect(),
                 file: relative(&file),
-                frames: if s.modality.has_video() { format!("{FRAMES_DIR}/{visual}") } else { String::new() },
+                frames: if s.modality.has_video() { format!("{FRAMES_DIR}/{}", group.visual) } else { String::new() },
                 frame_count: if s.modality.has_video() { plan.manifest.frame_count } else { 0 },
                 duration_s,
                 sha256: sha256_hex(&bytes),
-                recipe: recipes[g][m].clone(),
+                recipe: recipes[i].clone(),
             };
             stimuli::write_record(dir, &record)?;
+            records[i] = Some(record);
             made += 1;
-            bar.set_message(format!("{made}/{} stimuli", todo.len()));
+            bar.set_message(format!("{made}/{to_make} stimuli"));
         }
     }
     bar.finish_and_clear();
@@ -453,22 +469,23 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
         let total = start.elapsed().as_secs_f64();
         eprintln!("{made} stimuli made in {total:.1} s ({render_s:.1} s of it rendering frames)");
     }
-    finish(dir, &design, &visuals, &recipes, args.finish || args.shard.is_none())
+    finish(dir, &design, records, &recipes, args.finish || args.shard.is_none())
 }
 
 /// Writes the trial list once every stimulus of the design is made; says what is missing when
-/// `required` (one process, or --finish), and leaves it to a later share otherwise.
+/// `required` (one process, or --finish), and leaves it to a later share otherwise. `records`
+/// holds what this run found or made; the rest, which other shares may have made meanwhile, is
+/// looked for again.
 fn finish(
     dir: &Path,
     design: &Design,
-    visuals: &[(String, Vec<usize>)],
-    recipes: &[Vec<String>],
+    mut records: Vec<Option<Record>>,
+    recipes: &[String],
     required: bool,
 ) -> Result<()> {
-    let mut records = vec![None; design.stimuli.len()];
-    for ((_, members), recipes) in visuals.iter().zip(recipes) {
-        for (&i, recipe) in members.iter().zip(recipes) {
-            records[i] = stimuli::finished(dir, &design.stimuli[i].id, recipe);
+    for (i, record) in records.iter_mut().enumerate() {
+        if record.is_none() {
+            *record = stimuli::finished(dir, &design.stimuli[i].id, &recipes[i]);
         }
     }
     let missing: Vec<&str> =

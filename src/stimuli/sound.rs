@@ -5,7 +5,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::Arc;
 
 use rand::SeedableRng;
 use rustfft::FftPlanner;
@@ -51,11 +50,11 @@ impl Sound {
 }
 
 /// Root mean square over every sample of every channel.
-pub fn rms(samples: &[f32]) -> f64 {
+pub fn rms<T: Copy + Into<f64>>(samples: &[T]) -> f64 {
     if samples.is_empty() {
         return 0.0;
     }
-    (samples.iter().map(|&s| (s as f64).powi(2)).sum::<f64>() / samples.len() as f64).sqrt()
+    (samples.iter().map(|&s| s.into().powi(2)).sum::<f64>() / samples.len() as f64).sqrt()
 }
 
 pub fn db(ratio: f64) -> f64 {
@@ -134,7 +133,7 @@ pub fn shaped_noise(spectrum: &[f64], frames: usize, seed: u64) -> Vec<f64> {
     const BLOCK: usize = 8 * FRAME;
     let size = BLOCK + FRAME;
     let forward = planner.plan_fft_forward(size);
-    let back: Arc<dyn rustfft::Fft<f64>> = planner.plan_fft_inverse(size);
+    let back = planner.plan_fft_inverse(size);
     let mut taps_f: Vec<Complex<f64>> =
         (0..size).map(|i| Complex::new(taps.get(i).copied().unwrap_or(0.0), 0.0)).collect();
     forward.process(&mut taps_f);
@@ -176,12 +175,11 @@ pub fn mix(speech: &Sound, noise: Option<(&[f64], f64)>, rms_dbfs: f64, what: &s
     let speech_rms = rms(&speech.samples);
     let mut mixed: Vec<f64> = speech.samples.iter().map(|&s| s as f64 * target / speech_rms).collect();
     if let Some((noise, snr_db)) = noise {
-        let noise_rms = (noise.iter().map(|n| n * n).sum::<f64>() / noise.len().max(1) as f64).sqrt();
-        let gain = target * 10f64.powf(-snr_db / 20.0) / noise_rms;
+        let gain = target * 10f64.powf(-snr_db / 20.0) / rms(noise);
         for (i, s) in mixed.iter_mut().enumerate() {
             *s += gain * noise[i / c];
         }
-        let total = (mixed.iter().map(|s| s * s).sum::<f64>() / mixed.len() as f64).sqrt();
+        let total = rms(&mixed);
         mixed.iter_mut().for_each(|s| *s *= target / total);
     }
     let peak = mixed.iter().fold(0.0f64, |m, s| m.max(s.abs()));

@@ -8,7 +8,7 @@ use std::path::Path;
 use facefactor::align::{self, AlignError};
 use facefactor::anim::{Interval, read_labels};
 
-use crate::util::{facefactor, hprc_dir, tempdir};
+use crate::util::{facefactor, hprc_dir, ok, tempdir};
 
 const IDS: [&str; 3] = ["F01_B01_S01_R01_N", "M01_B01_S01_R01_N", "M04_B02_S44_R01_N"];
 
@@ -135,30 +135,12 @@ fn speak_aligns_a_recording_and_its_words_in_one_command() {
     let wav = dir.join("M01_B01_S01_R01_N.wav");
     let (labels, track) = (out.path().join("m01.TextGrid"), out.path().join("t.csv"));
     let text = dir.join("M01_B01_S01_R01_N.txt");
-    let run = facefactor(&[
-        "speak",
-        "--audio",
-        wav.to_str().unwrap(),
-        "--transcript",
-        text.to_str().unwrap(),
-        "--labels-out",
-        labels.to_str().unwrap(),
-        "-o",
-        track.to_str().unwrap(),
-    ]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let (wav_s, labels_s) = (wav.to_str().unwrap(), labels.to_str().unwrap());
+    let text_s = text.to_str().unwrap();
+    ok(&["speak", "--audio", wav_s, "--transcript", text_s, "--labels-out", labels_s, "-o", track.to_str().unwrap()]);
     // The same as saying the labels it wrote.
     let again = out.path().join("again.csv");
-    let run = facefactor(&[
-        "speak",
-        "--labels",
-        labels.to_str().unwrap(),
-        "--audio",
-        wav.to_str().unwrap(),
-        "-o",
-        again.to_str().unwrap(),
-    ]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    ok(&["speak", "--labels", labels_s, "--audio", wav_s, "-o", again.to_str().unwrap()]);
     assert_eq!(std::fs::read(&track).unwrap(), std::fs::read(&again).unwrap());
     // Words need the recording they were said in.
     let run = facefactor(&["speak", "--text", "the birch", "-o", again.to_str().unwrap()]);

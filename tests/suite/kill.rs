@@ -3,27 +3,15 @@
 //! sequence folder at once end with what one run writes.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::util::{Lcg, SPEAKER_FIT, ok, strings, tempdir};
+use crate::util::{Lcg, SPEAKER_FIT, ok, start, strings, tempdir};
 
 /// Runs `args` to completion and returns how long it took.
 fn timed(args: &[String]) -> Duration {
     let start = Instant::now();
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     start.elapsed()
-}
-
-/// Starts the binary on `args` in the background, its stderr kept for the caller.
-fn start(args: &[String]) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_facefactor"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
 }
 
 /// Starts `args` and SIGKILLs it after `delay` (or lets it finish first).

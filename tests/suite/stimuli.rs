@@ -3,27 +3,18 @@
 //! skipping what is made, kills and shares ending byte for byte as one uninterrupted run.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
-use crate::util::{facefactor, ok, tempdir};
+use crate::util::{facefactor, ok, start, tempdir};
 
 /// A speech-like sound: harmonics of 120 Hz to 4 kHz falling at 6 dB per octave, their level
 /// swinging at a syllable rate of 4 Hz, with silence at both ends (2 s at 16 kHz).
 fn write_voice(path: &Path) {
-    let spec = hound::WavSpec {
-        channels: 1,
-        sample_rate: 16000,
-        bits_per_sample: 16,
-        sample_format: hound::SampleFormat::Int,
-    };
-    let mut w = hound::WavWriter::create(path, spec).unwrap();
-    for i in 0..32000 {
-        let t = i as f64 / 16000.0;
+    crate::util::write_wav_of(path, 2.0, |t| {
         let on = if (0.2..1.8).contains(&t) { 0.5 - 0.5 * (std::f64::consts::TAU * 4.0 * t).cos() } else { 0.0 };
         let voice: f64 = (1..=33).map(|k| (std::f64::consts::TAU * 120.0 * k as f64 * t).sin() / k as f64).sum();
-        w.write_sample((3000.0 * on * voice) as i16).unwrap();
-    }
-    w.finalize().unwrap();
+        3000.0 * on * voice
+    });
 }
 
 /// Phone labels for the voice: a short utterance the built-in speaker says.
@@ -211,17 +202,6 @@ fn levels_that_sequence_refuses_stop_the_set_before_it_starts() {
     let out = facefactor(&["stimuli", design.to_str().unwrap(), "-o", set.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("holds files that facefactor did not write"));
     assert_eq!(std::fs::read_to_string(set.join("notes.txt")).unwrap(), "mine");
-}
-
-/// Starts `stimuli` on `args` in the background.
-fn start(args: &[&str]) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_facefactor"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
 }
 
 #[test]

@@ -111,6 +111,11 @@ pub fn mixed_recording(frames: usize, markers: usize, seed: u64, noise_mm: f64) 
 
 /// A WAV of a 220 Hz tone, `seconds` long (16 kHz, 16-bit mono).
 pub fn write_wav(path: &Path, seconds: f64) {
+    write_wav_of(path, seconds, |t| (2.0 * std::f64::consts::PI * 220.0 * t).sin() * 8000.0);
+}
+
+/// A WAV of `signal(t)` (in 16-bit sample units), `seconds` long (16 kHz, 16-bit mono).
+pub fn write_wav_of(path: &Path, seconds: f64, signal: impl Fn(f64) -> f64) {
     let spec = hound::WavSpec {
         channels: 1,
         sample_rate: 16000,
@@ -119,8 +124,18 @@ pub fn write_wav(path: &Path, seconds: f64) {
     };
     let mut w = hound::WavWriter::create(path, spec).unwrap();
     for i in 0..(seconds * 16000.0) as usize {
-        let t = i as f64 / 16000.0;
-        w.write_sample(((2.0 * std::f64::consts::PI * 220.0 * t).sin() * 8000.0) as i16).unwrap();
+        w.write_sample(signal(i as f64 / 16000.0) as i16).unwrap();
     }
     w.finalize().unwrap();
+}
+
+/// Starts the binary on `args` in the background, its stderr kept for the caller.
+pub fn start<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_facefactor"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
 }
