@@ -2,12 +2,14 @@
 //! `appearance`), the camera framing of the face, and the overlays of the method's figures
 //! (markers, ±kσ vectors).
 
-use glam::Vec3;
+use glam::{Mat4, Quat, Vec3};
 
-use crate::appearance::eyes::{self, Eye, Gaze};
+use crate::anim::{Channels, channels};
+use crate::appearance::carriage::{self, Carriage};
+use crate::appearance::eyes::{self, Gaze};
 use crate::appearance::{self, Look};
 use crate::gpu::{
-    Background, Camera, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, View,
+    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, View,
 };
 use crate::rig::{FaceBasis, Mesh, Rig};
 
@@ -52,6 +54,7 @@ pub fn face_buffers<'a>(
     basis: &'a [[f32; 3]],
     occlusion_motion: &'a [f32],
     factors: usize,
+    carriage: &'a [Carry],
 ) -> FaceBuffers<'a> {
     FaceBuffers {
         positions: &mesh.positions,
@@ -62,6 +65,7 @@ pub fn face_buffers<'a>(
         basis,
         occlusion_motion,
         factors,
+        carriage,
     }
 }
 
@@ -118,11 +122,11 @@ pub struct Scene {
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
-    /// Where the eyes look (straight ahead unless set).
+    /// Where the eyes look (straight ahead unless set), unless the channels say.
     pub gaze: Gaze,
-    eyes: Vec<Eye>,
-    /// The point the rest positions on the GPU have the eyes turned to, if any.
-    aimed_at: Option<Vec3>,
+    /// Blinks, gaze and head pose for the next frame (rest unless set).
+    pub channels: Channels,
+    carriage: Carriage,
 }
 
 impl Scene {
@@ -131,8 +135,6 @@ impl Scene {
         let mesh = &rig.mesh;
         let mut look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
         let motion = occlusion_motion(&mut look, &basis);
-        let renderer =
-            FaceRenderer::new(gpu, &face_buffers(mesh, &look, &basis.basis, &motion, basis.factors), samples);
         let face = &mesh.positions[rig.binding.face.clone()];
         let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
             let p = Vec3::from(*p);
@@ -140,8 +142,53 @@ impl Scene {
         });
         let center = (lo + hi) / 2.0;
         let radius = (hi - lo).length() / 2.0 * 0.92;
-        let eyes = eyes::eyes(mesh, &look);
-        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, eyes, aimed_at: None }
+        let carriage = carriage::carriage(mesh, &look, &eyes::eyes(mesh, &look), center, radius);
+        let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices);
+        let renderer = FaceRenderer::new(gpu, &buffers, samples);
+        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, channels: Channels::default(), carriage }
+    }
+
+    /// The head's rigid motion for the channels (mesh coordinates): turned about the neck's
+    /// pivot, then moved.
+    pub fn head_motion(&self) -> Mat4 {
+        let c = &self.channels;
+        let rotation = Quat::from_mat3(&c.head_matrix().as_mat3());
+        let shift = Vec3::from(c.head_translation.map(|v| v as f32)) * self.rig.binding.units.per_mm();
+        let pivot = self.carriage.pivot;
+        Mat4::from_translation(pivot + shift) * Mat4::from_quat(rotation) * Mat4::from_translation(-pivot)
+    }
+
+    /// Where the eyes, lids and head are for the channels, the eyes turned to the camera when
+    /// the gaze is the camera's and the channels do not say where they look.
+    pub fn pose(&self, camera: &Camera) -> Pose {
+        let head = self.head_motion();
+        let target = match (self.channels.gaze, self.gaze) {
+            (Some(angles), _) => {
+                let eyes = &self.carriage.eyes;
+                let middle = eyes.iter().map(|e| e.centre).sum::<Vec3>() / eyes.len().max(1) as f32;
+                let distance = (channels::GAZE_DISTANCE_MM as f32) * self.rig.binding.units.per_mm();
+                Some(middle + channels::gaze_direction(angles).as_vec3() * distance)
+            }
+            // The camera as the head sees it.
+            (None, Gaze::Camera) => Some(head.inverse().transform_point3(camera.eye())),
+            (None, Gaze::Ahead) => None,
+        };
+        let mut pose = Pose { head, ..Pose::default() };
+        for (slot, eye) in self.carriage.eyes.iter().enumerate() {
+            let turn = target.map_or(Quat::IDENTITY, |t| eyes::turn(eye, t));
+            pose.eyes[slot] =
+                Mat4::from_translation(eye.centre) * Mat4::from_quat(turn) * Mat4::from_translation(-eye.centre);
+            pose.centres[slot] = eye.centre;
+            pose.blink[slot] = self.channels.blink[slot] as f32;
+            let looking = turn * eye.forward;
+            pose.pitch[slot] = looking.y.asin() - eye.forward.y.asin();
+            // The lids keep a hair's breadth (0.3 mm) off the eyeball.
+            let (bulge, edge) = self.carriage.corneas[slot];
+            let hair = 0.3 * self.rig.binding.units.per_mm();
+            pose.clear_radius[slot] = eye.radius + hair;
+            pose.cornea[slot] = (bulge, edge, looking);
+        }
+        pose
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
@@ -151,7 +198,9 @@ impl Scene {
     /// The overlay for factor values `values`: the markers where the model puts them, or one
     /// factor's vectors from there to ±kσ (k sized so the longest is a tenth of the face).
     pub fn overlay(&self, kind: &OverlayKind, values: &[f32], height: u32) -> Overlay {
-        let at = self.basis.markers_at(values);
+        let head = self.head_motion();
+        let at: Vec<[f32; 3]> =
+            self.basis.markers_at(values).iter().map(|p| head.transform_point3(Vec3::from(*p)).to_array()).collect();
         let mut overlay =
             Overlay { dot_px: (height as f32 / 110.0).max(3.0), lift: 0.012 * self.radius, ..Default::default() };
         match kind {
@@ -160,7 +209,7 @@ impl Scene {
             }
             &OverlayKind::Vectors(k) => {
                 let f = self.basis.factors;
-                let motion = |m: usize| Vec3::from(self.basis.marker_motion[m * f + k]);
+                let motion = |m: usize| head.transform_vector3(Vec3::from(self.basis.marker_motion[m * f + k]));
                 let longest = (0..at.len()).map(|m| motion(m).length()).fold(0.0, f32::max);
                 let scale = if longest > 0.0 { 0.2 * self.radius / longest } else { 0.0 };
                 let (plus, minus) = ([0.85, 0.08, 0.05, 1.0], [0.05, 0.25, 0.9, 1.0]);
@@ -218,7 +267,7 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
-        self.aim(gpu, camera);
+        self.renderer.set_pose(gpu, &self.pose(camera));
         let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.submit(gpu, camera, size, background, &overlay)
     }
@@ -233,22 +282,9 @@ impl Scene {
         background: Background,
         overlay: Option<&OverlayKind>,
     ) -> Result<DrawnFace<'_>, GpuError> {
-        self.aim(gpu, camera);
+        self.renderer.set_pose(gpu, &self.pose(camera));
         let overlay = self.set_factors(gpu, values, size, overlay);
         self.renderer.draw(gpu, camera, size, background, &overlay)
-    }
-
-    /// Turns the eyes on the GPU to look at `camera` (or back ahead), when that changes.
-    fn aim(&mut self, gpu: &Gpu, camera: &Camera) {
-        let target = (self.gaze == Gaze::Camera && !self.eyes.is_empty()).then(|| camera.eye());
-        if target != self.aimed_at {
-            let rest = &self.rig.mesh.positions;
-            match target {
-                Some(t) => self.renderer.set_rest(gpu, &eyes::aimed(&self.eyes, rest, t)),
-                None => self.renderer.set_rest(gpu, rest),
-            }
-            self.aimed_at = target;
-        }
     }
 
     /// Hands the factor values as drawn (the lips held at their contact, [`FaceBasis::held`]) to

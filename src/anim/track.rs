@@ -11,6 +11,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::channels::{self, Channels};
+
 /// The largest factor value a track, `--set` or a manipulation may hold: a thousand standard
 /// deviations of the speaker's own motion is far past any face; beyond it meshes tear into
 /// streaks and glTF's single-precision weights overflow.
@@ -308,35 +310,88 @@ impl Track {
         TrackFile { keys }
     }
 
-    /// The track laid out in a model's factor order (factors it has no curve for stay at 0).
+    /// The track laid out in a model's factor order (factors it has no curve for stay at 0), its
+    /// channels (blink, gaze, head; see [`super::channels`]) beside them, each checked against its
+    /// range.
     pub fn for_factors(&self, factors: &[String]) -> Result<FactorTrack, TrackError> {
         let mut curves = vec![None; factors.len()];
+        let mut channels = Vec::new();
         for c in &self.curves {
+            if channels::is_channel(&c.factor) && !factors.contains(&c.factor) {
+                if let Some(message) = c.keys.iter().find_map(|k| {
+                    channels::check(&c.factor, k.value).err().map(|e| format!("at t = {} s: {e}", k.time_s))
+                }) {
+                    return Err(TrackError::File { path: self.path.clone(), message });
+                }
+                channels.push(c.clone());
+                continue;
+            }
             let k = factors.iter().position(|f| *f == c.factor).ok_or_else(|| TrackError::UnknownFactor {
                 path: self.path.clone(),
                 name: c.factor.clone(),
-                available: factors.join(", "),
+                available: format!("{}, or a channel: {}", factors.join(", "), channel_names()),
             })?;
             curves[k] = Some(c.clone());
         }
-        Ok(FactorTrack { curves })
+        Ok(FactorTrack { curves, channels })
     }
 }
 
-/// A track in a model's factor order.
+/// The channels' names, for messages.
+fn channel_names() -> String {
+    channels::CHANNELS.iter().map(|(n, ..)| *n).collect::<Vec<_>>().join(", ")
+}
+
+/// A track in a model's factor order, with its channels.
 #[derive(Clone, Debug)]
 pub struct FactorTrack {
     curves: Vec<Option<Curve>>,
+    channels: Vec<Curve>,
 }
 
 impl FactorTrack {
+    /// A track of no keys: every factor at 0, every channel at rest.
+    pub fn still(factors: usize) -> FactorTrack {
+        FactorTrack { curves: vec![None; factors], channels: Vec::new() }
+    }
+
     /// Each factor's curve (none where the track leaves the factor at 0).
     pub fn curves(&self) -> &[Option<Curve>] {
         &self.curves
     }
 
+    /// The channels' curves, each named by its channel.
+    pub fn channel_curves(&self) -> &[Curve] {
+        &self.channels
+    }
+
+    /// Whether the track keys channel `name`.
+    pub fn has_channel(&self, name: &str) -> bool {
+        self.channels.iter().any(|c| c.factor == name)
+    }
+
+    /// Adds (or replaces) channel `name` as linear keys `(time s, value)`, sorted by time.
+    pub fn set_channel(&mut self, name: &str, keys: &[(f64, f64)]) {
+        self.channels.retain(|c| c.factor != name);
+        if keys.is_empty() {
+            return;
+        }
+        let keys = keys.iter().map(|&(time_s, value)| Key { time_s, value, interpolation: Interpolation::Linear });
+        self.channels.push(Curve::new(name.to_string(), keys.collect()));
+    }
+
+    /// Drops the channels `keep` refuses.
+    pub fn retain_channels(&mut self, keep: impl Fn(&str) -> bool) {
+        self.channels.retain(|c| keep(&c.factor));
+    }
+
     /// Every factor's value at `t`.
     pub fn values_at(&self, t: f64) -> Vec<f64> {
         self.curves.iter().map(|c| c.as_ref().map_or(0.0, |c| c.value_at(t))).collect()
+    }
+
+    /// The channels at `t` (rest where the track has none).
+    pub fn channels_at(&self, t: f64) -> Channels {
+        Channels::from_named(self.channels.iter().map(|c| (c.factor.as_str(), c.value_at(t))))
     }
 }

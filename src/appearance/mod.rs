@@ -4,6 +4,7 @@
 //! pupil and a limbal ring; and ambient occlusion baked once per vertex. Plain data out, for the
 //! renderer; nothing here knows wgpu.
 
+pub mod carriage;
 pub mod eyes;
 pub mod occlusion;
 
@@ -343,7 +344,7 @@ fn paint_vermilion(mesh: &Mesh, binding: &ResolvedBinding, tissue: &[Option<Tiss
     }
 }
 
-fn smoothstep(a: f32, b: f32, t: f32) -> f32 {
+pub(super) fn smoothstep(a: f32, b: f32, t: f32) -> f32 {
     let s = ((t - a) / (b - a)).clamp(0.0, 1.0);
     s * s * (3.0 - 2.0 * s)
 }
@@ -369,7 +370,7 @@ fn part_vertices(mesh: &Mesh, parts: &[PartDraw], index: usize) -> Vec<u32> {
 }
 
 /// Whether a material's name says eyelashes (grown from the lid, unlike brows and hair).
-fn is_lash(name: &str) -> bool {
+pub(super) fn is_lash(name: &str) -> bool {
     name.to_lowercase().contains("lash")
 }
 

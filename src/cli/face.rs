@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
+use facefactor::anim::{Channels, channels};
 use facefactor::fsutil::write_atomically;
 use facefactor::gpu::{Gpu, View};
 use facefactor::model::FactorModel;
@@ -86,25 +87,35 @@ fn rms_text(relative_rms: f64) -> String {
 }
 
 /// `f1=2,f4=-1` → values in the model's factor order.
-pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<Vec<f32>> {
+pub fn parse_factor_values(text: &str, model: &FactorModel) -> Result<(Vec<f32>, Channels)> {
     let mut values = vec![0.0f32; model.factors.len()];
+    let mut channels = Vec::new();
     for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let (name, value) = item.split_once('=').with_context(|| format!("`{item}` is not NAME=VALUE"))?;
-        let k = model.factors.iter().position(|f| f.name == name.trim()).with_context(|| {
+        let name = name.trim();
+        let factor = model.factors.iter().position(|f| f.name == name);
+        if factor.is_none() && !channels::is_channel(name) {
             let names: Vec<&str> = model.factors.iter().map(|f| f.name.as_str()).collect();
-            format!("the model has no factor `{}` (it has {})", name.trim(), names.join(", "))
+            let all: Vec<&str> = channels::CHANNELS.iter().map(|(n, ..)| *n).collect();
+            bail!(
+                "the model has no factor `{name}` (it has {}; the channels are {})",
+                names.join(", "),
+                all.join(", ")
+            );
+        }
+        let bound = facefactor::anim::MAX_SIGMA;
+        let v = value.trim().parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= bound).with_context(|| {
+            format!("`{value}` in `{item}` is not a finite value (factors: a number of σ from -{bound} to {bound})")
         })?;
-        values[k] = value
-            .trim()
-            .parse::<f32>()
-            .ok()
-            .filter(|v| v.is_finite() && f64::from(v.abs()) <= facefactor::anim::MAX_SIGMA)
-            .with_context(|| {
-                let bound = facefactor::anim::MAX_SIGMA;
-                format!("`{value}` in `{item}` is not a finite factor value (a number of σ from -{bound} to {bound})")
-            })?;
+        match factor {
+            Some(k) => values[k] = v as f32,
+            None => {
+                channels::check(name, v).map_err(|e| anyhow::anyhow!("`{item}`: {e}"))?;
+                channels.push((name, v));
+            }
+        }
     }
-    Ok(values)
+    Ok((values, Channels::from_named(channels)))
 }
 
 /// `markers` or `vectors:f4`.
@@ -149,7 +160,7 @@ pub fn write_png(path: &Path, image: &image::RgbaImage) -> Result<()> {
 
 pub fn render(args: &RenderArgs) -> Result<()> {
     let model = args.face.load_model()?;
-    let values = parse_factor_values(&args.set, &model)?;
+    let (values, channels) = parse_factor_values(&args.set, &model)?;
     let overlay = args.frame.overlay.as_deref().map(|o| parse_overlay(o, &model)).transpose()?;
     let rig = args.face.rig()?;
     let gpu = Gpu::new()?;
@@ -159,6 +170,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     scene.renderer.set_fxaa(&gpu, fxaa);
     scene.renderer.set_key_shadow(&gpu, args.look.shadows);
     scene.gaze = args.look.gaze;
+    scene.channels = channels;
     let image =
         scene.render(&gpu, &values, args.frame.view, args.size, args.look.background.color, overlay.as_ref())?;
     write_png(&args.output, &image)?;

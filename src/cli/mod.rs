@@ -132,7 +132,10 @@ pub enum Command {
 pub struct RenderArgs {
     #[command(flatten)]
     pub face: FaceArgs,
-    /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0).
+    /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0), and channels:
+    /// `blink`, `blink_l`, `blink_r` (0 open … 1 shut), `gaze_yaw`, `gaze_pitch` (degrees; over
+    /// --gaze), `head_yaw`, `head_pitch`, `head_roll` (degrees) and `head_x/y/z` (mm), e.g.
+    /// `blink=1,gaze_yaw=15`.
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,
     #[command(flatten)]

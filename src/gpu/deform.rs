@@ -1,6 +1,7 @@
 //! The deformation passes (`shaders/deform.wgsl`, `shaders/normals.wgsl`): each vertex moved by
 //! the factors, p'[v] = p[v] + Σ_k f_k B[v][k] (its occlusion with it, as the fourth coordinate),
-//! then its normal gathered from the deformed triangles around it.
+//! then carried by the eyes, lids and head ([`Carry`], [`Pose`]), then its normal gathered from
+//! the deformed triangles around it.
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -18,6 +19,76 @@ struct DeformParams {
     vertex_count: u32,
     factor_count: u32,
     _pad: [u32; 2],
+}
+
+/// How a vertex is carried besides the factors (see `appearance::carriage`, which makes them).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Carry {
+    /// 0: not an eye's; 1, 2: the eyeball of eye slot 0, 1; with `0x100` set, a lid of that eye.
+    pub eye: u32,
+    /// How far a lid vertex turns down about its eye's lateral axis at a full blink (radians).
+    pub lid: f32,
+    /// How far it turns per radian of its eye's pitch (negative: up as the eye looks up).
+    pub follow: f32,
+    /// How far it follows the head's motion (1 above the neck, 0 at the shoulders).
+    pub head: f32,
+}
+
+/// Where the eyes, lids and head are for one frame, in mesh coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// The head's rigid motion (column-major; identity at rest).
+    pub head: glam::Mat4,
+    /// Each eye slot's rigid turn about its centre.
+    pub eyes: [glam::Mat4; 2],
+    /// Each eye slot's centre.
+    pub centres: [glam::Vec3; 2],
+    /// Each eye slot's closure (0 … 1).
+    pub blink: [f32; 2],
+    /// Each eye slot's pitch (radians, up positive), which its lids follow.
+    pub pitch: [f32; 2],
+    /// Each eye slot's radius that its lids keep clear of.
+    pub clear_radius: [f32; 2],
+    /// Each eye slot's cornea: how far it stands out of `clear_radius`, the cosine of its angular
+    /// radius, and the way it looks.
+    pub cornea: [(f32, f32, glam::Vec3); 2],
+}
+
+impl Default for Pose {
+    fn default() -> Pose {
+        Pose {
+            head: glam::Mat4::IDENTITY,
+            eyes: [glam::Mat4::IDENTITY; 2],
+            centres: [glam::Vec3::ZERO; 2],
+            blink: [0.0; 2],
+            pitch: [0.0; 2],
+            clear_radius: [0.0; 2],
+            cornea: [(0.0, 1.0, glam::Vec3::Z); 2],
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct PoseUniform {
+    head: [[f32; 4]; 4],
+    eyes: [[[f32; 4]; 4]; 2],
+    centres: [[f32; 4]; 2],
+    lids: [[f32; 4]; 2],
+    forwards: [[f32; 4]; 2],
+}
+
+impl From<&Pose> for PoseUniform {
+    fn from(p: &Pose) -> PoseUniform {
+        PoseUniform {
+            head: p.head.to_cols_array_2d(),
+            eyes: p.eyes.map(|m| m.to_cols_array_2d()),
+            centres: [0, 1].map(|i| p.centres[i].extend(p.clear_radius[i]).to_array()),
+            lids: [0, 1].map(|i| [p.blink[i], p.pitch[i], p.cornea[i].0, p.cornea[i].1]),
+            forwards: p.cornea.map(|c| c.2.extend(0.0).to_array()),
+        }
+    }
 }
 
 /// For each vertex, the triangles that use it: `incident[offsets[v]..offsets[v + 1]]`.
@@ -52,10 +123,7 @@ pub(super) struct Deformation {
     pub(super) vertex_count: u32,
     factor_count: u32,
     factor_values: wgpu::Buffer,
-    /// The rest positions the deformation starts from (rewritten when the eyes turn), each with
-    /// its occlusion at rest (kept here for the rewrite).
-    rest: wgpu::Buffer,
-    rest_occlusion: Vec<f32>,
+    pose: wgpu::Buffer,
     /// xyz: position; w: occlusion (as deformed). Also the face's vertex buffer.
     pub(super) deformed: wgpu::Buffer,
     pub(super) normals: wgpu::Buffer,
@@ -72,7 +140,16 @@ impl Deformation {
         // The occlusion is deformed with the positions, as their fourth coordinate.
         let rest_occlusion: Vec<f32> = face.surface.iter().map(|s| s.occlusion).collect();
         let rest_data = vec4s(face.positions, rest_occlusion.iter().copied());
-        let rest = storage(gpu, "rest", bytemuck::cast_slice(&rest_data), wgpu::BufferUsages::COPY_DST);
+        let rest = storage(gpu, "rest", bytemuck::cast_slice(&rest_data), wgpu::BufferUsages::empty());
+        let carry_data =
+            if face.carriage.is_empty() { vec![Carry::default(); n.max(1)] } else { face.carriage.to_vec() };
+        assert_eq!(carry_data.len(), n.max(1), "one carriage per vertex");
+        let carry = storage(gpu, "carry", bytemuck::cast_slice(&carry_data), wgpu::BufferUsages::empty());
+        let pose = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("pose"),
+            contents: bytemuck::bytes_of(&PoseUniform::from(&Pose::default())),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
         let basis_data = match (face.basis.is_empty(), face.occlusion_motion.is_empty()) {
             (true, _) => vec![[0.0; 4]],
             (false, true) => vec4s(face.basis, std::iter::repeat(0.0)),
@@ -106,15 +183,19 @@ impl Deformation {
         });
         use Slot::{Storage, StorageWritable, Uniform};
         let cs = wgpu::ShaderStages::COMPUTE;
-        let deform_layout =
-            resources::layout(gpu, "deform", cs, &[Uniform, Storage, Storage, StorageWritable, Storage]);
+        let deform_layout = resources::layout(
+            gpu,
+            "deform",
+            cs,
+            &[Uniform, Storage, Storage, StorageWritable, Storage, Storage, Uniform],
+        );
         let normals_layout =
             resources::layout(gpu, "normals", cs, &[Uniform, Storage, Storage, Storage, Storage, StorageWritable]);
         let deform_group = resources::buffer_group(
             gpu,
             "deform",
             &deform_layout,
-            &[&deform_params, &rest, &basis, &deformed, &factor_values],
+            &[&deform_params, &rest, &basis, &deformed, &factor_values, &carry, &pose],
         );
         let normals_group = resources::buffer_group(
             gpu,
@@ -126,8 +207,7 @@ impl Deformation {
             vertex_count: n as u32,
             factor_count: face.factors as u32,
             factor_values,
-            rest,
-            rest_occlusion,
+            pose,
             deformed,
             normals,
             deform_pipeline: resources::compute_pipeline(gpu, "deform.wgsl", &deform_layout),
@@ -139,11 +219,9 @@ impl Deformation {
         deformation
     }
 
-    /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
-    pub(super) fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
-        assert_eq!(positions.len(), self.vertex_count as usize);
-        let rest = vec4s(positions, self.rest_occlusion.iter().copied());
-        gpu.queue.write_buffer(&self.rest, 0, bytemuck::cast_slice(&rest));
+    /// Sets where the eyes, lids and head are for the next deformation.
+    pub(super) fn set_pose(&self, gpu: &Gpu, pose: &Pose) {
+        gpu.queue.write_buffer(&self.pose, 0, bytemuck::bytes_of(&PoseUniform::from(pose)));
     }
 
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.
@@ -171,12 +249,20 @@ impl Deformation {
 #[cfg(test)]
 mod tests {
     use super::super::{shader, wgsl_layout};
-    use super::DeformParams;
+    use super::{Carry, DeformParams, PoseUniform};
 
     #[test]
     fn the_deformation_parameters_match_their_wgsl_layout() {
         let params = wgsl_layout(shader("deform.wgsl"), "Params");
         assert_eq!(params.0 as usize, std::mem::size_of::<DeformParams>());
         assert_eq!(params.1[..2], [("vertex_count".into(), 0), ("factor_count".into(), 4)]);
+        let carry = wgsl_layout(shader("deform.wgsl"), "Carry");
+        assert_eq!(carry.0 as usize, std::mem::size_of::<Carry>());
+        let offsets: Vec<u32> = carry.1.iter().map(|f| f.1).collect();
+        assert_eq!(offsets, [0, 4, 8, 12]);
+        let pose = wgsl_layout(shader("deform.wgsl"), "Pose");
+        assert_eq!(pose.0 as usize, std::mem::size_of::<PoseUniform>());
+        let offsets: Vec<u32> = pose.1.iter().map(|f| f.1).collect();
+        assert_eq!(offsets, [0, 64, 192, 224, 256]);
     }
 }

@@ -5,7 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::deform::Deformation;
+use super::deform::{Carry, Deformation, Pose};
 use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
 use super::resources::{self, Slot, storage};
 use super::shadow::KeyShadow;
@@ -38,6 +38,8 @@ pub struct FaceBuffers<'a> {
     /// The change of each vertex's occlusion per σ of each factor, as `basis` (empty: none).
     pub occlusion_motion: &'a [f32],
     pub factors: usize,
+    /// How each vertex moves with the eyes, lids and head (empty: it does not).
+    pub carriage: &'a [Carry],
 }
 
 /// The deformation as the GPU computed it, per vertex.
@@ -409,9 +411,9 @@ impl FaceRenderer {
         self.key_shadow.set(gpu, on);
     }
 
-    /// Replaces the rest positions (as many as the mesh has), e.g. with the eyes turned.
-    pub fn set_rest(&self, gpu: &Gpu, positions: &[[f32; 3]]) {
-        self.deformation.set_rest(gpu, positions);
+    /// Sets where the eyes, lids and head are for the next deformation.
+    pub fn set_pose(&self, gpu: &Gpu, pose: &Pose) {
+        self.deformation.set_pose(gpu, pose);
     }
 
     /// Sets the factor values (σ units) for the next deformation; missing values are 0.

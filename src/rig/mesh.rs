@@ -18,6 +18,15 @@ pub enum Units {
 }
 
 impl Units {
+    /// How many of these units make a millimetre.
+    pub fn per_mm(self) -> f32 {
+        match self {
+            Units::Mm => 1.0,
+            Units::Cm => 0.1,
+            Units::M => 0.001,
+        }
+    }
+
     pub fn symbol(self) -> &'static str {
         match self {
             Units::Mm => "mm",

@@ -1,0 +1,251 @@
+//! How each vertex is carried besides the factors: the eyeballs turn about their centres, the
+//! lids close over them and follow their pitch, and the head turns on the neck. The lids turn
+//! about the eyeball's lateral axis through its centre, so at every closure they keep their
+//! distance from it and the eyeball never shows through; the head's turn fades out down the neck
+//! so the shoulders stay.
+//!
+//! The lid geometry is found from the mesh: seen from each eyeball's centre, the skin's lowest
+//! elevation above the gaze line and its highest below it, per azimuth, are the upper and lower
+//! lid margins. Closing turns the upper margin down to a fifth of the fissure's height above the
+//! lower one, and the lower margin up to it; skin further from the margins turns less, fading out
+//! toward the brow and the cheek.
+
+use glam::Vec3;
+
+use super::eyes::Eye;
+use super::{Look, Tissue, smoothstep};
+use crate::gpu::Carry;
+use crate::rig::Mesh;
+
+/// Where the closed lids meet, as a share of the fissure's height above the lower margin: the
+/// upper lid does most of a blink.
+const MEETING: f32 = 0.2;
+/// How far round the eyeball (radians either side of straight ahead) the margins are sought.
+const MAX_AZIMUTH: f32 = 1.4;
+const BINS: usize = 36;
+/// How far past the meeting line each shut lid turns (radians, 6°).
+const PRESS: f32 = 0.1;
+/// How much of the eye's pitch the lids follow at their margins (upper, lower): the upper lid
+/// rises as the eye looks up and falls as it looks down, the lower lid follows less.
+const FOLLOW: [f32; 2] = [0.6, 0.35];
+
+/// The carriage of every vertex and the point the head turns about.
+#[derive(Clone, Debug)]
+pub struct Carriage {
+    pub vertices: Vec<Carry>,
+    /// The head's pivot, in the neck about the height of the earlobes (mesh units).
+    pub pivot: Vec3,
+    /// The eyes the lids and gaze slots refer to: slot 0 the head's left (+x), slot 1 its right.
+    pub eyes: Vec<Eye>,
+    /// Per eye, how far its front (cornea, iris) stands out of its sphere (mesh units), and the
+    /// cosine of the angle from its forward within which it does: closing lids pass over it.
+    pub corneas: Vec<(f32, f32)>,
+}
+
+/// The carriage of `mesh`'s vertices for its `eyes` (at most two are turned; the left first).
+/// `face_centre` and `face_radius` place the pivot when there are not two eyes to scale by.
+pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_radius: f32) -> Carriage {
+    let mut eyes: Vec<Eye> = eyes.to_vec();
+    eyes.sort_by(|a, b| b.centre.x.total_cmp(&a.centre.x));
+    eyes.truncate(2);
+    let n = mesh.vertex_count();
+    let mut vertices = vec![Carry::default(); n];
+    let tissue_of = vertex_tissues(mesh, look);
+    let lash = lash_vertices(mesh);
+    for (slot, eye) in eyes.iter().enumerate() {
+        for &v in &eye.vertices {
+            vertices[v as usize].eye = slot as u32 + 1;
+        }
+    }
+    for (slot, eye) in eyes.iter().enumerate() {
+        let Some(margins) = Margins::find(mesh, &tissue_of, &vertices, eye) else { continue };
+        for (v, carry) in vertices.iter_mut().enumerate() {
+            if carry.eye != 0 || matches!(tissue_of[v], Tissue::Teeth | Tissue::Gums | Tissue::Mouth) {
+                continue;
+            }
+            let d = Vec3::from(mesh.positions[v]) - eye.centre;
+            if let Some((lid, follow)) = margins.lid(d, eye.radius, lash[v]) {
+                *carry = Carry { eye: LID | (slot as u32 + 1), lid, follow, ..*carry };
+            }
+        }
+    }
+    // The pivot: about 0.9 of the eyes' spacing below them and 1.3 behind (the occipital
+    // condyles sit near the earlobes' height, some 75 mm behind the eyes of a 63 mm spacing).
+    let (middle, spacing) = match eyes.as_slice() {
+        [a, b] => ((a.centre + b.centre) / 2.0, a.centre.distance(b.centre)),
+        _ => (face_centre, 0.7 * face_radius),
+    };
+    let pivot = middle + Vec3::new(0.0, -0.9 * spacing, -1.3 * spacing);
+    let (bottom, top) = (pivot.y - 1.4 * spacing, pivot.y - 0.2 * spacing);
+    for (carry, p) in vertices.iter_mut().zip(&mesh.positions) {
+        carry.head = smoothstep(bottom, top, p[1]);
+    }
+    let corneas = eyes.iter().map(|eye| cornea(mesh, eye)).collect();
+    Carriage { vertices, pivot, eyes, corneas }
+}
+
+/// How far `eye`'s vertices stand out of its sphere at most, and the cosine of the widest angle
+/// from its forward at which they stand out by a tenth of that.
+fn cornea(mesh: &Mesh, eye: &Eye) -> (f32, f32) {
+    let out = |v: u32| {
+        let d = Vec3::from(mesh.positions[v as usize]) - eye.centre;
+        (d.length() - eye.radius, d.normalize_or_zero().dot(eye.forward))
+    };
+    let bulge = eye.vertices.iter().map(|&v| out(v).0).fold(0.0, f32::max);
+    let edge = eye.vertices.iter().map(|&v| out(v)).filter(|o| o.0 > 0.1 * bulge).map(|o| o.1).fold(1.0, f32::min);
+    (bulge, edge.min(0.999))
+}
+
+/// The vertices of parts whose material or name says eyelashes.
+fn lash_vertices(mesh: &Mesh) -> Vec<bool> {
+    let mut lash = vec![false; mesh.vertex_count()];
+    for part in mesh.parts.iter().filter(|p| super::is_lash(&p.material) || super::is_lash(&p.name)) {
+        for t in &mesh.triangles[part.first..part.first + part.count] {
+            for &v in t {
+                lash[v as usize] = true;
+            }
+        }
+    }
+    lash
+}
+
+/// Marks a lid vertex's `Carry::eye` (its eye's slot + 1 in the low bits).
+pub const LID: u32 = 0x100;
+
+/// Each vertex's tissue, from the part that draws it (the first; `Hidden` for none).
+fn vertex_tissues(mesh: &Mesh, look: &Look) -> Vec<Tissue> {
+    let mut out = vec![Tissue::Hidden; mesh.vertex_count()];
+    let mut seen = vec![false; mesh.vertex_count()];
+    for part in &look.parts {
+        let tissue = look.tissues[part.material];
+        for t in &mesh.triangles[part.first as usize..(part.first + part.count) as usize] {
+            for &v in t {
+                if !seen[v as usize] {
+                    seen[v as usize] = true;
+                    out[v as usize] = tissue;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// An eye's lid margins: per azimuth bin, the elevation (radians, from the eye's centre) of the
+/// upper and the lower margin.
+struct Margins {
+    upper: [f32; BINS],
+    lower: [f32; BINS],
+}
+
+fn angles(d: Vec3) -> (f32, f32) {
+    (d.x.atan2(d.z), d.y.atan2(d.x.hypot(d.z)))
+}
+
+impl Margins {
+    fn find(mesh: &Mesh, tissue_of: &[Tissue], carried: &[Carry], eye: &Eye) -> Option<Margins> {
+        let (mut upper, mut lower) = ([f32::NAN; BINS], [f32::NAN; BINS]);
+        for (v, p) in mesh.positions.iter().enumerate() {
+            if carried[v].eye != 0 || tissue_of[v] != Tissue::Skin {
+                continue;
+            }
+            let d = Vec3::from(*p) - eye.centre;
+            let r = d.length();
+            if !(0.98 * eye.radius..1.4 * eye.radius).contains(&r) || d.z <= 0.0 {
+                continue;
+            }
+            let (azimuth, elevation) = angles(d);
+            let Some(b) = bin(azimuth) else { continue };
+            if elevation >= 0.0 {
+                upper[b] = if upper[b].is_nan() { elevation } else { upper[b].min(elevation) };
+            } else {
+                lower[b] = if lower[b].is_nan() { elevation } else { lower[b].max(elevation) };
+            }
+        }
+        let found = upper.iter().zip(&lower).filter(|(u, l)| u.is_finite() && l.is_finite() && *u - *l > 0.05).count();
+        if found < 3 {
+            return None;
+        }
+        fill_gaps(&mut upper);
+        fill_gaps(&mut lower);
+        // A bin that caught no vertex on the rim itself sits above (or below) it: each margin
+        // is its neighbours' extreme, then smoothed.
+        Some(Margins { upper: smooth(extreme(&upper, f32::min)), lower: smooth(extreme(&lower, f32::max)) })
+    }
+
+    /// The margins at `azimuth`, interpolated between bins (held past the last ones).
+    fn at(&self, azimuth: f32) -> (f32, f32) {
+        let x = ((azimuth + MAX_AZIMUTH) / (2.0 * MAX_AZIMUTH) * BINS as f32 - 0.5).clamp(0.0, (BINS - 1) as f32);
+        let (i, s) = (x.floor() as usize, x.fract());
+        let j = (i + 1).min(BINS - 1);
+        (self.upper[i] + s * (self.upper[j] - self.upper[i]), self.lower[i] + s * (self.lower[j] - self.lower[i]))
+    }
+
+    /// A vertex at `d` from the eye's centre: how far it turns down as the lids shut (radians;
+    /// negative turns up) and per radian of the eye's pitch, or None where it stays.
+    fn lid(&self, d: Vec3, radius: f32, lash: bool) -> Option<(f32, f32)> {
+        let r = d.length();
+        if r > 2.2 * radius || d.z < -0.2 * radius {
+            return None;
+        }
+        let (azimuth, elevation) = angles(d);
+        if azimuth.abs() > MAX_AZIMUTH {
+            return None;
+        }
+        let (upper, lower) = self.at(azimuth);
+        let gap = (upper - lower).max(0.0);
+        let meet = lower + MEETING * gap;
+        // Shut lids press a little past each other: meeting exactly, the rims left a line of the
+        // eyeball showing between them.
+        let (meet_up, meet_low) = (meet - PRESS, meet + PRESS);
+        // Lashes turn with the margin they grow from, however far they reach.
+        let reach = if lash { 1.0 } else { 1.0 - smoothstep(1.25 * radius, 1.6 * radius, r) };
+        let deg = f32::to_radians;
+        let (lid, follow) = if elevation >= upper {
+            let w = 1.0 - smoothstep(deg(10.0), deg(35.0), elevation - upper);
+            ((upper - meet_up) * w, -FOLLOW[0] * w)
+        } else if elevation <= lower {
+            let w = 1.0 - smoothstep(deg(8.0), deg(35.0), lower - elevation);
+            ((lower - meet_low) * w, -FOLLOW[1] * w)
+        } else {
+            let s = (elevation - lower) / gap.max(1e-6);
+            (elevation - meet, -(FOLLOW[1] + s * (FOLLOW[0] - FOLLOW[1])))
+        };
+        (lid * reach != 0.0 || follow * reach != 0.0).then_some((lid * reach, follow * reach))
+    }
+}
+
+fn bin(azimuth: f32) -> Option<usize> {
+    let b = ((azimuth + MAX_AZIMUTH) / (2.0 * MAX_AZIMUTH) * BINS as f32).floor();
+    (0.0..BINS as f32).contains(&b).then_some(b as usize)
+}
+
+/// Each bin's and its two neighbours' extreme by `pick`.
+fn extreme(values: &[f32; BINS], pick: fn(f32, f32) -> f32) -> [f32; BINS] {
+    std::array::from_fn(|i| values[i.saturating_sub(1)..(i + 2).min(BINS)].iter().copied().fold(values[i], pick))
+}
+
+/// A 1-2-1 running mean (the ends held).
+fn smooth(values: [f32; BINS]) -> [f32; BINS] {
+    std::array::from_fn(|i| {
+        let (a, b) = (values[i.saturating_sub(1)], values[(i + 1).min(BINS - 1)]);
+        (a + 2.0 * values[i] + b) / 4.0
+    })
+}
+
+/// Empty bins are interpolated between their nearest filled neighbours (held past the ends).
+fn fill_gaps(values: &mut [f32; BINS]) {
+    let filled: Vec<usize> = (0..BINS).filter(|&i| values[i].is_finite()).collect();
+    for i in 0..BINS {
+        if values[i].is_finite() {
+            continue;
+        }
+        let before = filled.iter().rev().find(|&&j| j < i);
+        let after = filled.iter().find(|&&j| j > i);
+        values[i] = match (before, after) {
+            (Some(&a), Some(&b)) => values[a] + (values[b] - values[a]) * (i - a) as f32 / (b - a) as f32,
+            (Some(&a), None) => values[a],
+            (None, Some(&b)) => values[b],
+            (None, None) => 0.0,
+        };
+    }
+}
