@@ -130,6 +130,44 @@ pub struct LookArgs {
     pub shadows: bool,
 }
 
+/// What the face does besides what the track keys: blinks and head motion, seeded.
+#[derive(Args, Clone, Debug)]
+pub struct BehaviourArgs {
+    /// Blinks: `natural` (about 26 a minute, log-normal intervals, drawn from --seed), `off`, or a
+    /// CSV of blinks (a `start` column in s; `closing`, `shut`, `opening` in s optional). A track
+    /// that keys `blink`, `blink_l` or `blink_r` blinks as it says instead. The manifest lists
+    /// every blink.
+    #[arg(long, value_name = "natural|off|FILE.csv", default_value = "natural", help_heading = "Behaviour")]
+    pub blinks: String,
+    /// Keep natural blinks out of START..END (s), e.g. a critical word's interval; repeatable.
+    #[arg(long, value_name = "START..END", value_parser = parse_window, help_heading = "Behaviour")]
+    pub blink_free: Vec<(f64, f64)>,
+    /// The seed natural behaviour is drawn from: the same seed, the same blinks.
+    #[arg(long, default_value_t = 1, help_heading = "Behaviour")]
+    pub seed: u64,
+    /// The head's motion: `off` (still), or `recorded`: the head channels of the track (as
+    /// `facefactor scores` writes a recording's head motion, or as keyed).
+    #[arg(long, value_enum, default_value_t = HeadMotion::Off, help_heading = "Behaviour")]
+    pub head_motion: HeadMotion,
+    /// No blinks and no head motion: the eyes as they were before faces blinked (same as
+    /// `--blinks off --head-motion off`).
+    #[arg(long, conflicts_with_all = ["blinks", "blink_free", "head_motion"], help_heading = "Behaviour")]
+    pub still_eyes: bool,
+}
+
+pub use facefactor::output::HeadMotion;
+
+/// `START..END` in seconds.
+fn parse_window(text: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("`{text}` is not START..END in seconds (e.g. 1.2..1.8)");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+    if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b) {
+        return Err(format!("`{text}`: START must be ≥ 0 and before END"));
+    }
+    Ok((a, b))
+}
+
 /// A background as typed (which manifests record) and as drawn.
 #[derive(Clone, Debug)]
 pub struct BackgroundArg {

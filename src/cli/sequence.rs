@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args, FromArgMatches};
 
 use super::paths::{OutDir, OutFile};
+use facefactor::anim::behaviour::{self, Blink};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
 use facefactor::model::FactorModel;
@@ -18,7 +19,7 @@ use facefactor::scene::{OverlayKind, Scene};
 use super::FrameArgs;
 use super::face;
 use super::inputs::{
-    FaceArgs, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size, prior_source,
+    BehaviourArgs, FaceArgs, HeadMotion, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size, prior_source,
 };
 
 #[derive(Args, Debug)]
@@ -53,6 +54,8 @@ pub struct SequenceArgs {
     pub look: LookArgs,
     #[command(flatten)]
     pub manipulations: ManipulationArgs,
+    #[command(flatten)]
+    pub behaviour: BehaviourArgs,
     /// Output folder: frame_000000.png, … and manifest.json.
     #[arg(short, long)]
     pub output: OutDir,
@@ -256,7 +259,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
     let model_source = model_source(model_path.as_deref(), &model)?;
     args.face.check_binds(&model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
-    let values_at = track.for_factors(&names)?;
+    let mut values_at = track.for_factors(&names)?;
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let overlay = args.frame.overlay.as_deref().map(|o| face::parse_overlay(o, &model)).transpose()?;
 
@@ -289,6 +292,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         }
     };
     let range = frame_range(args.frames, count)?;
+    let (blinks, head_motion) = behave(&args.behaviour, &mut values_at, count as f64 / fps)?;
 
     let (mesh_source, binding_source) = args.face.sources()?;
     // The manifest comes before the device, which a folder with every frame never opens.
@@ -315,10 +319,43 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         track: track_source,
         speech: speech_source,
         audio: audio.as_ref().map(|a| a.2.clone()),
+        blinks,
+        head_motion,
         times_s: (0..count).map(|i| i as f64 / fps).collect(),
     };
     let audio = audio.map(|(path, duration, _)| (path, duration));
     Ok(Plan { args, manifest, model, track: values_at, manipulate, overlay, range, audio })
+}
+
+/// Adds what the face does besides the track's factors to `track` (lasting `duration_s`): the
+/// blinks drawn (none where the track keys its own), and the head's channels kept only where the
+/// head moves.
+fn behave(args: &BehaviourArgs, track: &mut FactorTrack, duration_s: f64) -> Result<(Vec<Blink>, HeadMotion)> {
+    let head_motion = if args.still_eyes { HeadMotion::Off } else { args.head_motion };
+    let head_keyed = track.channel_curves().iter().any(|c| c.factor.starts_with("head_"));
+    if head_motion == HeadMotion::Off && head_keyed {
+        eprintln!("note: the track holds head motion; the head stays still (--head-motion recorded plays it)");
+        track.retain_channels(|name| !name.starts_with("head_"));
+    }
+    let keyed = ["blink", "blink_l", "blink_r"].iter().any(|c| track.has_channel(c));
+    let blinks = match args.blinks.as_str() {
+        _ if args.still_eyes => Vec::new(),
+        "off" => Vec::new(),
+        _ if keyed => {
+            eprintln!("note: the track keys its blinks; --blinks {} is not drawn over them", args.blinks);
+            Vec::new()
+        }
+        "natural" => behaviour::natural_blinks(duration_s, args.seed, &args.blink_free),
+        file => {
+            let path = Path::new(file);
+            let text = facefactor::text::read(path).with_context(|| {
+                format!("--blinks {file}: not natural, off or a readable CSV of blinks")
+            })?;
+            behaviour::read_blinks(path, &text)?
+        }
+    };
+    track.set_channel("blink", &behaviour::blink_keys(&blinks));
+    Ok((blinks, head_motion))
 }
 
 /// One GPU device and the scenes made on it, kept from one sequence to the next: a stimulus set
@@ -422,6 +459,7 @@ impl FrameSource for Frames<'_> {
         let mut values = self.track.values_at(frame as f64 / self.fps);
         self.manipulate.apply(&mut values);
         let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+        self.scene.channels = self.track.channels_at(frame as f64 / self.fps);
         self.scene.submit(self.gpu, &values, self.args.frame.view, self.args.size, self.background, self.overlay)
     }
 

@@ -8,7 +8,7 @@ mod wav;
 
 pub use owned::{OwnedError, OwnedFolder};
 pub use sequence::{
-    AlignedFrom, FRAME_PATTERN, FrameSource, FrameStats, Manifest, PriorSource, Provenance, SequenceError,
+    AlignedFrom, FRAME_PATTERN, FrameSource, FrameStats, HeadMotion, Manifest, PriorSource, Provenance, SequenceError,
     SpeechSource, frame_path, pending_frames, prepare_dir, write_frames,
 };
 pub use video::{VideoError, encode_video, ffmpeg_available, wav_duration};

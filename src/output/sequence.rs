@@ -96,8 +96,26 @@ pub struct Manifest {
     pub speech: Option<SpeechSource>,
     /// Set when the sequence's length was taken from an audio file.
     pub audio: Option<Provenance>,
+    /// Every blink drawn (natural or from a file; none where the track keys its own or blinks
+    /// are off).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub blinks: Vec<crate::anim::behaviour::Blink>,
+    /// Whether the head moved with the track's head channels.
+    #[serde(default)]
+    pub head_motion: HeadMotion,
     /// Frame i is shown at i / fps.
     pub times_s: Vec<f64>,
+}
+
+/// Whether the head moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum HeadMotion {
+    /// Still.
+    #[default]
+    Off,
+    /// As the track's head channels say.
+    Recorded,
 }
 
 pub const FRAME_PATTERN: &str = "frame_%06d.png";
