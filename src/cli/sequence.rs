@@ -19,7 +19,8 @@ use facefactor::scene::{OverlayKind, Scene};
 use super::FrameArgs;
 use super::face;
 use super::inputs::{
-    BehaviourArgs, FaceArgs, HeadMotion, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size, prior_source,
+    BehaviourArgs, FaceArgs, HeadMotion, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size,
+    prior_source,
 };
 
 #[derive(Args, Debug)]
@@ -348,9 +349,8 @@ fn behave(args: &BehaviourArgs, track: &mut FactorTrack, duration_s: f64) -> Res
         "natural" => behaviour::natural_blinks(duration_s, args.seed, &args.blink_free),
         file => {
             let path = Path::new(file);
-            let text = facefactor::text::read(path).with_context(|| {
-                format!("--blinks {file}: not natural, off or a readable CSV of blinks")
-            })?;
+            let text = facefactor::text::read(path)
+                .with_context(|| format!("--blinks {file}: not natural, off or a readable CSV of blinks"))?;
             behaviour::read_blinks(path, &text)?
         }
     };
