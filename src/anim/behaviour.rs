@@ -71,7 +71,8 @@ pub fn natural_blinks(duration_s: f64, seed: u64, free: &[(f64, f64)]) -> Vec<Bl
                 if blink.end_s() <= duration_s {
                     blinks.push(blink);
                 }
-                t = blink.end_s() + interval(&mut rng).max(REFRACTORY_S);
+                // Intervals run onset to onset, as they are measured.
+                t = blink.start_s + interval(&mut rng).max(blink.end_s() - blink.start_s + REFRACTORY_S);
             }
         }
     }

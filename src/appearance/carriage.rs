@@ -28,6 +28,10 @@ const PRESS: f32 = 0.1;
 /// How much of the eye's pitch the lids follow at their margins (upper, lower): the upper lid
 /// rises as the eye looks up and falls as it looks down, the lower lid follows less.
 const FOLLOW: [f32; 2] = [0.6, 0.35];
+/// How steeply the jaw's underside rises from the chin back to the neck (the mandible's lower
+/// border is some 40° off the horizontal in profile; its tangent, a little less to spare the
+/// throat).
+const JAW_RISE: f32 = 0.8;
 
 /// The carriage of every vertex and the point the head turns about.
 #[derive(Clone, Debug)]
@@ -76,9 +80,13 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
         _ => (face_centre, 0.7 * face_radius),
     };
     let pivot = middle + Vec3::new(0.0, -0.9 * spacing, -1.3 * spacing);
+    // The turn fades out down the neck. In front of the pivot the fade's level rises forward
+    // along the jaw's underside, so the chin and the jaw turn whole with the skull while the
+    // throat below them follows less.
     let (bottom, top) = (pivot.y - 1.4 * spacing, pivot.y - 0.2 * spacing);
     for (carry, p) in vertices.iter_mut().zip(&mesh.positions) {
-        carry.head = smoothstep(bottom, top, p[1]);
+        let level = p[1] + JAW_RISE * (p[2] - pivot.z).max(0.0);
+        carry.head = smoothstep(bottom, top, level);
     }
     let corneas = eyes.iter().map(|eye| cornea(mesh, eye)).collect();
     Carriage { vertices, pivot, eyes, corneas }
