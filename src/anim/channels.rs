@@ -110,6 +110,25 @@ pub fn head_angles(rotation: DMat3) -> [f64; 3] {
     [yaw.to_degrees(), (-x).to_degrees(), roll.to_degrees()]
 }
 
+/// The model's axes (x toward the speaker's right, y forward, z up; see `mocap`) in the head's
+/// frame: mesh = A · model. A is its own inverse.
+pub const MODEL_TO_HEAD: DMat3 = DMat3::from_cols(
+    glam::DVec3::new(-1.0, 0.0, 0.0),
+    glam::DVec3::new(0.0, 0.0, 1.0),
+    glam::DVec3::new(0.0, 1.0, 0.0),
+);
+
+/// The head's channels, in the order [`head_channels`] gives them.
+pub const HEAD_CHANNELS: [&str; 6] = ["head_yaw", "head_pitch", "head_roll", "head_x", "head_y", "head_z"];
+
+/// The head channels (yaw, pitch, roll in degrees; x, y, z in mm: [`HEAD_CHANNELS`]) of a head's
+/// rotation and shift measured in the model's axes.
+pub fn head_channels(rotation: DMat3, shift_mm: [f64; 3]) -> [f64; 6] {
+    let [yaw, pitch, roll] = head_angles(MODEL_TO_HEAD * rotation * MODEL_TO_HEAD);
+    let [x, y, z] = (MODEL_TO_HEAD * glam::DVec3::from(shift_mm)).to_array();
+    [yaw, pitch, roll, x, y, z]
+}
+
 /// The direction (unit, head frame) of a gaze of `yaw`, `pitch` degrees from straight ahead (+z).
 pub fn gaze_direction([yaw, pitch]: [f64; 2]) -> glam::DVec3 {
     let (yaw, pitch) = (yaw.to_radians(), pitch.to_radians());
@@ -118,6 +137,21 @@ pub fn gaze_direction([yaw, pitch]: [f64; 2]) -> glam::DVec3 {
 
 #[cfg(test)]
 mod tests {
+    /// Turned about the model's axes, the head turns as its channels name: about the vertical
+    /// (z) from the speaker's right toward the front is a yaw toward the head's left (+x); about
+    /// the speaker's right (x), the front rising, a pitch up; about the front (y), the top toward
+    /// the speaker's right (the head's −x), a positive roll.
+    #[test]
+    fn the_models_turns_are_the_heads_channels() {
+        let (a, deg) = (0.1f64, 0.1f64.to_degrees());
+        let close = |got: [f64; 6], want: [f64; 6]| got.iter().zip(&want).all(|(g, w)| (g - w).abs() < 1e-9);
+        assert!(close(head_channels(DMat3::from_rotation_z(a), [0.0; 3]), [deg, 0.0, 0.0, 0.0, 0.0, 0.0]));
+        assert!(close(head_channels(DMat3::from_rotation_x(a), [0.0; 3]), [0.0, deg, 0.0, 0.0, 0.0, 0.0]));
+        assert!(close(head_channels(DMat3::from_rotation_y(a), [0.0; 3]), [0.0, 0.0, deg, 0.0, 0.0, 0.0]));
+        // 1 mm to the speaker's right, 2 forward, 3 up: the head's −x, +z, +y.
+        assert!(close(head_channels(DMat3::IDENTITY, [1.0, 2.0, 3.0]), [0.0, 0.0, 0.0, -1.0, 3.0, 2.0]));
+    }
+
     use super::*;
 
     #[test]

@@ -83,10 +83,12 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
     // The turn fades out down the neck. In front of the pivot the fade's level rises forward
     // along the jaw's underside, so the chin and the jaw turn whole with the skull while the
     // throat below them follows less.
+    // A mesh cut off at the neck keeps its cut where it is.
     let (bottom, top) = (pivot.y - 1.4 * spacing, pivot.y - 0.2 * spacing);
+    let cut = mesh.positions.iter().map(|p| p[1]).fold(f32::MAX, f32::min);
     for (carry, p) in vertices.iter_mut().zip(&mesh.positions) {
         let level = p[1] + JAW_RISE * (p[2] - pivot.z).max(0.0);
-        carry.head = smoothstep(bottom, top, level);
+        carry.head = smoothstep(bottom, top, level) * smoothstep(cut, cut + 0.3 * spacing, p[1]);
     }
     let corneas = eyes.iter().map(|eye| cornea(mesh, eye)).collect();
     Carriage { vertices, pivot, eyes, corneas }

@@ -117,15 +117,30 @@ pub fn scores_csv(model_path: &Path, input: &Path, rate: Option<f64>) -> Result<
         model::prepare_like(&model, &set).with_context(|| format!("preparing {} as the model was", input.display()))?;
     let (frames, values) =
         model::score_prepared(&model, &prepared).with_context(|| format!("scoring {}", input.display()))?;
+    // The head motion the alignment removed, as the head channels beside the factors.
+    let with_head = !prepared.head.is_empty();
     let mut csv = String::from("frame,time");
     for f in &model.factors {
         write!(csv, ",{}", f.name).expect("a string takes it");
+    }
+    if with_head {
+        for name in anim::channels::HEAD_CHANNELS {
+            write!(csv, ",{name}").expect("a string takes it");
+        }
     }
     csv.push('\n');
     for (i, &frame) in frames.iter().enumerate() {
         write!(csv, "{frame},{:.6}", prepared.markers.time_s(frame)).expect("a string takes it");
         for k in 0..values.ncols() {
             write!(csv, ",{:.6}", values[(i, k)]).expect("a string takes it");
+        }
+        // A scored frame was aligned, so its pose is known (rest would stand in were it not).
+        if let Some(pose) = prepared.head.get(frame).copied().flatten() {
+            for value in anim::channels::head_channels(pose.rotation, pose.shift_mm) {
+                write!(csv, ",{value:.4}").expect("a string takes it");
+            }
+        } else if with_head {
+            csv.push_str(",0,0,0,0,0,0");
         }
         csv.push('\n');
     }

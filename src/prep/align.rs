@@ -6,10 +6,11 @@ use rayon::prelude::*;
 
 use crate::mocap::MarkerSet;
 
-/// Aligns every frame in place; returns, per frame, whether it could be aligned. A frame that
-/// cannot (too few visible reference markers) is set entirely missing.
+/// Aligns every frame in place; returns, per frame, the transform that aligned it (recorded
+/// position to the reference frame's), or `None` where it could not be aligned (too few visible
+/// reference markers) and was set entirely missing.
 /// `target[k]` is reference marker `refs[k]`'s position in the reference frame (`NaN` if unknown).
-pub fn align_frames(set: &mut MarkerSet, refs: &[usize], target: &[[f64; 3]]) -> Vec<bool> {
+pub fn align_frames(set: &mut MarkerSet, refs: &[usize], target: &[[f64; 3]]) -> Vec<Option<Rigid>> {
     let axes = set.present_axes();
     let present = set.axes_present;
     // An absent axis (2D data) takes part as 0 so that it cannot poison the sums.
@@ -38,13 +39,10 @@ pub fn align_frames(set: &mut MarkerSet, refs: &[usize], target: &[[f64; 3]]) ->
                             p[a] = q[a];
                         }
                     }
-                    true
                 }
-                None => {
-                    frame.fill(f64::NAN);
-                    false
-                }
+                None => frame.fill(f64::NAN),
             }
+            transform
         })
         .collect()
 }

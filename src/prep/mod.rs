@@ -138,6 +138,9 @@ pub struct Prepared {
     pub analysed: Vec<usize>,
     pub status: Vec<FrameStatus>,
     pub report: PrepReport,
+    /// The head motion the alignment removed, per frame (`None` where a frame could not be
+    /// aligned or filled); empty for a recording not aligned (no reference markers, or 2D).
+    pub head: Vec<Option<HeadPose>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -225,14 +228,24 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
     let frames = set.frames();
     let analysed = set.indices_of(&prep.analysed, "the model's analysed markers")?;
     let mut status = vec![FrameStatus::Complete; frames];
+    let mut head = Vec::new();
 
     if !prep.reference.is_empty() {
         let refs = set.indices_of(&prep.reference, "the model's reference markers")?;
         let target: Vec<[f64; 3]> = prep.reference_positions.iter().map(|p| p.map(|v| v.unwrap_or(f64::NAN))).collect();
-        for (s, ok) in status.iter_mut().zip(align_frames(&mut set, &refs, &target)) {
-            if !ok {
+        let aligned = align_frames(&mut set, &refs, &target);
+        for (s, transform) in status.iter_mut().zip(&aligned) {
+            if transform.is_none() {
                 *s = FrameStatus::Unaligned;
             }
+        }
+        if set.dims() == 3 {
+            head = head_poses(
+                &aligned,
+                &target,
+                prep.max_gap_frames,
+                prep.lowpass_hz.map(|fc| butterworth4(fc, set.rate_hz)),
+            );
         }
     }
     let (missing_before, has_gaps) = scan_missing(&set, &analysed);
@@ -262,7 +275,81 @@ pub fn prepare(mut set: MarkerSet, prep: &ResolvedPrep) -> Result<Prepared, Prep
             FrameStatus::Unaligned => report.dropped_unaligned += 1,
         }
     }
-    Ok(Prepared { markers: set, analysed, status, report })
+    Ok(Prepared { markers: set, analysed, status, report, head })
+}
+
+/// The head's pose in each frame from the transforms that aligned them (`None`: unaligned),
+/// gap-filled and low-passed as the markers are: the six series (rotation vector, shift) are
+/// filtered, which is exact enough for the few degrees a head turns while talking.
+fn head_poses(
+    aligned: &[Option<Rigid>],
+    target: &[[f64; 3]],
+    max_gap: usize,
+    sections: Option<[Biquad; 2]>,
+) -> Vec<Option<HeadPose>> {
+    let known: Vec<&[f64; 3]> = target.iter().filter(|p| p.iter().all(|c| c.is_finite())).collect();
+    let centre: [f64; 3] = std::array::from_fn(|a| known.iter().map(|p| p[a]).sum::<f64>() / known.len().max(1) as f64);
+    let mut series: Vec<Vec<f64>> = vec![Vec::with_capacity(aligned.len()); 6];
+    for transform in aligned {
+        let values = match transform {
+            Some(t) => HeadPose::from_alignment(t, centre).parameters(),
+            None => [f64::NAN; 6],
+        };
+        for (s, v) in series.iter_mut().zip(values) {
+            s.push(v);
+        }
+    }
+    for s in &mut series {
+        fill_gaps(s, max_gap);
+        if let Some(sections) = &sections {
+            filter_runs(sections, s, &mut Vec::new());
+        }
+    }
+    (0..aligned.len())
+        .map(|f| {
+            let values: [f64; 6] = std::array::from_fn(|i| series[i][f]);
+            values.iter().all(|v| v.is_finite()).then(|| HeadPose::from_parameters(values, centre))
+        })
+        .collect()
+}
+
+/// Where the head was in one frame, relative to the reference frame (model axes, mm): a point
+/// `x` of the head in the reference frame was recorded at `rotation · (x − centre) + centre +
+/// shift_mm`, `centre` being the reference markers' centroid there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadPose {
+    pub rotation: glam::DMat3,
+    pub centre: [f64; 3],
+    pub shift_mm: [f64; 3],
+}
+
+impl HeadPose {
+    /// From the transform `t` that aligned the frame (recorded → reference).
+    fn from_alignment(t: &Rigid, centre: [f64; 3]) -> HeadPose {
+        // x = Rᵀ (x_ref − to) + from = Rᵀ (x_ref − c) + c + [Rᵀ (c − to) + from − c]; R's rows
+        // taken as columns are Rᵀ.
+        let rotation = glam::DMat3::from_cols_array_2d(&t.rotation);
+        let (c, to, from) = (glam::DVec3::from(centre), glam::DVec3::from(t.to), glam::DVec3::from(t.from));
+        let shift = rotation * (c - to) + from - c;
+        HeadPose { rotation, centre, shift_mm: shift.to_array() }
+    }
+
+    /// The rotation vector (radians) and the shift.
+    fn parameters(&self) -> [f64; 6] {
+        let r = glam::DQuat::from_mat3(&self.rotation).to_scaled_axis();
+        [r.x, r.y, r.z, self.shift_mm[0], self.shift_mm[1], self.shift_mm[2]]
+    }
+
+    fn from_parameters(p: [f64; 6], centre: [f64; 3]) -> HeadPose {
+        let rotation = glam::DMat3::from_quat(glam::DQuat::from_scaled_axis(glam::DVec3::new(p[0], p[1], p[2])));
+        HeadPose { rotation, centre, shift_mm: [p[3], p[4], p[5]] }
+    }
+
+    /// Where the head point `x` (reference frame) was recorded.
+    pub fn apply(&self, x: [f64; 3]) -> [f64; 3] {
+        let c = glam::DVec3::from(self.centre);
+        (self.rotation * (glam::DVec3::from(x) - c) + c + glam::DVec3::from(self.shift_mm)).to_array()
+    }
 }
 
 /// Gap-fills and filters every coordinate series. Complete series are filtered all at once in the

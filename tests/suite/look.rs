@@ -15,7 +15,7 @@ use crate::util::{ict_dir, tempdir};
 const BACKGROUND: Background = Background::Color([0.0, 0.0, 0.0]);
 
 /// Where a mesh point lands in an image of `size` seen by `camera`.
-fn project(camera: &Camera, size: (u32, u32), p: glam::Vec3) -> (u32, u32) {
+pub fn project(camera: &Camera, size: (u32, u32), p: glam::Vec3) -> (u32, u32) {
     let clip = camera.view_proj(size.0 as f32 / size.1 as f32, 10.0) * p.extend(1.0);
     let ndc = clip.truncate() / clip.w;
     let x = (ndc.x * 0.5 + 0.5) * size.0 as f32;

@@ -4,6 +4,7 @@
 
 mod align;
 mod anim;
+mod channels;
 mod cli;
 mod export;
 mod face;

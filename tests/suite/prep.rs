@@ -241,3 +241,51 @@ fn the_reference_markers_spread_is_measured() {
     assert!(almost > 1e-4 && almost < 0.05, "{almost}");
     assert_eq!(at(&[[0.0; 3], [1.0; 3]]).reference_spread(), None);
 }
+
+/// The head motion the alignment removes is kept: each frame's pose relative to the reference
+/// frame is the generator's H_f ∘ H_0⁻¹, through noise, spikes, dropouts and the low-pass. The
+/// reference frame's own noise (its markers are the alignment's unfiltered target) offsets every
+/// pose alike by some 0.25°; between frames the motion is within a tenth of a degree.
+#[test]
+fn the_removed_head_motion_is_kept_as_the_generator_made_it() {
+    let recording = synth::generate(&SpeakerConfig { frames: 1200, seed: 5, ..Default::default() });
+    let config = facefactor::builtin::speaker_prep_config();
+    let resolved = config.resolve(&recording.observed).unwrap();
+    let prepared = prep::prepare(recording.observed.clone(), &resolved).unwrap();
+    assert_eq!(prepared.head.len(), 1200);
+    let truth = &recording.truth.head;
+    let rotation = |f: usize| glam::DMat3::from_cols_array_2d(&truth[f].rotation).transpose();
+    let angle = |m: glam::DMat3| glam::DQuat::from_mat3(&m).to_axis_angle().1.to_degrees();
+    let largest = (0..1200).map(|f| angle(rotation(f))).fold(0.0, f64::max);
+    assert!(largest > 2.0, "the generator turns the head ({largest:.1}°)");
+    // H_0(x) = R₀ x + H_0(0), so H_0⁻¹(y) = R₀ᵀ (y − H_0(0)).
+    let inverse_0 =
+        |p: [f64; 3]| rotation(0).transpose() * (glam::DVec3::from(p) - glam::DVec3::from(truth[0].apply([0.0; 3])));
+    let (probe, middle) = ([0.0, 60.0, 20.0], 600);
+    let centre = prepared.head[middle].expect("the middle frame is aligned");
+    let (mut absolute, mut between, mut landed) = (Vec::new(), Vec::new(), Vec::new());
+    // The ends are left out: the filter's start-up there is the low-pass's, not the pose's.
+    for (f, pose) in prepared.head.iter().enumerate().take(1170).skip(30) {
+        let Some(pose) = pose else { continue };
+        absolute.push(angle(pose.rotation * (rotation(f) * rotation(0).transpose()).transpose()));
+        let truth_between = rotation(f) * rotation(middle).transpose();
+        between.push(angle(pose.rotation * centre.rotation.transpose() * truth_between.transpose()));
+        let moved = glam::DVec3::from(truth[f].apply(inverse_0(probe).to_array()));
+        landed.push(glam::DVec3::from(pose.apply(probe)).distance(moved));
+        // The channels give the same rotation back in the model's axes.
+        let [yaw, pitch, roll, ..] = facefactor::anim::channels::head_channels(pose.rotation, pose.shift_mm);
+        let turned =
+            facefactor::anim::Channels { head_rotation: [yaw, pitch, roll], ..Default::default() }.head_matrix();
+        let a = facefactor::anim::channels::MODEL_TO_HEAD;
+        assert!(angle(a * turned * a * pose.rotation.transpose()) < 1e-6);
+    }
+    assert!(absolute.len() > 1000, "{} frames aligned", absolute.len());
+    let spread = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[v.len() - 1])
+    };
+    let (absolute, between, landed) = (spread(absolute), spread(between), spread(landed));
+    assert!(absolute.1 < 0.6, "rotation from the reference frame: median, largest error {absolute:?}°");
+    assert!(between.0 < 0.12 && between.1 < 0.4, "rotation between frames: median, largest error {between:?}°");
+    assert!(landed.1 < 0.7, "a point 60 mm before the skull lands off by (median, largest) {landed:?} mm");
+}

@@ -199,6 +199,8 @@ fn a_folder_holding_another_sequence_is_refused_unless_forced() {
 fn manipulations_show_in_the_frames() {
     let dir = tempdir();
     let track = write_track(dir.path());
+    // The eyes held still: natural blinks would tell frames apart that the factors do not.
+    let sequence = |out: &Path, extra: &[&str]| sequence(&track, out, &[extra, &["--still-eyes"]].concat());
     let distinct = |frames: &[Vec<u8>]| {
         let mut f = frames.to_vec();
         f.sort();
@@ -206,28 +208,28 @@ fn manipulations_show_in_the_frames() {
         f.len()
     };
     let normal = dir.path().join("normal");
-    sequence(&track, &normal, &[]);
+    sequence(&normal, &[]);
     assert_eq!(distinct(&frames(&normal)), 6, "the track moves the face every frame");
 
     // Every factor frozen: one image, the rest pose, six times.
     let frozen = dir.path().join("frozen");
-    sequence(&track, &frozen, &["--freeze", "f1,f2,f3,f4,f5"]);
+    sequence(&frozen, &["--freeze", "f1,f2,f3,f4,f5"]);
     let still = frames(&frozen);
     assert_eq!(distinct(&still), 1);
     let rest = dir.path().join("rest");
-    sequence(&track, &rest, &["--scale", "f1=0,f4=0"]);
+    sequence(&rest, &["--scale", "f1=0,f4=0"]);
     assert_eq!(frames(&rest), still, "scaling the only moving factors by 0 gives the same rest pose");
 
     // Jaw only is the lip factors frozen at 0; the jaw still moves the face every frame.
     let jaw = dir.path().join("jaw");
-    sequence(&track, &jaw, &["--only", "jaw"]);
+    sequence(&jaw, &["--only", "jaw"]);
     let no_lips = dir.path().join("no-lips");
-    sequence(&track, &no_lips, &["--freeze", "f4,f5"]);
+    sequence(&no_lips, &["--freeze", "f4,f5"]);
     assert_eq!(frames(&jaw), frames(&no_lips));
     assert_eq!(distinct(&frames(&jaw)), 6);
     assert_ne!(frames(&jaw), frames(&normal));
     let lips = dir.path().join("lips");
-    sequence(&track, &lips, &["--only", "lips", "--freeze", "f4"]);
+    sequence(&lips, &["--only", "lips", "--freeze", "f4"]);
     assert_eq!(frames(&lips), still, "lips only with the one lip factor frozen is the rest pose");
 }
 

@@ -224,7 +224,15 @@ fn keys_saved_in_the_viewer_render_as_a_sequence() {
     let d = dir.path();
     let path = |name: &str| d.join(name).to_str().unwrap().to_string();
     let common = ["--view", "front", "--size", "96x72", "--msaa", "1"];
-    let mut args = vec!["sequence".to_string(), "--track".into(), path("keys.json"), "--fps".into(), "10".into()];
+    // The eyes held still, as a still's are.
+    let mut args = vec![
+        "sequence".to_string(),
+        "--track".into(),
+        path("keys.json"),
+        "--fps".into(),
+        "10".into(),
+        "--still-eyes".into(),
+    ];
     args.extend(common.iter().map(|s| s.to_string()));
     args.extend(["-o".into(), path("seq")]);
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
