@@ -8,7 +8,7 @@ use clap::{ArgAction, Args};
 use serde_json::json;
 
 use super::paths::{OutDir, OutFile};
-use facefactor::anim::{Manipulation, Manipulations, Track};
+use facefactor::anim::{FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::appearance;
 use facefactor::export::{self, Face, Options, Sampling};
 use facefactor::fsutil::write_atomically;
@@ -105,6 +105,10 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let track = args.track.as_deref().map(Track::read).transpose()?;
     let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
+    if let Some(channels) = values_at.as_ref().map(FactorTrack::channel_curves).filter(|c| !c.is_empty()) {
+        let names: Vec<&str> = channels.iter().map(|c| c.factor.as_str()).collect();
+        eprintln!("note: the glTF carries the factors only; the track's {} are not exported", names.join(", "));
+    }
     if let Some(track) = &track {
         // The animation is checked on the frame grid (and sampled there when it must be).
         super::sequence::frame_count((track.end_s() * args.fps).floor() + 2.0, "the animation")?;

@@ -62,7 +62,8 @@ fn scores_write_one_row_per_scoreable_frame() {
     ok(&["scores", &model, &other, "-o", &scores.display().to_string()]);
     let text = std::fs::read_to_string(&scores).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), "frame,time,f1,f2,f3,f4,f5");
+    // The head motion the alignment removed follows the factors as the head channels.
+    assert_eq!(lines.next().unwrap(), "frame,time,f1,f2,f3,f4,f5,head_yaw,head_pitch,head_roll,head_x,head_y,head_z");
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
     assert!(rows.len() > 550 && rows.len() <= 600, "{} rows", rows.len());
     // Frame times follow the 120 Hz rate; scores are in σ units (f1 of a new take of the same speaker).
@@ -70,6 +71,40 @@ fn scores_write_one_row_per_scoreable_frame() {
     let f1: Vec<f64> = rows.iter().map(|r| r[2]).collect();
     let sd = (f1.iter().map(|v| v * v).sum::<f64>() / f1.len() as f64).sqrt();
     assert!(sd > 0.5 && sd < 2.0, "f1 spread {sd}");
+    // The synthetic speaker turns its head a few degrees: the channels move, and within reason.
+    for (c, name) in (7..10).zip(["yaw", "pitch", "roll"]) {
+        let (lo, hi) = rows.iter().map(|r| r[c]).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+        assert!(hi - lo > 0.5 && lo > -20.0 && hi < 20.0, "head_{name} spans {lo:.2}…{hi:.2}°");
+    }
+    // Played back with the recorded motion the head moves; by default it stays still.
+    let scores_s = scores.display().to_string();
+    let frame = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "sequence",
+            &model,
+            "--track",
+            &scores_s,
+            "--fps",
+            "10",
+            "--size",
+            "96x64",
+            "--frames",
+            "40..41",
+            "--still-eyes",
+        ];
+        args.retain(|a| *a != "--still-eyes" || extra.is_empty());
+        args.extend(extra);
+        args.extend(["-o", out.to_str().unwrap()]);
+        let run = ok(&args);
+        (std::fs::read(out.join("frame_000040.png")).unwrap(), String::from_utf8_lossy(&run.stderr).into_owned())
+    };
+    let (still, note) = frame("still", &[]);
+    assert!(note.contains("--head-motion recorded"), "{note}");
+    let (moving, _) = frame("moving", &["--head-motion", "recorded", "--blinks", "off"]);
+    assert!(still != moving, "the recorded head motion moves the head");
+    let manifest = std::fs::read_to_string(dir.path().join("moving/manifest.json")).unwrap();
+    assert!(manifest.contains(r#""head_motion": "recorded""#), "{manifest}");
 }
 
 #[test]
