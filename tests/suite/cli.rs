@@ -80,26 +80,14 @@ fn scores_write_one_row_per_scoreable_frame() {
     let scores_s = scores.display().to_string();
     let frame = |name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
-        let mut args = vec![
-            "sequence",
-            &model,
-            "--track",
-            &scores_s,
-            "--fps",
-            "10",
-            "--size",
-            "96x64",
-            "--frames",
-            "40..41",
-            "--still-eyes",
-        ];
-        args.retain(|a| *a != "--still-eyes" || extra.is_empty());
+        let mut args =
+            vec!["sequence", &model, "--track", &scores_s, "--fps", "10", "--size", "96x64", "--frames", "40..41"];
         args.extend(extra);
         args.extend(["-o", out.to_str().unwrap()]);
         let run = ok(&args);
         (std::fs::read(out.join("frame_000040.png")).unwrap(), String::from_utf8_lossy(&run.stderr).into_owned())
     };
-    let (still, note) = frame("still", &[]);
+    let (still, note) = frame("still", &["--still-eyes"]);
     assert!(note.contains("--head-motion recorded"), "{note}");
     let (moving, _) = frame("moving", &["--head-motion", "recorded", "--blinks", "off"]);
     assert!(still != moving, "the recorded head motion moves the head");
