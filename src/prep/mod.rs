@@ -289,7 +289,7 @@ fn head_poses(
 ) -> Vec<Option<HeadPose>> {
     let known: Vec<&[f64; 3]> = target.iter().filter(|p| p.iter().all(|c| c.is_finite())).collect();
     let centre: [f64; 3] = std::array::from_fn(|a| known.iter().map(|p| p[a]).sum::<f64>() / known.len().max(1) as f64);
-    let mut series: Vec<Vec<f64>> = vec![Vec::with_capacity(aligned.len()); 6];
+    let mut series: Vec<Vec<f64>> = (0..6).map(|_| Vec::with_capacity(aligned.len())).collect();
     for transform in aligned {
         let values = match transform {
             Some(t) => HeadPose::from_alignment(t, centre).parameters(),
