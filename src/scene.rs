@@ -162,15 +162,27 @@ impl Scene {
     /// the gaze is the camera's and the channels do not say where they look.
     pub fn pose(&self, camera: &Camera) -> Pose {
         let head = self.head_motion();
+        let eyes = &self.carriage.eyes;
+        let middle = eyes.iter().map(|e| e.centre).sum::<Vec3>() / eyes.len().max(1) as f32;
+        let distance = (channels::GAZE_DISTANCE_MM as f32) * self.rig.binding.units.per_mm();
+        let offset = self.channels.gaze_offset;
         let target = match (self.channels.gaze, self.gaze) {
-            (Some(angles), _) => {
-                let eyes = &self.carriage.eyes;
-                let middle = eyes.iter().map(|e| e.centre).sum::<Vec3>() / eyes.len().max(1) as f32;
-                let distance = (channels::GAZE_DISTANCE_MM as f32) * self.rig.binding.units.per_mm();
-                Some(middle + channels::gaze_direction(angles).as_vec3() * distance)
+            (Some(angles), _) => Some(middle + channels::gaze_direction(angles).as_vec3() * distance),
+            // The camera as the head sees it, moved by natural gaze.
+            (None, Gaze::Camera) => {
+                let camera = head.inverse().transform_point3(camera.eye());
+                Some(if offset == [0.0; 2] {
+                    camera
+                } else {
+                    let to = (camera - middle).as_dvec3();
+                    let aim = [to.x.atan2(to.z).to_degrees(), (to.y / to.length()).asin().to_degrees()];
+                    let angles = [aim[0] + offset[0], aim[1] + offset[1]];
+                    middle + channels::gaze_direction(angles).as_vec3() * to.length() as f32
+                })
             }
-            // The camera as the head sees it.
-            (None, Gaze::Camera) => Some(head.inverse().transform_point3(camera.eye())),
+            (None, Gaze::Ahead) if offset != [0.0; 2] => {
+                Some(middle + channels::gaze_direction(offset).as_vec3() * distance)
+            }
             (None, Gaze::Ahead) => None,
         };
         let mut pose = Pose { head, ..Pose::default() };

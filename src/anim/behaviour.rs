@@ -1,9 +1,14 @@
-//! Behaviour made for a face that a track does not key: natural blinks, seeded so that a
-//! stimulus renders the same every time.
+//! Behaviour made for a face that a track does not key: natural blinks and gaze, seeded so that
+//! a stimulus renders the same every time.
 //!
 //! A talking face blinks about 26 times a minute (Bentivoglio et al. 1997, Mov. Disord. 12:1028,
 //! 26 ± 16 blinks/min while talking), at intervals close to log-normal. Each blink closes in about
 //! 100 ms, stays shut up to about 100 ms and opens in about 150 ms (the lid's upstroke is slower).
+//!
+//! A speaker's eyes do not hold still on a listener: they shift between the listener's eyes and
+//! mouth a few degrees apart, now and then look away and back, and drift slowly in between. Each
+//! shift is a saccade whose duration follows the main sequence, about 2.2 ms per degree plus 21 ms
+//! (Carpenter 1988, *Movements of the Eyes*), with a minimum-jerk profile.
 
 use std::path::{Path, PathBuf};
 
@@ -49,12 +54,7 @@ pub fn natural_blinks(duration_s: f64, seed: u64, free: &[(f64, f64)]) -> Vec<Bl
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mean = 60.0 / BLINKS_PER_MINUTE;
     let mu = mean.ln() - INTERVAL_LOG_SD * INTERVAL_LOG_SD / 2.0;
-    let interval = move |rng: &mut rand_chacha::ChaCha8Rng| {
-        // Box–Muller: one standard normal from two uniforms.
-        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
-        let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
-        (mu + INTERVAL_LOG_SD * z).exp()
-    };
+    let interval = move |rng: &mut rand_chacha::ChaCha8Rng| (mu + INTERVAL_LOG_SD * normal(rng)).exp();
     let mut blinks: Vec<Blink> = Vec::new();
     // The first falls anywhere in an interval, as in a face already talking.
     let mut t = rng.random::<f64>() * interval(&mut rng);
@@ -77,6 +77,101 @@ pub fn natural_blinks(duration_s: f64, seed: u64, free: &[(f64, f64)]) -> Vec<Bl
         }
     }
     blinks
+}
+
+/// Mean time between gaze shifts while talking (s), and the spread of its logarithm.
+const FIXATION_S: f64 = 1.2;
+const FIXATION_LOG_SD: f64 = 0.5;
+/// The shortest fixation (s).
+const MIN_FIXATION_S: f64 = 0.25;
+/// Fixations on the listener scatter about the aim by this much (yaw, pitch; degrees, σ), within
+/// [`NEAR_LIMIT`].
+const NEAR_SD: [f64; 2] = [1.5, 1.0];
+const NEAR_LIMIT: f64 = 4.0;
+/// The share of shifts that look away, and how far (degrees, uniform between the two).
+const AVERSION_SHARE: f64 = 0.15;
+const AVERSION: (f64, f64) = (6.0, 12.0);
+/// Fixational drift: a slow wander of about this much (degrees).
+const DRIFT: f64 = 0.1;
+
+/// One gaze shift: when it starts, how long it takes, and where the eyes then rest (yaw, pitch in
+/// degrees from where `--gaze` aims them).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Saccade {
+    pub start_s: f64,
+    pub duration_s: f64,
+    pub to: [f64; 2],
+}
+
+/// The main sequence: a saccade of `degrees` takes this long (s).
+pub fn saccade_duration(degrees: f64) -> f64 {
+    0.0022 * degrees + 0.021
+}
+
+/// Natural gaze over `0..duration_s`, drawn from `seed`: shifts about the aim at log-normal
+/// intervals, a few of them looking away (the next one comes back).
+pub fn natural_gaze(duration_s: f64, seed: u64) -> Vec<Saccade> {
+    // Its own stream: the blinks of a seed stay as they were.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6761_7a65);
+    let mu = FIXATION_S.ln() - FIXATION_LOG_SD * FIXATION_LOG_SD / 2.0;
+    let mut saccades: Vec<Saccade> = Vec::new();
+    let mut at = [0.0f64; 2];
+    let mut t = rng.random::<f64>() * FIXATION_S;
+    while t < duration_s {
+        let away = saccades.last().is_none_or(|s| s.to[0].hypot(s.to[1]) <= NEAR_LIMIT)
+            && rng.random::<f64>() < AVERSION_SHARE;
+        let to = if away {
+            let size = AVERSION.0 + (AVERSION.1 - AVERSION.0) * rng.random::<f64>();
+            // Aside or down, as speakers look away; not up past a few degrees.
+            let angle = std::f64::consts::PI * (1.0 + rng.random::<f64>());
+            [size * angle.cos(), size * angle.sin().min(0.3)]
+        } else {
+            let near = |rng: &mut rand_chacha::ChaCha8Rng, sd: f64| (sd * normal(rng)).clamp(-NEAR_LIMIT, NEAR_LIMIT);
+            [near(&mut rng, NEAR_SD[0]), near(&mut rng, NEAR_SD[1])]
+        };
+        let took = saccade_duration((to[0] - at[0]).hypot(to[1] - at[1]));
+        saccades.push(Saccade { start_s: t, duration_s: took, to });
+        at = to;
+        // A look away is held briefly.
+        let fixation = (mu + FIXATION_LOG_SD * normal(&mut rng)).exp().max(MIN_FIXATION_S);
+        t += took + if away { 0.5 * fixation } else { fixation };
+    }
+    saccades
+}
+
+/// Where natural gaze looks at `t` (yaw, pitch in degrees from the aim): the saccades' fixations
+/// joined by their minimum-jerk shifts, with a slow drift.
+pub fn gaze_offset(saccades: &[Saccade], seed: u64, t: f64) -> [f64; 2] {
+    let mut from = [0.0f64; 2];
+    let mut at = from;
+    for s in saccades {
+        if t < s.start_s {
+            break;
+        }
+        let u = ((t - s.start_s) / s.duration_s).clamp(0.0, 1.0);
+        let ease = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        at = [0, 1].map(|a| from[a] + ease * (s.to[a] - from[a]));
+        from = s.to;
+    }
+    // Drift: three slow sines per axis, their phases drawn from the seed.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6472_6966_74);
+    let phases: [f64; 6] = std::array::from_fn(|_| rng.random::<f64>() * std::f64::consts::TAU);
+    let drift = |axis: usize| {
+        [0.31, 0.67, 1.13]
+            .iter()
+            .zip(&phases[axis * 3..axis * 3 + 3])
+            .map(|(hz, phase)| (std::f64::consts::TAU * hz * t + phase).sin())
+            .sum::<f64>()
+            * DRIFT
+            / 3f64.sqrt()
+    };
+    [at[0] + drift(0), at[1] + drift(1)]
+}
+
+/// One standard normal (Box–Muller).
+fn normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+    let (u1, u2): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// The `blink` channel's keys for `blinks` (in time order, not overlapping).
@@ -162,6 +257,42 @@ mod tests {
         let kept = natural_blinks(60.0, 7, &[window]);
         assert!(kept.iter().all(|b| b.end_s() <= window.0 || b.start_s >= window.1), "{kept:?}");
         assert!(kept.iter().any(|b| b.start_s > window.1), "blinks resume after the window");
+    }
+
+    #[test]
+    fn natural_gaze_shifts_on_the_main_sequence_and_mostly_stays_near_the_aim() {
+        let minutes = 20.0;
+        let saccades = natural_gaze(minutes * 60.0, 3);
+        let rate = saccades.len() as f64 / minutes;
+        // One shift per fixation (1.2 s, a look away held half as long): about 50 a minute.
+        assert!((35.0..65.0).contains(&rate), "{rate} shifts/min");
+        let mut from = [0.0f64; 2];
+        let mut away = 0;
+        for (i, s) in saccades.iter().enumerate() {
+            let size = (s.to[0] - from[0]).hypot(s.to[1] - from[1]);
+            assert!((s.duration_s - (0.0022 * size + 0.021)).abs() < 1e-12, "{s:?}");
+            if s.to[0].hypot(s.to[1]) > NEAR_LIMIT * std::f64::consts::SQRT_2 {
+                away += 1;
+                let next = saccades.get(i + 1).map_or([0.0; 2], |n| n.to);
+                assert!(next[0].hypot(next[1]) <= NEAR_LIMIT * std::f64::consts::SQRT_2, "a look away comes back");
+                assert!(s.to[1] <= 0.3 * AVERSION.1, "looks away aside or down: {s:?}");
+            }
+            from = s.to;
+        }
+        let share = away as f64 / saccades.len() as f64;
+        assert!((0.07..0.2).contains(&share), "{share} of the shifts look away");
+        assert!(saccades.windows(2).all(|w| w[1].start_s >= w[0].start_s + w[0].duration_s + 0.5 * MIN_FIXATION_S));
+        assert_eq!(natural_gaze(30.0, 3), natural_gaze(30.0, 3));
+        assert_ne!(natural_gaze(30.0, 3), natural_gaze(30.0, 4));
+        // The path: at each fixation the eyes are where it says, give or take the drift; half-way
+        // through a shift, half-way there.
+        let s = saccades[5];
+        let before = saccades[4].to;
+        let at = |t| gaze_offset(&saccades, 3, t);
+        let settled = at(s.start_s + s.duration_s + 1e-9);
+        assert!((0..2).all(|a| (settled[a] - s.to[a]).abs() <= DRIFT * 3.0), "{settled:?} {s:?}");
+        let mid = at(s.start_s + s.duration_s / 2.0);
+        assert!((0..2).all(|a| (mid[a] - (before[a] + s.to[a]) / 2.0).abs() <= DRIFT * 3.0), "{mid:?}");
     }
 
     #[test]

@@ -54,6 +54,9 @@ pub struct Channels {
     /// Where both eyes look (yaw, pitch in degrees from straight ahead), converging on a point
     /// [`GAZE_DISTANCE_MM`] away; `None` leaves the gaze to `--gaze`.
     pub gaze: Option<[f64; 2]>,
+    /// Where natural gaze moves the eyes from where `--gaze` aims them (yaw, pitch in degrees;
+    /// see `behaviour`); not used where `gaze` says where they look.
+    pub gaze_offset: [f64; 2],
     /// The head's yaw, pitch and roll (degrees).
     pub head_rotation: [f64; 3],
     /// The head's translation (mm).

@@ -142,20 +142,26 @@ pub struct BehaviourArgs {
     /// Keep natural blinks out of START..END (s), e.g. a critical word's interval; repeatable.
     #[arg(long, value_name = "START..END", value_parser = parse_window, help_heading = "Behaviour")]
     pub blink_free: Vec<(f64, f64)>,
-    /// The seed natural behaviour is drawn from: the same seed, the same blinks.
+    /// Natural gaze on top of --gaze: `natural` (small shifts about the aim at the main
+    /// sequence's speed, now and then a look away and back, a slow drift; drawn from --seed) or
+    /// `off`. Gaze keyed in the track (`gaze_yaw`, `gaze_pitch`) is played instead. The manifest
+    /// lists every shift.
+    #[arg(long, value_enum, default_value_t = GazeMotion::Natural, help_heading = "Behaviour")]
+    pub gaze_motion: GazeMotion,
+    /// The seed natural behaviour is drawn from: the same seed, the same blinks and gaze.
     #[arg(long, default_value_t = 1, help_heading = "Behaviour")]
     pub seed: u64,
     /// The head's motion: `off` (still), or `recorded`: the head channels of the track (as
     /// `facefactor scores` writes a recording's head motion, or as keyed).
     #[arg(long, value_enum, default_value_t = HeadMotion::Off, help_heading = "Behaviour")]
     pub head_motion: HeadMotion,
-    /// No blinks and no head motion: the eyes as they were before faces blinked (same as
-    /// `--blinks off --head-motion off`).
-    #[arg(long, conflicts_with_all = ["blinks", "blink_free", "head_motion"], help_heading = "Behaviour")]
+    /// No blinks, no natural gaze and no head motion: the face as it was before it blinked (same
+    /// as `--blinks off --gaze-motion off --head-motion off`).
+    #[arg(long, conflicts_with_all = ["blinks", "blink_free", "gaze_motion", "head_motion"], help_heading = "Behaviour")]
     pub still_eyes: bool,
 }
 
-pub use facefactor::output::HeadMotion;
+pub use facefactor::output::{GazeMotion, HeadMotion};
 
 /// `START..END` in seconds.
 fn parse_window(text: &str) -> Result<(f64, f64), String> {

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args, FromArgMatches};
 
 use super::paths::{OutDir, OutFile};
-use facefactor::anim::behaviour::{self, Blink};
+use facefactor::anim::behaviour::{self, Blink, Saccade};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
 use facefactor::model::FactorModel;
@@ -19,8 +19,8 @@ use facefactor::scene::{OverlayKind, Scene};
 use super::FrameArgs;
 use super::face;
 use super::inputs::{
-    BehaviourArgs, FaceArgs, HeadMotion, LookArgs, antialiasing, audio_duration, file_source, model_source, parse_size,
-    prior_source,
+    BehaviourArgs, FaceArgs, GazeMotion, HeadMotion, LookArgs, antialiasing, audio_duration, file_source, model_source,
+    parse_size, prior_source,
 };
 
 #[derive(Args, Debug)]
@@ -294,6 +294,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
     };
     let range = frame_range(args.frames, count)?;
     let (blinks, head_motion) = behave(&args.behaviour, &mut values_at, count as f64 / fps)?;
+    let saccades = natural_gaze(&args.behaviour, &values_at, count as f64 / fps);
 
     let (mesh_source, binding_source) = args.face.sources()?;
     // The manifest comes before the device, which a folder with every frame never opens.
@@ -321,6 +322,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         speech: speech_source,
         audio: audio.as_ref().map(|a| a.2.clone()),
         blinks,
+        saccades,
         head_motion,
         times_s: (0..count).map(|i| i as f64 / fps).collect(),
     };
@@ -356,6 +358,16 @@ fn behave(args: &BehaviourArgs, track: &mut FactorTrack, duration_s: f64) -> Res
     };
     track.set_channel("blink", &behaviour::blink_keys(&blinks));
     Ok((blinks, head_motion))
+}
+
+/// The natural gaze shifts over `duration_s`: none where they are off or the track keys the gaze.
+fn natural_gaze(args: &BehaviourArgs, track: &FactorTrack, duration_s: f64) -> Vec<Saccade> {
+    let keyed = track.has_channel("gaze_yaw") || track.has_channel("gaze_pitch");
+    match args.gaze_motion {
+        _ if args.still_eyes || keyed => Vec::new(),
+        GazeMotion::Off => Vec::new(),
+        GazeMotion::Natural => behaviour::natural_gaze(duration_s, args.seed),
+    }
 }
 
 /// One GPU device and the scenes made on it, kept from one sequence to the next: a stimulus set
@@ -428,6 +440,8 @@ impl Plan<'_> {
             args,
             background: args.look.background.color,
             overlay: self.overlay.as_ref(),
+            saccades: &m.saccades,
+            seed: args.behaviour.seed,
         };
         Ok(Some(output::write_frames(&args.output, &pending, workers, &mut source, done)?))
     }
@@ -450,6 +464,8 @@ struct Frames<'a> {
     args: &'a SequenceArgs,
     background: Background,
     overlay: Option<&'a OverlayKind>,
+    saccades: &'a [Saccade],
+    seed: u64,
 }
 
 impl FrameSource for Frames<'_> {
@@ -459,7 +475,11 @@ impl FrameSource for Frames<'_> {
         let mut values = self.track.values_at(frame as f64 / self.fps);
         self.manipulate.apply(&mut values);
         let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-        self.scene.channels = self.track.channels_at(frame as f64 / self.fps);
+        let t = frame as f64 / self.fps;
+        self.scene.channels = self.track.channels_at(t);
+        if !self.saccades.is_empty() {
+            self.scene.channels.gaze_offset = behaviour::gaze_offset(self.saccades, self.seed, t);
+        }
         self.scene.submit(self.gpu, &values, self.args.frame.view, self.args.size, self.background, self.overlay)
     }
 

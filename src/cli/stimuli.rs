@@ -114,6 +114,9 @@ fn sequence_argv(
     if let Some(binding) = &item.binding {
         flag("binding", binding);
     }
+    for window in &item.blink_free {
+        flag("blink-free", Path::new(window));
+    }
     let command = super::command();
     let sequence = command.find_subcommand("sequence").expect("sequence is a subcommand");
     for (key, level) in stimulus.options(design) {

@@ -8,8 +8,8 @@ mod wav;
 
 pub use owned::{OwnedError, OwnedFolder};
 pub use sequence::{
-    AlignedFrom, FRAME_PATTERN, FrameSource, FrameStats, HeadMotion, Manifest, PriorSource, Provenance, SequenceError,
-    SpeechSource, frame_path, pending_frames, prepare_dir, write_frames,
+    AlignedFrom, FRAME_PATTERN, FrameSource, FrameStats, GazeMotion, HeadMotion, Manifest, PriorSource, Provenance,
+    SequenceError, SpeechSource, frame_path, pending_frames, prepare_dir, write_frames,
 };
 pub use video::{VideoError, encode_video, ffmpeg_available, wav_duration};
 pub use wav::{WavError, WavInfo, wav_info};

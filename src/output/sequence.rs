@@ -100,11 +100,25 @@ pub struct Manifest {
     /// are off).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub blinks: Vec<crate::anim::behaviour::Blink>,
+    /// Every natural gaze shift drawn (none where the track keys its gaze or it is off).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub saccades: Vec<crate::anim::behaviour::Saccade>,
     /// Whether the head moved with the track's head channels.
     #[serde(default)]
     pub head_motion: HeadMotion,
     /// Frame i is shown at i / fps.
     pub times_s: Vec<f64>,
+}
+
+/// Whether the eyes move about their aim by themselves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum GazeMotion {
+    /// Held on the aim.
+    #[default]
+    Off,
+    /// Shifts, looks away and drift (see `anim::behaviour`).
+    Natural,
 }
 
 /// Whether the head moves.

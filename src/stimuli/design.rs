@@ -43,6 +43,10 @@ pub struct Item {
     /// Where this item's model's markers sit on the mesh: items of different speakers each bring
     /// their own.
     pub binding: Option<PathBuf>,
+    /// Windows (`"START..END"`, s) natural blinks keep out of, e.g. the critical word's interval
+    /// (`sequence --blink-free`).
+    #[serde(default)]
+    pub blink_free: Vec<String>,
 }
 
 impl Item {

@@ -299,3 +299,84 @@ fn a_blink_from_a_file_is_drawn_where_it_says() {
     assert!(!bad.status.success() && stderr.contains("nowhere.csv"), "{stderr}");
     assert!(!unused.exists(), "a refused plan writes nothing");
 }
+
+/// Natural gaze: seeded shifts listed in the manifest, none where it is off or the track keys the
+/// gaze; drawn, it moves only the eyes.
+#[test]
+fn natural_gaze_is_listed_reproducible_and_moves_only_the_eyes() {
+    let dir = tempdir();
+    let shifts = |name: &str, extra: &[&str]| -> Vec<serde_json::Value> {
+        plan(dir.path(), name, extra);
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(name).join("manifest.json")).unwrap())
+                .unwrap();
+        manifest["saccades"].as_array().cloned().unwrap_or_default()
+    };
+    let natural = shifts("natural", &[]);
+    // About 50 a minute: some 17 in 20 s.
+    assert!((6..=30).contains(&natural.len()), "{} shifts in 20 s", natural.len());
+    for s in &natural {
+        let to = [s["to"][0].as_f64().unwrap(), s["to"][1].as_f64().unwrap()];
+        assert!(to[0].hypot(to[1]) < 13.0 && s["duration_s"].as_f64().unwrap() < 0.06, "{s}");
+    }
+    assert_eq!(shifts("again", &[]), natural);
+    assert!(shifts("off", &["--gaze-motion", "off"]).is_empty());
+    let keyed = dir.path().join("look.json");
+    std::fs::write(&keyed, r#"{"keys": [{"time": 0.0, "values": {"f1": 0.0, "gaze_yaw": 10.0}}]}"#).unwrap();
+    let out = dir.path().join("keyed");
+    ok(&[
+        "sequence",
+        "--track",
+        keyed.to_str().unwrap(),
+        "--duration",
+        "20",
+        "--size",
+        "48x32",
+        "--frames",
+        "0..1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!std::fs::read_to_string(out.join("manifest.json")).unwrap().contains("saccades"));
+
+    // Drawn: frames differ from still eyes, only in the rows of the eyes (where a blink changes pixels).
+    let track = rest_track(dir.path());
+    let frames = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "sequence",
+            "--track",
+            &track,
+            "--duration",
+            "12",
+            "--fps",
+            "1",
+            "--size",
+            "200x200",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        ok(&args);
+        (0..12).map(|i| image::open(out.join(format!("frame_{i:06}.png"))).unwrap().to_rgba8()).collect::<Vec<_>>()
+    };
+    let (moving, still) = (frames("moving", &["--blinks", "off"]), frames("still", &["--still-eyes"]));
+    let shut = dir.path().join("shut.png");
+    ok(&["render", "--set", "blink=1", "--size", "200x200", "-o", shut.to_str().unwrap()]);
+    let shut = image::open(&shut).unwrap().to_rgba8();
+    let rows = |a: &image::RgbaImage, b: &image::RgbaImage| -> Vec<u32> {
+        let mut rows: Vec<u32> =
+            a.enumerate_pixels().filter(|(x, y, p)| b.get_pixel(*x, *y) != *p).map(|(_, y, _)| y).collect();
+        rows.dedup();
+        rows
+    };
+    let eyes = rows(&shut, &still[0]);
+    let (top, bottom) = (eyes[0], *eyes.last().unwrap());
+    let mut changed = 0;
+    for (m, s) in moving.iter().zip(&still) {
+        let r = rows(m, s);
+        changed += usize::from(!r.is_empty());
+        assert!(r.iter().all(|&y| y + 2 >= top && y <= bottom + 2), "rows {r:?} outside the eyes' {top}..{bottom}");
+    }
+    assert!(changed >= 6, "natural gaze moved the eyes in {changed} of 12 frames");
+}

@@ -195,6 +195,14 @@ fn levels_that_sequence_refuses_stop_the_set_before_it_starts() {
     let text = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && text.contains("item `bam` gives its own binding"), "{text}");
     assert!(!set.exists());
+    // An item's blink-free window is `sequence`'s --blink-free, refused as it refuses it.
+    let windows = dir.path().join("windows.toml");
+    std::fs::write(&windows, "[[items]]\nname = \"bam\"\nlabels = \"voice.csv\"\naudio = \"voice.wav\"\nblink_free = [\"0.2..0.6\", \"1.5..1.2\"]\n")
+        .unwrap();
+    let out = facefactor(&["stimuli", windows.to_str().unwrap(), "-o", set.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && text.contains("stimulus `bam`") && text.contains("1.5..1.2"), "{text}");
+    assert!(!set.exists());
     // A folder of someone else's files is not a set's.
     std::fs::create_dir(&set).unwrap();
     std::fs::write(set.join("notes.txt"), "mine").unwrap();
