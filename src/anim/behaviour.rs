@@ -174,6 +174,16 @@ fn normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// How shut `blinks` have the eyes at `t` (0 open … 1 shut).
+pub fn blink_at(blinks: &[Blink], t: f64) -> f64 {
+    let Some(b) = blinks.iter().find(|b| b.end_s() > t) else { return 0.0 };
+    let keys = b.keys();
+    match keys.windows(2).find(|w| w[0].0 <= t && t < w[1].0) {
+        Some(w) if w[1].0 > w[0].0 => w[0].1 + (w[1].1 - w[0].1) * (t - w[0].0) / (w[1].0 - w[0].0),
+        _ => 0.0,
+    }
+}
+
 /// The `blink` channel's keys for `blinks` (in time order, not overlapping).
 pub fn blink_keys(blinks: &[Blink]) -> Vec<(f64, f64)> {
     blinks.iter().flat_map(|b| b.keys()).collect()

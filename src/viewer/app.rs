@@ -121,6 +121,7 @@ impl FrameTimes {
 #[derive(Clone, PartialEq)]
 struct FaceKey {
     values: Vec<f32>,
+    channels: crate::anim::Channels,
     camera: crate::gpu::Camera,
     size: (u32, u32),
     overlay: Option<crate::scene::OverlayKind>,
@@ -350,11 +351,13 @@ impl App {
         let state = &running.state;
         let key = FaceKey {
             values: state.values.clone(),
+            channels: state.channels_now(),
             camera: state.camera,
             size: face_size,
             overlay: state.overlay.clone(),
         };
         if running.face_drawn.as_ref() != Some(&key) {
+            running.scene.channels = key.channels;
             let face = running.scene.draw(
                 &running.gpu,
                 &key.values,
@@ -513,6 +516,7 @@ impl Running {
             &Shot::Sized { size: [w, h], .. } => {
                 let state = &self.state;
                 let camera = state.preset.map_or(state.camera, |v| self.scene.camera(v, (w, h)));
+                self.scene.channels = state.channels_now();
                 let pending = self.scene.submit_from(
                     &self.gpu,
                     &state.values,

@@ -29,6 +29,8 @@ pub enum ViewerError {
     UnknownFactor { name: String, available: String },
     #[error("{0}")]
     Overlay(String),
+    #[error("{0}")]
+    Channel(String),
     #[error("there are no keys to save: add a key first")]
     NoKeys,
     #[error(transparent)]

@@ -99,8 +99,7 @@ impl Step {
         match self {
             Step::Set(values) => {
                 for (name, &v) in values {
-                    let k = state.factor_index(name)?;
-                    state.values[k] = v as f32;
+                    state.set_value(name, v)?;
                 }
             }
             Step::ResetAll => state.reset_all(),

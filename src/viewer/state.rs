@@ -4,7 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::anim::{FactorTrack, Interpolation, Keyframe, Track, TrackFile};
+use crate::anim::behaviour::{self, Blink, Saccade};
+use crate::anim::{Channels, FactorTrack, Interpolation, Keyframe, Track, TrackFile, channels};
 use crate::fsutil::write_atomically;
 use crate::gpu::{Camera, View};
 use crate::model::{FactorKind, FactorModel};
@@ -16,6 +17,8 @@ use super::ViewerError;
 pub const DEFAULT_RANGE: f32 = 4.0;
 /// The timeline's length without a track, seconds.
 const DEFAULT_LENGTH_S: f64 = 5.0;
+/// How long the natural blinks and gaze drawn while playing last before they repeat (s).
+const BEHAVIOUR_S: f64 = 600.0;
 
 /// One factor as the panel shows it.
 #[derive(Clone, Debug)]
@@ -74,6 +77,14 @@ pub struct ViewerState {
     /// The values as drawn where they differ from `values`: the lips held at their contact
     /// (`FaceBasis::held`), so the sliders can say so.
     pub drawn: Option<Vec<f32>>,
+    /// The channels beside the factors (blink, gaze, head pose), in `channels::CHANNELS`' order,
+    /// and each one's value.
+    pub channel_names: Vec<&'static str>,
+    pub channel_values: Vec<f32>,
+    /// Natural blinks and gaze drawn while the track plays, unless it keys its own.
+    pub natural: bool,
+    blinks: Vec<Blink>,
+    saccades: Vec<Saccade>,
     keys: TrackFile,
     /// The keys evaluated per factor; `None` without keys.
     track: Option<FactorTrack>,
@@ -111,9 +122,52 @@ impl ViewerState {
             track_path: PathBuf::from("track.json"),
             status: String::new(),
             drawn: None,
+            channel_names: channels::CHANNELS.iter().map(|c| c.0).collect(),
+            channel_values: vec![0.0; channels::CHANNELS.len()],
+            natural: true,
+            blinks: behaviour::natural_blinks(BEHAVIOUR_S, 1, &[]),
+            saccades: behaviour::natural_gaze(BEHAVIOUR_S, 1),
             keys: TrackFile::default(),
             track: None,
         }
+    }
+
+    /// Sets a factor's or a channel's value by name (a channel checked against its range).
+    pub fn set_value(&mut self, name: &str, value: f64) -> Result<(), ViewerError> {
+        if let Some(c) = self.channel_names.iter().position(|n| *n == name) {
+            channels::check(name, value).map_err(ViewerError::Channel)?;
+            self.channel_values[c] = value as f32;
+            return Ok(());
+        }
+        let k = self.factor_index(name)?;
+        self.values[k] = value as f32;
+        Ok(())
+    }
+
+    /// Whether channel `c` takes part: set away from rest, or keyed. A gaze channel at 0 that
+    /// nobody set leaves the eyes to `--gaze`.
+    fn channel_active(&self, c: usize) -> bool {
+        let name = self.channel_names[c];
+        self.channel_values[c] != 0.0 || self.track.as_ref().is_some_and(|t| t.has_channel(name))
+    }
+
+    /// The channels as drawn now: the sliders' (and the keys'), with natural blinks and gaze
+    /// while playing where the keys do not say.
+    pub fn channels_now(&self) -> Channels {
+        let active = (0..self.channel_names.len()).filter(|&c| self.channel_active(c));
+        let mut now = Channels::from_named(active.map(|c| (self.channel_names[c], self.channel_values[c] as f64)));
+        if self.natural && self.timeline.playing {
+            let t = self.timeline.time_s % BEHAVIOUR_S;
+            let keyed = |names: &[&str]| names.iter().any(|n| self.track.as_ref().is_some_and(|k| k.has_channel(n)));
+            if !keyed(&["blink", "blink_l", "blink_r"]) {
+                let b = behaviour::blink_at(&self.blinks, t);
+                now.blink = now.blink.map(|v| v.max(b));
+            }
+            if now.gaze.is_none() {
+                now.gaze_offset = behaviour::gaze_offset(&self.saccades, 1, t);
+            }
+        }
+        now
     }
 
     pub fn names(&self) -> Vec<String> {
@@ -136,6 +190,11 @@ impl ViewerState {
         self.timeline.time_s = t.clamp(0.0, self.timeline.length_s);
         if let Some(track) = &self.track {
             self.values = track.values_at(self.timeline.time_s).into_iter().map(|v| v as f32).collect();
+            for curve in track.channel_curves() {
+                if let Some(c) = self.channel_names.iter().position(|n| *n == curve.factor) {
+                    self.channel_values[c] = curve.value_at(self.timeline.time_s) as f32;
+                }
+            }
         }
     }
 
@@ -167,6 +226,7 @@ impl ViewerState {
 
     pub fn reset_all(&mut self) {
         self.values.iter_mut().for_each(|v| *v = 0.0);
+        self.channel_values.iter_mut().for_each(|v| *v = 0.0);
     }
 
     /// The key at the playhead: within half a frame of it.
@@ -177,7 +237,11 @@ impl ViewerState {
 
     /// Keys every factor's current value at the playhead, replacing the key there if any.
     pub fn add_or_update_key(&mut self) {
-        let values = self.factors.iter().zip(&self.values).map(|(f, &v)| (f.name.clone(), v as f64)).collect();
+        let mut values: std::collections::BTreeMap<String, f64> =
+            self.factors.iter().zip(&self.values).map(|(f, &v)| (f.name.clone(), v as f64)).collect();
+        for c in (0..self.channel_names.len()).filter(|&c| self.channel_active(c)) {
+            values.insert(self.channel_names[c].to_string(), self.channel_values[c] as f64);
+        }
         let added = match self.key_here() {
             Some(i) => {
                 let key = &mut self.keys.keys[i];

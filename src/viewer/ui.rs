@@ -63,6 +63,8 @@ pub fn draw(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelState) 
         egui::ScrollArea::vertical().show(ui, |ui| {
             factor_sliders(ui, state);
             ui.separator();
+            channel_sliders(ui, state);
+            ui.separator();
             view_controls(ui, state, panel);
             ui.separator();
             shot = screenshot_controls(ui, panel);
@@ -143,6 +145,25 @@ fn factor_sliders(ui: &mut egui::Ui, state: &mut ViewerState) {
     if ui.button("Reset all").clicked() {
         state.reset_all();
     }
+}
+
+/// The channels beside the factors, keyed with them (a channel at rest that nobody set is left
+/// out of the keys, so the eyes stay on the camera).
+fn channel_sliders(ui: &mut egui::Ui, state: &mut ViewerState) {
+    egui::CollapsingHeader::new("Eyes and head").default_open(true).show(ui, |ui| {
+        for (c, &(name, lo, hi)) in crate::anim::channels::CHANNELS.iter().enumerate() {
+            ui.horizontal(|ui| {
+                let slider = egui::Slider::new(&mut state.channel_values[c], lo as f32..=hi as f32)
+                    .text(name)
+                    .fixed_decimals(if hi <= 1.0 { 2 } else { 1 });
+                if ui.add(slider).on_hover_text("double-click: back to rest").double_clicked() {
+                    state.channel_values[c] = 0.0;
+                }
+            });
+        }
+        ui.checkbox(&mut state.natural, "natural blinks and gaze while playing")
+            .on_hover_text("as `sequence` draws them (seed 1), where the keys do not say");
+    });
 }
 
 fn view_controls(ui: &mut egui::Ui, state: &mut ViewerState, panel: &mut PanelState) {

@@ -99,6 +99,42 @@ fn script_steps_act_on_the_state_and_name_what_is_wrong() {
     assert!(!dir.path().join("empty.json").exists());
 }
 
+/// The channels: set by name (checked against their ranges), keyed only once set, played back
+/// from the keys; natural blinks and gaze only while playing, never over keyed ones.
+#[test]
+fn channels_are_set_keyed_and_played_like_factors() {
+    let mut s = state();
+    s.interpolation = Interpolation::Linear;
+    s.timeline.length_s = 2.0;
+    s.set_time(1.0);
+    s.add_or_update_key();
+    assert!(s.keys()[0].values.keys().all(|k| k.starts_with('f')), "no channel keyed before it is set");
+    assert_eq!(s.channels_now(), facefactor::anim::Channels::default());
+    s.set_value("blink", 1.0).unwrap();
+    s.set_value("head_yaw", 20.0).unwrap();
+    s.add_or_update_key();
+    assert_eq!((s.keys()[0].values["blink"], s.keys()[0].values["head_yaw"]), (1.0, 20.0));
+    // Keyed once, a channel at rest is keyed too: open and straight at 0 s.
+    s.set_time(0.0);
+    s.set_value("blink", 0.0).unwrap();
+    s.set_value("head_yaw", 0.0).unwrap();
+    s.add_or_update_key();
+    assert_eq!((s.keys()[0].values["blink"], s.keys()[0].values["head_yaw"]), (0.0, 0.0));
+    s.set_time(0.5);
+    let now = s.channels_now();
+    assert_eq!((now.blink, now.head_rotation[0], now.gaze), ([0.5; 2], 10.0, None), "{now:?}");
+    let err = s.set_value("gaze_yaw", 75.0).unwrap_err().to_string();
+    assert!(err.contains("gaze_yaw = 75") && err.contains("-60…60"), "{err}");
+    // Playing, the keyed blink is played, and natural gaze moves the eyes off the aim.
+    s.play();
+    s.advance(0.25);
+    let now = s.channels_now();
+    assert_eq!(now.blink, [0.75; 2]);
+    assert_ne!(now.gaze_offset, [0.0; 2], "natural gaze while playing");
+    s.natural = false;
+    assert_eq!(s.channels_now().gaze_offset, [0.0; 2]);
+}
+
 /// One X server at a time: `xvfb-run -a` picks a free display, but two starting together race.
 static DISPLAY: Mutex<()> = Mutex::new(());
 
