@@ -154,7 +154,7 @@ pub fn gaze_offset(saccades: &[Saccade], seed: u64, t: f64) -> [f64; 2] {
         from = s.to;
     }
     // Drift: three slow sines per axis, their phases drawn from the seed.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6472_6966_74);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0064_7269_6674);
     let phases: [f64; 6] = std::array::from_fn(|_| rng.random::<f64>() * std::f64::consts::TAU);
     let drift = |axis: usize| {
         [0.31, 0.67, 1.13]
