@@ -289,6 +289,18 @@ fn keys_saved_in_the_viewer_render_as_a_sequence() {
     std::fs::write(d.join("half.json"), script).unwrap();
     view(d, &["--track", "keys.json", "--view", "front", "--msaa", "1", "--script", "half.json"]);
     assert!(png(&d.join("half.png")) == frames[5], "the viewer's pose at 0.5 s is not the sequence's frame 5");
+
+    // The channels' sliders pose eyes and head as `render --set` does.
+    let set = "f1=1,blink=0.8,head_yaw=15";
+    let script = r#"{"steps": [{"set": {"f1": 1, "blink": 0.8, "head_yaw": 15}}, {"screenshot": {"path": "posed.png", "size": [96, 72]}}, "quit"]}"#;
+    std::fs::write(d.join("posed.json"), script).unwrap();
+    view(d, &["--view", "front", "--msaa", "1", "--script", "posed.json"]);
+    let mut args = vec!["render", "--set", set];
+    args.extend(common);
+    let out = path("posed-still.png");
+    args.extend(["-o", &out]);
+    ok(&args);
+    assert!(png(&d.join("posed.png")) == png(&d.join("posed-still.png")), "the viewer's {set} is not the still's");
 }
 
 #[test]
