@@ -9,6 +9,11 @@
 //! mouth a few degrees apart, now and then look away and back, and drift slowly in between. Each
 //! shift is a saccade whose duration follows the main sequence, about 2.2 ms per degree plus 21 ms
 //! (Carpenter 1988, *Movements of the Eyes*), with a minimum-jerk profile.
+//!
+//! A talking head sways slowly by a degree or two and nods on the stressed syllables, the motion
+//! peaking with the voice's (Hadar et al. 1983, *Human Movement Science* 2:35; Yehia et al. 2002,
+//! *J. Phonetics* 30:555, head motion following F0 and loudness). The syllables' nuclei are the
+//! peaks of the sound's intensity (as in de Jong & Wempe 2009, *Behav. Res. Methods* 41:385).
 
 use std::path::{Path, PathBuf};
 
@@ -168,6 +173,95 @@ pub fn gaze_offset(saccades: &[Saccade], seed: u64, t: f64) -> [f64; 2] {
     [at[0] + drift(0), at[1] + drift(1)]
 }
 
+/// The slow sway's size per axis (yaw, pitch, roll; degrees, σ) and how far apart its turns are
+/// (s, uniform between the two).
+const SWAY_SD: [f64; 3] = [1.5, 1.0, 0.7];
+const SWAY_EVERY: (f64, f64) = (1.0, 3.0);
+/// A nod at full strength (degrees down), how long it lasts (s) and how long before its syllable's
+/// peak it starts (s).
+const NOD: f64 = 2.0;
+const NOD_S: f64 = 0.4;
+const NOD_LEAD_S: f64 = 0.15;
+/// The rate the head channels are keyed at (Hz).
+const HEAD_KEYS_HZ: f64 = 25.0;
+
+/// The stressed-syllable candidates of a sound: the peaks of its intensity (s) with their
+/// strength (0 … 1: how far above 15 dB under the loudest peak), at least 0.2 s apart.
+pub fn voice_peaks(mono: &[f64], rate_hz: f64) -> Vec<(f64, f64)> {
+    let hop = (rate_hz * 0.01).round().max(1.0) as usize;
+    let window = 2 * hop;
+    let level: Vec<f64> = (0..mono.len() / hop)
+        .map(|i| {
+            let frame = &mono[i * hop..(i * hop + window).min(mono.len())];
+            let power = frame.iter().map(|&v| v * v).sum::<f64>() / frame.len().max(1) as f64;
+            10.0 * power.max(1e-12).log10()
+        })
+        .collect();
+    // 50 ms running mean: syllables, not pitch periods.
+    let smooth: Vec<f64> = (0..level.len())
+        .map(|i| {
+            let part = &level[i.saturating_sub(2)..(i + 3).min(level.len())];
+            part.iter().sum::<f64>() / part.len() as f64
+        })
+        .collect();
+    let loudest = smooth.iter().copied().fold(f64::MIN, f64::max);
+    let floor = loudest - 15.0;
+    let mut peaks: Vec<(f64, f64)> = Vec::new();
+    for i in 0..smooth.len() {
+        let near = &smooth[i.saturating_sub(12)..(i + 13).min(smooth.len())];
+        if smooth[i] > floor && near.iter().all(|&v| v <= smooth[i]) {
+            let t = i as f64 * 0.01 + 0.01;
+            if peaks.last().is_none_or(|p| t - p.0 >= 0.2) {
+                peaks.push((t, ((smooth[i] - floor) / 15.0).clamp(0.0, 1.0)));
+            }
+        }
+    }
+    peaks
+}
+
+/// Natural head motion over `0..duration_s` from `seed`: a slow sway about rest and a nod before
+/// each of `peaks` (s, strength), as keys of the head channels (`head_yaw`, `head_pitch`,
+/// `head_roll`; degrees).
+pub fn natural_head(duration_s: f64, seed: u64, peaks: &[(f64, f64)]) -> Vec<(&'static str, Vec<(f64, f64)>)> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0068_6561_6473);
+    let sway: Vec<Vec<(f64, f64)>> = SWAY_SD
+        .iter()
+        .map(|&sd| {
+            let mut knots = vec![(0.0, 0.0)];
+            let mut t = 0.0;
+            while t < duration_s {
+                t += SWAY_EVERY.0 + (SWAY_EVERY.1 - SWAY_EVERY.0) * rng.random::<f64>();
+                knots.push((t, sd * normal(&mut rng)));
+            }
+            knots
+        })
+        .collect();
+    // Smoothstep between knots: a turn eases in and out.
+    let at = |knots: &[(f64, f64)], t: f64| {
+        let i = knots.partition_point(|k| k.0 <= t).clamp(1, knots.len() - 1);
+        let (a, b) = (knots[i - 1], knots[i]);
+        let u = ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0);
+        a.1 + (b.1 - a.1) * u * u * (3.0 - 2.0 * u)
+    };
+    let nod = |t: f64| {
+        peaks
+            .iter()
+            .map(|&(peak, strength)| {
+                let u = (t - (peak - NOD_LEAD_S)) / NOD_S;
+                if (0.0..1.0).contains(&u) { strength * 0.5 * (1.0 - (std::f64::consts::TAU * u).cos()) } else { 0.0 }
+            })
+            .fold(0.0, f64::max)
+    };
+    let times: Vec<f64> = (0..=(duration_s * HEAD_KEYS_HZ).ceil() as usize).map(|i| i as f64 / HEAD_KEYS_HZ).collect();
+    let axis = |k: usize, extra: &dyn Fn(f64) -> f64| times.iter().map(|&t| (t, at(&sway[k], t) + extra(t))).collect();
+    vec![
+        ("head_yaw", axis(0, &|_| 0.0)),
+        // A nod tips the front down: a negative pitch.
+        ("head_pitch", axis(1, &|t| -NOD * nod(t))),
+        ("head_roll", axis(2, &|_| 0.0)),
+    ]
+}
+
 /// One standard normal (Box–Muller).
 fn normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
     let (u1, u2): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
@@ -303,6 +397,44 @@ mod tests {
         assert!((0..2).all(|a| (settled[a] - s.to[a]).abs() <= DRIFT * 3.0), "{settled:?} {s:?}");
         let mid = at(s.start_s + s.duration_s / 2.0);
         assert!((0..2).all(|a| (mid[a] - (before[a] + s.to[a]) / 2.0).abs() <= DRIFT * 3.0), "{mid:?}");
+    }
+
+    /// Syllables at 4 Hz, every other one louder: the peaks found are the syllables', the loud
+    /// ones stronger; the head sways by about its σ and nods down before each of them.
+    #[test]
+    fn the_head_sways_and_nods_on_the_voices_peaks() {
+        let rate = 16_000.0;
+        let mono: Vec<f64> = (0..(rate * 4.0) as usize)
+            .map(|i| {
+                let t = i as f64 / rate;
+                let syllable = (t * 4.0).floor() as usize;
+                let envelope = (std::f64::consts::PI * (t * 4.0).fract()).sin().powi(2);
+                let gain = if syllable % 2 == 0 { 1.0 } else { 0.4 };
+                gain * envelope * (std::f64::consts::TAU * 150.0 * t).sin()
+            })
+            .collect();
+        let peaks = voice_peaks(&mono, rate);
+        assert_eq!(peaks.len(), 16, "{peaks:?}");
+        for (k, &(t, strength)) in peaks.iter().enumerate() {
+            assert!((t - (k as f64 + 0.5) / 4.0).abs() < 0.02, "peak {k} at {t}");
+            assert!(if k % 2 == 0 { strength > 0.9 } else { strength < 0.6 }, "peak {k}: {strength}");
+        }
+        let keys = natural_head(60.0, 2, &[(10.0, 1.0)]);
+        let still = natural_head(60.0, 2, &[]);
+        assert_eq!(keys.iter().map(|k| k.0).collect::<Vec<_>>(), ["head_yaw", "head_pitch", "head_roll"]);
+        assert_eq!(natural_head(60.0, 2, &[]), still);
+        // The nod: a raised cosine 2° deep over 0.4 s from 0.15 s before the peak, nothing outside it.
+        for ((t, with), (_, without)) in keys[1].1.iter().zip(&still[1].1) {
+            let u = (t - (10.0 - NOD_LEAD_S)) / NOD_S;
+            let nod = if (0.0..1.0).contains(&u) { 0.5 * (1.0 - (std::f64::consts::TAU * u).cos()) } else { 0.0 };
+            assert!((with - without + NOD * nod).abs() < 1e-9, "at {t} s: {with} against {without}");
+        }
+        assert_eq!(keys[0], still[0]);
+        for (k, sd) in SWAY_SD.iter().enumerate() {
+            let v: Vec<f64> = still[k].1.iter().map(|k| k.1).collect();
+            let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+            assert!((0.3 * sd..2.0 * sd).contains(&rms), "axis {k}: sway {rms}° against σ {sd}°");
+        }
     }
 
     #[test]

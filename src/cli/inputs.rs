@@ -151,8 +151,10 @@ pub struct BehaviourArgs {
     /// The seed natural behaviour is drawn from: the same seed, the same blinks and gaze.
     #[arg(long, default_value_t = 1, help_heading = "Behaviour")]
     pub seed: u64,
-    /// The head's motion: `off` (still), or `recorded`: the head channels of the track (as
-    /// `facefactor scores` writes a recording's head motion, or as keyed).
+    /// The head's motion: `off` (still); `recorded`: the head channels of the track (as
+    /// `facefactor scores` writes a recording's head motion, or as keyed); `natural`: a slow
+    /// sway of a degree or two with a nod on each loud syllable of --audio, drawn from --seed
+    /// (the track's head channels instead where it has them).
     #[arg(long, value_enum, default_value_t = HeadMotion::Off, help_heading = "Behaviour")]
     pub head_motion: HeadMotion,
     /// No blinks, no natural gaze and no head motion: the face as it was before it blinked (same

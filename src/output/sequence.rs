@@ -32,12 +32,14 @@ pub struct SpeechSource {
     pub labels: Provenance,
     pub phoneset: crate::speech::PhoneSet,
     pub voice: crate::speech::Voice,
-    /// Set when the labels were aligned from the audio and its words (`--text`).
+    /// Set when the labels were aligned from the audio and its words (`--text`), or said by a
+    /// voice (`--voice`: the aligner is the voice, its rate and pitch).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub aligned: Option<AlignedFrom>,
 }
 
-/// Labels aligned from a recording and its words: the words as given and the aligner.
+/// Labels aligned from a recording and its words, or said by a voice: the words and the aligner
+/// or voice.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AlignedFrom {
     pub words: String,
@@ -130,6 +132,9 @@ pub enum HeadMotion {
     Off,
     /// As the track's head channels say.
     Recorded,
+    /// A slow sway with nods on the voice's peaks, drawn from the seed (see `anim::behaviour`);
+    /// the track's head channels where it has them.
+    Natural,
 }
 
 pub const FRAME_PATTERN: &str = "frame_%06d.png";

@@ -380,3 +380,49 @@ fn natural_gaze_is_listed_reproducible_and_moves_only_the_eyes() {
     }
     assert!(changed >= 6, "natural gaze moved the eyes in {changed} of 12 frames");
 }
+
+/// Natural head motion: drawn from the seed (the same twice), it moves the head in the frames,
+/// and the manifest says so.
+#[test]
+fn natural_head_motion_moves_the_head_reproducibly() {
+    let dir = tempdir();
+    let voice = dir.path().join("voice.wav");
+    crate::util::write_wav_of(&voice, 2.0, |t| {
+        let syllable = (std::f64::consts::PI * (t * 4.0).fract()).sin().powi(2);
+        8000.0 * syllable * (std::f64::consts::TAU * 140.0 * t).sin()
+    });
+    let track = rest_track(dir.path());
+    let frames = |name: &str, motion: &str| {
+        let out = dir.path().join(name);
+        let (voice, out_s) = (voice.display().to_string(), out.display().to_string());
+        let args = [
+            "sequence",
+            "--track",
+            &track,
+            "--audio",
+            &voice,
+            "--fps",
+            "5",
+            "--size",
+            "96x96",
+            "--blinks",
+            "off",
+            "--gaze-motion",
+            "off",
+            "--head-motion",
+            motion,
+            "-o",
+            &out_s,
+        ];
+        ok(&args);
+        let frames: Vec<Vec<u8>> =
+            (0..10).map(|i| std::fs::read(out.join(format!("frame_{i:06}.png"))).unwrap()).collect();
+        (frames, std::fs::read_to_string(out.join("manifest.json")).unwrap())
+    };
+    let (natural, manifest) = frames("natural", "natural");
+    assert!(manifest.contains(r#""head_motion": "natural""#), "{manifest}");
+    assert_eq!(frames("again", "natural").0, natural);
+    let (still, _) = frames("still", "off");
+    let moved = natural.iter().zip(&still).filter(|(a, b)| a != b).count();
+    assert!(moved >= 8, "the head moved in {moved} of 10 frames");
+}
