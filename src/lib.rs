@@ -7,7 +7,7 @@
 //! | recordings in | [`mocap`] reads C3D, TRC and CSV markers (missing samples are `NaN`); [`synth`] makes a synthetic speaker with known ground truth and the default head; [`builtin`] fits and teaches that speaker |
 //! | preparation | [`prep`] removes head motion (Kabsch on skull markers), fills short gaps and low-passes |
 //! | the model | [`model`] fits three jaw factors guided by a chin marker and principal lip factors of what remains, with PCA, JADE ICA and the report; [`figures`] draws the method's figures; [`phones`] computes per-phone statistics |
-//! | time | [`anim`] reads phone labels and tracks (keyframes, scores) and applies manipulations; [`align`] aligns a recording and its words offline; [`speech`] learns a speaker's coarticulation and says labels as tracks |
+//! | time | [`anim`] reads phone labels and tracks (keyframes, scores) and applies manipulations; [`align`] aligns a recording and its words offline; [`espeak`] says words alone with a synthetic voice and its phone times; [`speech`] learns a speaker's coarticulation and says labels as tracks |
 //! | the face | [`rig`] reads meshes and bindings and skins the markers' motion over the surface; [`appearance`] decides how each part looks; [`scene`] joins a driven rig to the renderer |
 //! | the GPU | [`gpu`] deforms the mesh in a WGSL compute pass and rasterises it with wgpu (lavapipe without a GPU); `viewer` (feature `viewer`) is the animator's window |
 //! | out | [`output`] writes frame folders with their manifest, videos and WAV headers; [`stimuli`] makes whole stimulus sets from a design file; [`export`] writes glTF with a morph target per factor |
@@ -36,6 +36,7 @@ pub mod align;
 pub mod anim;
 pub mod appearance;
 pub mod builtin;
+pub mod espeak;
 pub mod export;
 pub mod figures;
 pub mod fsutil;

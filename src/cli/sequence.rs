@@ -72,7 +72,7 @@ pub struct SequenceArgs {
     #[arg(long)]
     pub audio: Option<PathBuf>,
     /// Length in seconds (default: the track's last key; with --audio, the audio's).
-    #[arg(long, conflicts_with = "audio")]
+    #[arg(long, conflicts_with_all = ["audio", "voice"])]
     pub duration: Option<f64>,
     /// Also write a video (H.264, yuv420p, with the audio as AAC) through ffmpeg.
     #[arg(long, value_name = "OUT.mp4")]
@@ -228,23 +228,32 @@ pub struct Plan<'a> {
     range: Range<usize>,
     /// The audio that sets the length, and its duration.
     pub audio: Option<(PathBuf, f64)>,
+    /// The labels said (and a voice's sound), kept while their temporary files are needed.
+    _labels: Option<super::align::LabelsToSay>,
 }
 
 /// Reads and checks everything `args` names and works out the manifest.
 pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> Result<Plan<'a>> {
     fps_checked(args.fps)?;
-    let (model, model_path, track, track_source, speech_source) = match (&args.track, &args.labels) {
+    let (model, model_path, track, track_source, speech_source, labels) = match (&args.track, &args.labels) {
         (Some(path), _) => {
             refuse_voice_with_track(&args.voice)?;
             let model = args.face.load_model()?;
-            (model, args.face.model.clone(), Track::read(path)?, file_source(path)?, None)
+            (model, args.face.model.clone(), Track::read(path)?, file_source(path)?, None, None)
         }
         (None, labels) => {
-            let labels = super::align::labels_to_say(labels.as_deref(), &args.words, args.audio.as_deref())?;
+            let labels =
+                super::align::labels_to_say(labels.as_deref(), &args.words, args.audio.as_deref(), args.voice.rate)?;
             let (speech, model, model_path) = super::speech::load(args.speech.as_deref(), args.face.model_path())?;
-            let said = super::speech::say(&speech, &model, &labels.path, &args.voice, args.audio.as_deref(), |end| {
-                super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end))
-            })?;
+            let voice_args = args.voice.as_said(&labels);
+            let said = super::speech::say(
+                &speech,
+                &model,
+                &labels.path,
+                &voice_args,
+                labels.audio(args.audio.as_deref()),
+                |end| super::speech::frame_times(fps_checked(args.fps)?, args.duration.unwrap_or(end)),
+            )?;
             let csv = said.csv(&model);
             let track = Track::from_csv(&labels.path, &csv)?;
             let source = Provenance { path: None, sha256: sha256_hex(csv.as_bytes()) };
@@ -253,10 +262,13 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
             if !labels.named {
                 spoken.labels.path = None;
             }
-            spoken.aligned = labels.aligned;
-            (model, model_path, track, source, Some(spoken))
+            spoken.aligned = labels.aligned.clone();
+            (model, model_path, track, source, Some(spoken), Some(labels))
         }
     };
+    // The sound the sequence lasts as long as and its video carries: the voice's, or --audio.
+    let voiced = labels.as_ref().and_then(|l| l.voiced.clone());
+    let audio_path = voiced.as_ref().map(|v| v.0.clone()).or_else(|| args.audio.clone());
     let model_source = model_source(model_path.as_deref(), &model)?;
     args.face.check_binds(&model)?;
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
@@ -266,7 +278,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
 
     let fps = args.fps;
     let track_end = track.end_s();
-    let (count, audio) = match &args.audio {
+    let (count, audio) = match &audio_path {
         Some(path) => {
             let duration = audio_duration(path)?;
             let count = frame_count(duration * fps, "the audio")?.max(1);
@@ -281,7 +293,11 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
                     -gap
                 );
             }
-            (count, Some((path.clone(), duration, file_source(path)?)))
+            let mut source = file_source(path)?;
+            if voiced.as_ref().is_some_and(|(_, named)| !named) {
+                source.path = None;
+            }
+            (count, Some((path.clone(), duration, source)))
         }
         None => {
             let end = match args.duration {
@@ -293,7 +309,8 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         }
     };
     let range = frame_range(args.frames, count)?;
-    let (blinks, head_motion) = behave(&args.behaviour, &mut values_at, count as f64 / fps)?;
+    let voice = audio.as_ref().map(|a| a.0.as_path());
+    let (blinks, head_motion) = behave(&args.behaviour, &mut values_at, count as f64 / fps, voice)?;
     let saccades = natural_gaze(&args.behaviour, &values_at, count as f64 / fps);
 
     let (mesh_source, binding_source) = args.face.sources()?;
@@ -327,18 +344,43 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         times_s: (0..count).map(|i| i as f64 / fps).collect(),
     };
     let audio = audio.map(|(path, duration, _)| (path, duration));
-    Ok(Plan { args, manifest, model, track: values_at, manipulate, overlay, range, audio })
+    Ok(Plan { args, manifest, model, track: values_at, manipulate, overlay, range, audio, _labels: labels })
 }
 
 /// Adds what the face does besides the track's factors to `track` (lasting `duration_s`): the
 /// blinks drawn (none where the track keys its own), and the head's channels kept only where the
 /// head moves.
-fn behave(args: &BehaviourArgs, track: &mut FactorTrack, duration_s: f64) -> Result<(Vec<Blink>, HeadMotion)> {
+fn behave(
+    args: &BehaviourArgs,
+    track: &mut FactorTrack,
+    duration_s: f64,
+    audio: Option<&Path>,
+) -> Result<(Vec<Blink>, HeadMotion)> {
     let head_motion = if args.still_eyes { HeadMotion::Off } else { args.head_motion };
     let head_keyed = track.channel_curves().iter().any(|c| c.factor.starts_with("head_"));
-    if head_motion == HeadMotion::Off && head_keyed {
-        eprintln!("note: the track holds head motion; the head stays still (--head-motion recorded plays it)");
-        track.retain_channels(|name| !name.starts_with("head_"));
+    match head_motion {
+        HeadMotion::Off if head_keyed => {
+            eprintln!("note: the track holds head motion; the head stays still (--head-motion recorded plays it)");
+            track.retain_channels(|name| !name.starts_with("head_"));
+        }
+        HeadMotion::Natural if head_keyed => {
+            eprintln!("note: the track holds head motion: it is played instead of natural motion");
+        }
+        HeadMotion::Natural => {
+            // Nods on the voice's peaks where there is a voice.
+            let peaks = match audio {
+                Some(path) => {
+                    let sound = facefactor::stimuli::sound::read(path)
+                        .with_context(|| format!("reading {} for the head's nods", path.display()))?;
+                    behaviour::voice_peaks(&sound.mono(), sound.rate_hz as f64)
+                }
+                None => Vec::new(),
+            };
+            for (name, keys) in behaviour::natural_head(duration_s, args.seed, &peaks) {
+                track.set_channel(name, &keys);
+            }
+        }
+        _ => {}
     }
     let keyed = ["blink", "blink_l", "blink_r"].iter().any(|c| track.has_channel(c));
     let blinks = match args.blinks.as_str() {

@@ -66,7 +66,8 @@ pub struct VoiceArgs {
     /// i / fps; the motion moves.
     #[arg(long, value_name = "MS", default_value_t = 0.0, allow_hyphen_values = true)]
     pub av_offset: f64,
-    /// Speaking rate: 0.8 says the labels 25 % slower (times divided by it); not with --audio.
+    /// Speaking rate: 0.8 says the labels 25 % slower (times divided by it); not with --audio;
+    /// with --voice, the voice's pace (1 = eSpeak's 175 words a minute).
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
 }
@@ -83,7 +84,8 @@ pub struct SpeakArgs {
     pub words: super::align::WordsArgs,
     #[command(flatten)]
     pub voice: VoiceArgs,
-    /// A WAV recording of the utterance: the track lasts as long as it.
+    /// A WAV recording of the utterance: the track lasts as long as it (with --voice, the
+    /// voice's sound does).
     #[arg(long)]
     pub audio: Option<PathBuf>,
     /// Frames per second of the track.
@@ -310,6 +312,15 @@ impl VoiceArgs {
     }
 }
 
+impl VoiceArgs {
+    /// These settings as the labels are said: a voice has spoken them at the rate asked already,
+    /// so they are said at its own pace.
+    pub fn as_said(&self, labels: &super::align::LabelsToSay) -> VoiceArgs {
+        let rate = if labels.voiced.is_some() { 1.0 } else { self.rate };
+        VoiceArgs { rate, ..self.clone() }
+    }
+}
+
 /// The largest exaggeration: ten times the speaker's own excursions is already a caricature.
 const MAX_GAIN: f64 = 10.0;
 
@@ -425,8 +436,11 @@ pub fn frame_times(fps: f64, end: f64) -> Result<Vec<f64>> {
 
 pub fn speak(args: &SpeakArgs) -> Result<()> {
     let (speech, face, face_path) = load(args.speech.as_deref(), args.model.as_deref())?;
-    let labels = super::align::labels_to_say(args.labels.as_deref(), &args.words, args.audio.as_deref())?;
-    let said = say(&speech, &face, &labels.path, &args.voice, args.audio.as_deref(), |end| frame_times(args.fps, end))?;
+    let labels =
+        super::align::labels_to_say(args.labels.as_deref(), &args.words, args.audio.as_deref(), args.voice.rate)?;
+    let voice_args = args.voice.as_said(&labels);
+    let audio = labels.audio(args.audio.as_deref());
+    let said = say(&speech, &face, &labels.path, &voice_args, audio, |end| frame_times(args.fps, end))?;
     let (voice, times) = (&said.voice, &said.times);
     let csv = said.csv(&face);
     write_atomically(&args.output, |w| w.write_all(csv.as_bytes()))
@@ -448,8 +462,8 @@ pub fn speak(args: &SpeakArgs) -> Result<()> {
             voice.av_offset_s.abs() * 1000.0
         ));
     }
-    if voice.rate != 1.0 {
-        notes.push(format!("rate {}", voice.rate));
+    if voice.rate != 1.0 || (labels.voiced.is_some() && args.voice.rate != 1.0) {
+        notes.push(format!("rate {}", args.voice.rate));
     }
     eprintln!(
         "{} frames ({:.2} s at {} frames/s, phones read as {:?}{}) written to {}",

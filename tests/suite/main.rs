@@ -28,3 +28,4 @@ mod synth;
 mod util;
 #[cfg(feature = "viewer")]
 mod viewer;
+mod voice;
