@@ -316,13 +316,9 @@ fn load() -> Result<Engine, VoiceError> {
                 }
             })
             .ok_or(VoiceError::NotInstalled(why))?;
-        let symbol = |name: &[u8]| -> Result<*const c_void, VoiceError> {
-            library.get::<*const c_void>(name).map(|s| *s).map_err(|e| VoiceError::NotInstalled(e.to_string()))
-        };
         let initialize: unsafe extern "C" fn(c_int, c_int, *const c_char, c_int) -> c_int =
-            std::mem::transmute(symbol(b"espeak_Initialize\0")?);
-        let info: unsafe extern "C" fn(*mut *const c_char) -> *const c_char =
-            std::mem::transmute(symbol(b"espeak_Info\0")?);
+            function(&library, b"espeak_Initialize\0")?;
+        let info: unsafe extern "C" fn(*mut *const c_char) -> *const c_char = function(&library, b"espeak_Info\0")?;
         let rate_hz = initialize(
             OUTPUT_SYNCHRONOUS,
             0,
@@ -336,18 +332,27 @@ fn load() -> Result<Engine, VoiceError> {
         let version =
             if version.is_null() { "?".into() } else { CStr::from_ptr(version).to_string_lossy().into_owned() };
         Ok(Engine {
-            set_voice_by_name: std::mem::transmute(symbol(b"espeak_SetVoiceByName\0")?),
-            set_voice_by_properties: std::mem::transmute(symbol(b"espeak_SetVoiceByProperties\0")?),
-            set_parameter: std::mem::transmute(symbol(b"espeak_SetParameter\0")?),
-            set_synth_callback: std::mem::transmute(symbol(b"espeak_SetSynthCallback\0")?),
-            synth: std::mem::transmute(symbol(b"espeak_Synth\0")?),
-            synchronize: std::mem::transmute(symbol(b"espeak_Synchronize\0")?),
+            set_voice_by_name: function(&library, b"espeak_SetVoiceByName\0")?,
+            set_voice_by_properties: function(&library, b"espeak_SetVoiceByProperties\0")?,
+            set_parameter: function(&library, b"espeak_SetParameter\0")?,
+            set_synth_callback: function(&library, b"espeak_SetSynthCallback\0")?,
+            synth: function(&library, b"espeak_Synth\0")?,
+            synchronize: function(&library, b"espeak_Synchronize\0")?,
             rate_hz,
             version: format!("eSpeak NG {version}"),
             lock: Mutex::new(()),
             _library: library,
         })
     }
+}
+
+/// The library's function `name`, as the type `T` its header gives it.
+///
+/// # Safety
+/// `T` must be the function's true type.
+unsafe fn function<T: Copy>(library: &libloading::Library, name: &[u8]) -> Result<T, VoiceError> {
+    // SAFETY: as the caller promises.
+    unsafe { library.get::<T>(name).map(|f| *f).map_err(|e| VoiceError::NotInstalled(e.to_string())) }
 }
 
 /// eSpeak's callback: a block of samples and the events within it, ended by a terminator.

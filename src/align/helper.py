@@ -1,11 +1,12 @@
 # facefactor's forced aligner: PocketSphinx 5 (its US-English acoustic model and CMUdict, shipped
 # inside the `pocketsphinx` wheel; nothing is fetched) aligns a transcript to 16 kHz mono 16-bit
 # audio at word and phone level. facefactor runs it as a helper process:
-#   python3 helper.py AUDIO.raw WORDS.txt
+#   python3 helper.py AUDIO.raw WORDS.txt [PRONUNCIATIONS.txt]
 # and reads one JSON object from its standard output: {"words": [{"word", "start", "frames",
 # "fit", "phones": [{"phone", "start", "frames"}]}]} in 10 ms frames, or {"unknown": [WORD, ...]}
 # for words its dictionary lacks, or {"words": [], "failed": true} where the words cannot be said
-# in the audio at all; "aligner" names it and its version.
+# in the audio at all; "aligner" names it and its version. PRONUNCIATIONS.txt adds words the
+# dictionary lacks, a line each: the word, then its phones (ARPAbet, no stress).
 #
 # A word's fit: how much worse the audio fits its phones than the best phones of a free phone loop
 # over the same frames, as the mean per-frame log-likelihood ratio (natural log of PocketSphinx's
@@ -23,6 +24,10 @@ def main():
     raw_path, words_path = sys.argv[1], sys.argv[2]
     words = open(words_path, encoding="utf-8").read().split()
     decoder = Decoder(samprate=16000, bestpath=False, loglevel="FATAL")
+    if len(sys.argv) > 3:
+        added = [line.split() for line in open(sys.argv[3], encoding="utf-8") if line.strip()]
+        for i, (word, *phones) in enumerate(added):
+            decoder.add_word(word, " ".join(phones), i == len(added) - 1)
     unknown = sorted({w for w in words if decoder.lookup_word(w) is None})
     if unknown:
         json.dump({"unknown": unknown}, sys.stdout)

@@ -7,8 +7,9 @@
 //! phone level; measured on HPRC's read sentences it puts about 80 % of the human phone boundaries
 //! within 25 ms (`tests/suite/align.rs`). It runs as a helper process (`helper.py`, embedded
 //! here) under a Python that has the wheel (`scripts/setup` makes one); ffmpeg turns any WAV
-//! (any rate, stereo, 8 to 32-bit or float) into the 16 kHz mono 16-bit samples it takes.
-//! Another language would bring its own acoustic model and dictionary to the same helper, and a
+//! (any rate, stereo, 8 to 32-bit or float) into the 16 kHz mono 16-bit samples it takes. A word
+//! CMUdict lacks is pronounced by eSpeak NG's letter-to-sound rules ([`crate::espeak`]) and named
+//! in [`Alignment::guessed`]. Another language would bring its own acoustic model and dictionary to the same helper, and a
 //! phone table to `speech::phoneset`.
 
 use std::path::{Path, PathBuf};
@@ -34,7 +35,7 @@ pub enum AlignError {
     )]
     NotAWord(String),
     #[error(
-        "the aligner's dictionary lacks {}: spell them as they are said in known words, or split them",
+        "the aligner's dictionary lacks {}, and eSpeak NG (which would pronounce them) is not installed or could not: install libespeak-ng1 (scripts/setup), or spell them as they are said in known words",
         .0.join(", ")
     )]
     Unknown(Vec<String>),
@@ -74,6 +75,9 @@ pub struct Alignment {
     pub words: Vec<AlignedWord>,
     /// The aligner and its version, e.g. "PocketSphinx 5.1.1, US English".
     pub aligner: String,
+    /// The words its dictionary lacked, with the phones eSpeak NG's letter-to-sound rules gave
+    /// them.
+    pub guessed: Vec<(String, Vec<String>)>,
 }
 
 impl AlignedWord {
@@ -220,14 +224,24 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
     std::fs::write(&helper, HELPER)?;
     let words_file = scratch.path().join("words.txt");
     std::fs::write(&words_file, words.join(" "))?;
-    let out = Command::new(&python).arg(&helper).arg(&raw).arg(&words_file).output()?;
-    if !out.status.success() {
-        return Err(AlignError::Helper(String::from_utf8_lossy(&out.stderr).trim().to_string()));
-    }
-    let parsed: HelperOutput =
-        serde_json::from_slice(&out.stdout).map_err(|e| AlignError::Helper(format!("its output: {e}")))?;
+    let run = |pronunciations: Option<&Path>| -> Result<HelperOutput, AlignError> {
+        let out = Command::new(&python).arg(&helper).arg(&raw).arg(&words_file).args(pronunciations).output()?;
+        if !out.status.success() {
+            return Err(AlignError::Helper(String::from_utf8_lossy(&out.stderr).trim().to_string()));
+        }
+        serde_json::from_slice(&out.stdout).map_err(|e| AlignError::Helper(format!("its output: {e}")))
+    };
+    let mut parsed = run(None)?;
+    // Words the dictionary lacks: pronounced by eSpeak NG's letter-to-sound rules, then aligned.
+    let mut guessed = Vec::new();
     if !parsed.unknown.is_empty() {
-        return Err(AlignError::Unknown(parsed.unknown));
+        guessed = pronounce(&parsed.unknown)?;
+        let file = scratch.path().join("pronunciations.txt");
+        std::fs::write(&file, guessed.iter().map(|(w, p)| format!("{w} {}\n", p.join(" "))).collect::<String>())?;
+        parsed = run(Some(&file))?;
+        if !parsed.unknown.is_empty() {
+            return Err(AlignError::Unknown(parsed.unknown));
+        }
     }
     if parsed.failed {
         return Err(AlignError::NoFit);
@@ -253,7 +267,24 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
             word: dictionary_word(&w.word).to_string(),
         })
         .collect();
-    Ok(Alignment { words, aligner })
+    Ok(Alignment { words, aligner, guessed })
+}
+
+/// Each word's phones as eSpeak NG's letter-to-sound rules say it (US English); without eSpeak,
+/// the words are refused as unknown.
+fn pronounce(words: &[String]) -> Result<Vec<(String, Vec<String>)>, AlignError> {
+    let voice = crate::espeak::VoiceSettings::default();
+    words
+        .iter()
+        .map(|word| {
+            let spoken = crate::espeak::say(word, &voice).map_err(|_| AlignError::Unknown(words.to_vec()))?;
+            let phones: Vec<String> = spoken.phones.into_iter().map(|p| p.label).filter(|l| l != "sil").collect();
+            if phones.is_empty() {
+                return Err(AlignError::Unknown(words.to_vec()));
+            }
+            Ok((word.clone(), phones))
+        })
+        .collect()
 }
 
 /// A word without the dictionary's pronunciation variant (`the(2)` is `the`).

@@ -409,7 +409,7 @@ mod tests {
                 let t = i as f64 / rate;
                 let syllable = (t * 4.0).floor() as usize;
                 let envelope = (std::f64::consts::PI * (t * 4.0).fract()).sin().powi(2);
-                let gain = if syllable % 2 == 0 { 1.0 } else { 0.4 };
+                let gain = if syllable.is_multiple_of(2) { 1.0 } else { 0.4 };
                 gain * envelope * (std::f64::consts::TAU * 150.0 * t).sin()
             })
             .collect();

@@ -104,6 +104,7 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
     let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
     let said = align::transcript_words(&text)?;
     let alignment = align::align(audio, &said)?;
+    note_guessed(&alignment);
     check_fit(&alignment, audio)?;
     let (path, scratch) = labels_path(words)?;
     write_alignment(&alignment, &path)?;
@@ -184,6 +185,14 @@ fn voiced(spec: &str, words: &WordsArgs, rate: f64) -> Result<LabelsToSay> {
         ),
     };
     Ok(LabelsToSay { path, aligned: Some(aligned), named: labels_named, voiced: Some((wav, named)), _scratch: scratch })
+}
+
+/// Names the words the aligner's dictionary lacked, with the pronunciation they were given.
+fn note_guessed(alignment: &align::Alignment) {
+    if !alignment.guessed.is_empty() {
+        let words: Vec<String> = alignment.guessed.iter().map(|(w, p)| format!("{w} ({})", p.join(" "))).collect();
+        eprintln!("note: not in the dictionary, pronounced by eSpeak NG's letter-to-sound rules: {}", words.join(", "));
+    }
 }
 
 /// Warns of the words that aligned badly, naming them with their times and fits; refuses an
@@ -281,6 +290,7 @@ pub fn run(args: &AlignArgs) -> Result<()> {
     let text = transcript(args.text.as_deref(), args.transcript.as_deref())?;
     let words = align::transcript_words(&text)?;
     let alignment = align::align(&args.audio, &words)?;
+    note_guessed(&alignment);
     if alignment.word_intervals().is_empty() {
         bail!("{}: the aligner found none of the words in the recording", args.audio.display());
     }

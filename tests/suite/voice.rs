@@ -120,3 +120,29 @@ fn sequence_says_words_alone_into_a_video_with_the_voice() {
     let count = manifest["frame_count"].as_u64().unwrap() as f64;
     assert!((count / 10.0 - duration("audio")).abs() < 0.15, "{count} frames, {streams}");
 }
+
+/// A word the aligner's dictionary lacks is pronounced by eSpeak's rules and named, and the
+/// words align where HPRC's human labels put them: "canoe" spelled "kanoo", which CMUdict lacks.
+#[test]
+fn align_pronounces_words_its_dictionary_lacks_and_finds_them_where_they_were_said() {
+    let Some(hprc) = crate::util::hprc_dir() else { return };
+    let dir = tempdir();
+    let aligned = dir.path().join("aligned.TextGrid");
+    let wav = hprc.join("F01_B01_S01_R01_N.wav");
+    let text = "The birch kanoo slid on the smooth planks";
+    let run = ok(&["align", &wav.display().to_string(), "--text", text, "-o", &aligned.display().to_string()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("not in the dictionary") && err.contains("kanoo (K"), "{err}");
+    let found = read_labels(&aligned, Some("words")).unwrap();
+    let human: Vec<Interval> = read_labels(&hprc.join("F01_B01_S01_R01_N.words.csv"), None)
+        .unwrap()
+        .into_iter()
+        .filter(|w| w.label != "sp" && w.label != "sil")
+        .collect();
+    let words: Vec<&str> = found.iter().map(|w| w.label.as_str()).collect();
+    assert_eq!(words, ["the", "birch", "kanoo", "slid", "on", "the", "smooth", "planks"]);
+    let mut off: Vec<f64> = human.iter().zip(&found).map(|(a, b)| (a.start_s - b.start_s).abs()).collect();
+    off.sort_by(f64::total_cmp);
+    eprintln!("word onsets against the human labels: {off:.3?} s");
+    assert!(off[off.len() / 2] <= 0.03 && off[off.len() - 1] <= 0.08, "{off:.3?}");
+}
