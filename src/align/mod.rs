@@ -12,8 +12,9 @@
 //! in [`Alignment::guessed`]. Another language would bring its own acoustic model and dictionary to the same helper, and a
 //! phone table to `speech::phoneset`.
 
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 use serde::Deserialize;
 
@@ -200,6 +201,17 @@ struct HelperPhone {
 
 /// Aligns `words` (see [`transcript_words`]) to the recording at `audio`.
 pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
+    align_with_progress(audio, words, &mut |_, _| {})
+}
+
+/// [`align`], telling `progress(done, total)` in seconds of audio as each chunk of a long
+/// recording is aligned (a recording longer than 45 s is aligned in chunks of 15 to 30 s, two at
+/// a time, since the aligner's search grows faster than the audio).
+pub fn align_with_progress(
+    audio: &Path,
+    words: &[String],
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Alignment, AlignError> {
     if words.is_empty() {
         return Err(AlignError::NoWords);
     }
@@ -224,12 +236,37 @@ pub fn align(audio: &Path, words: &[String]) -> Result<Alignment, AlignError> {
     std::fs::write(&helper, HELPER)?;
     let words_file = scratch.path().join("words.txt");
     std::fs::write(&words_file, words.join(" "))?;
-    let run = |pronunciations: Option<&Path>| -> Result<HelperOutput, AlignError> {
-        let out = Command::new(&python).arg(&helper).arg(&raw).arg(&words_file).args(pronunciations).output()?;
-        if !out.status.success() {
-            return Err(AlignError::Helper(String::from_utf8_lossy(&out.stderr).trim().to_string()));
+    let mut run = |pronunciations: Option<&Path>| -> Result<HelperOutput, AlignError> {
+        let mut child = Command::new(&python)
+            .arg(&helper)
+            .arg(&raw)
+            .arg(&words_file)
+            .args(pronunciations)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()?;
+        let mut stdout = child.stdout.take().expect("piped");
+        let reader = std::thread::spawn(move || {
+            let mut out = Vec::new();
+            stdout.read_to_end(&mut out).map(|_| out)
+        });
+        // Progress lines ("progress DONE TOTAL", seconds) as they come; the rest is the error's text.
+        let mut errors = String::new();
+        for line in BufReader::new(child.stderr.take().expect("piped")).lines() {
+            let line = line?;
+            let counts: Vec<usize> = line
+                .strip_prefix("progress ")
+                .map_or(Vec::new(), |rest| rest.split_whitespace().filter_map(|n| n.parse().ok()).collect());
+            match counts[..] {
+                [done, total] => progress(done, total),
+                _ => errors.push_str(&format!("{line}\n")),
+            }
         }
-        serde_json::from_slice(&out.stdout).map_err(|e| AlignError::Helper(format!("its output: {e}")))
+        let out = reader.join().map_err(|_| AlignError::Helper("its output could not be read".into()))??;
+        if !child.wait()?.success() {
+            return Err(AlignError::Helper(errors.trim().to_string()));
+        }
+        serde_json::from_slice(&out).map_err(|e| AlignError::Helper(format!("its output: {e}")))
     };
     let mut parsed = run(None)?;
     // Words the dictionary lacks: pronounced by eSpeak NG's letter-to-sound rules, then aligned.

@@ -1,6 +1,7 @@
 //! `facefactor align`: a recording and its words → words and phones with times, as labels that
 //! `speak`, `sequence --labels` and `learn-speech` read.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -103,7 +104,7 @@ pub fn labels_to_say(labels: Option<&Path>, words: &WordsArgs, audio: Option<&Pa
     }
     let text = transcript(words.text.as_deref(), words.transcript.as_deref())?;
     let said = align::transcript_words(&text)?;
-    let alignment = align::align(audio, &said)?;
+    let alignment = aligned(audio, &said)?;
     note_guessed(&alignment);
     check_fit(&alignment, audio)?;
     let (path, scratch) = labels_path(words)?;
@@ -185,6 +186,27 @@ fn voiced(spec: &str, words: &WordsArgs, rate: f64) -> Result<LabelsToSay> {
         ),
     };
     Ok(LabelsToSay { path, aligned: Some(aligned), named: labels_named, voiced: Some((wav, named)), _scratch: scratch })
+}
+
+/// `audio` aligned with `words`, with a progress bar on a terminal while a long recording is.
+fn aligned(audio: &Path, words: &[String]) -> Result<align::Alignment> {
+    let terminal = std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::hidden();
+    let alignment = align::align_with_progress(audio, words, &mut |done, total| {
+        if terminal && bar.is_hidden() {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "aligning {bar:40} {pos}/{len} s of audio  {elapsed} elapsed, {eta} left",
+                )
+                .expect("a valid template"),
+            );
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
+    Ok(alignment?)
 }
 
 /// Names the words the aligner's dictionary lacked, with the pronunciation they were given.
@@ -289,7 +311,7 @@ pub fn run(args: &AlignArgs) -> Result<()> {
     check_labels_path(&args.output)?;
     let text = transcript(args.text.as_deref(), args.transcript.as_deref())?;
     let words = align::transcript_words(&text)?;
-    let alignment = align::align(&args.audio, &words)?;
+    let alignment = aligned(&args.audio, &words)?;
     note_guessed(&alignment);
     if alignment.word_intervals().is_empty() {
         bail!("{}: the aligner found none of the words in the recording", args.audio.display());

@@ -212,3 +212,18 @@ fn words_that_were_not_said_are_named_or_refused() {
     let grid = std::fs::read_to_string(&out).unwrap();
     assert!(grid.contains("name = \"fit\""), "the TextGrid holds each word's fit");
 }
+
+/// A recording longer than the aligner takes in one piece (45 s) is aligned in chunks: every word
+/// found, in order, and where the human labels put it as often as in one piece.
+#[test]
+fn a_long_recording_aligns_in_chunks_where_the_human_labels_put_its_words() {
+    let Some(dir) = hprc_dir() else { return };
+    let out = tempdir();
+    let (wav, words, truth) = crate::long_recording::long_recording(&dir, 100.0, out.path());
+    let alignment = align::align(&wav, &words).unwrap();
+    let found = alignment.word_intervals();
+    let spelled: Vec<&str> = found.iter().map(|w| w.label.as_str()).collect();
+    assert_eq!(spelled, words.iter().map(String::as_str).collect::<Vec<_>>());
+    let off: Vec<f64> = found.iter().zip(&truth).map(|(a, b)| a.start_s - b).collect();
+    assert!(share_within(&off.iter().map(|d| d.abs()).collect::<Vec<_>>(), 25.0) >= 0.75, "{off:.3?}");
+}

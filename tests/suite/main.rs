@@ -15,6 +15,7 @@ mod hostile;
 mod hprc;
 mod io;
 mod kill;
+mod long_recording;
 mod look;
 mod model;
 mod ownership;
