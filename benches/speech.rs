@@ -204,7 +204,9 @@ fn hprc() {
     let fitted: Vec<(FactorModel, MarkerSet)> =
         speakers.iter().map(|id| hprc_model(&dir.join(format!("{id}.ema.csv")))).collect();
     let labels = |id: &str| {
-        speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto).expect("labels").phones
+        speech::read_phones(&dir.join(format!("{id}.phones.csv")), None, PhoneSet::Auto, &Default::default())
+            .expect("labels")
+            .phones
     };
     let measures = [Measure::jaw_height("JAW"), Measure::lip_aperture("UL", "LL")];
     println!(

@@ -11,7 +11,7 @@ use facefactor::builtin;
 use facefactor::fsutil::write_atomically;
 use facefactor::model::FactorModel;
 use facefactor::output::{self, SpeechSource, sha256_hex};
-use facefactor::speech::{self, FaceModelRef, PhoneSet, SpeechModel, Voice, inventory, orient};
+use facefactor::speech::{self, FaceModelRef, PhoneSet, SpeechModel, UnknownLabels, Voice, inventory, orient};
 
 use super::inputs::{audio_duration, file_source, load_model, read_recording};
 use super::paths::{OutFile, Take};
@@ -25,13 +25,21 @@ pub struct PhoneLabelArgs {
     /// How the labels spell phones.
     #[arg(long, value_enum, default_value_t = PhoneSet::Auto)]
     pub phoneset: PhoneSet,
+    /// A label no phone set knows: `refuse` (the error names it and its times), `nearest` (the
+    /// same label in another set, else its letters alone, else its longest known beginning,
+    /// else silence; each named in a warning), or `map:LABEL=PHONE,…` (ARPAbet, e.g. map:dx=D,q=T).
+    #[arg(long, default_value = "refuse", value_name = "refuse|nearest|map:L=P,…", value_parser = UnknownLabels::parse)]
+    pub unknown: UnknownLabels,
 }
 
 impl PhoneLabelArgs {
     fn read(&self, labels: &Path) -> Result<(PhoneSet, Vec<speech::TimedPhone>)> {
-        let read = speech::read_phones(labels, self.tier.as_deref(), self.phoneset)?;
+        let read = speech::read_phones(labels, self.tier.as_deref(), self.phoneset, &self.unknown)?;
         for note in &read.notes {
             eprintln!("note: {note}");
+        }
+        for warning in &read.warnings {
+            eprintln!("warning: {warning}");
         }
         Ok((read.set, read.phones))
     }

@@ -19,7 +19,7 @@ pub use crate::model::pearson;
 pub use coarticulation::{Dominance, Segment, Shape};
 pub use learn::{Learned, Origin, Take, learn};
 pub use model::{FaceModelRef, SpeechModel, SpeechModelError, Voice};
-pub use phoneset::{PhoneSet, TimedPhone, inventory};
+pub use phoneset::{PhoneSet, TimedPhone, UnknownLabels, inventory};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechError {
@@ -40,16 +40,27 @@ pub enum SpeechError {
     Unmatched { factors: Vec<usize> },
 }
 
-/// Phone labels read from a file and mapped to the inventory: the set used, `(start, end, phone)`
+/// Phone labels read from a file and mapped to the inventory (labels no set knows as `unknown`
+/// says): the set used, `(start, end, phone)`
 /// in time order, and what was assumed in reading them (see [`anim::LabelFile`]).
-pub fn read_phones(path: &Path, tier: Option<&str>, set: PhoneSet) -> Result<PhoneLabels, SpeechError> {
+pub fn read_phones(
+    path: &Path,
+    tier: Option<&str>,
+    set: PhoneSet,
+    unknown: &UnknownLabels,
+) -> Result<PhoneLabels, SpeechError> {
     let file = anim::read_label_file(path, tier)?;
     if file.intervals.is_empty() {
         return Err(SpeechError::Empty { path: path.into() });
     }
-    let (used, phones) =
-        phoneset::map_labels(&file.intervals, set).map_err(|error| SpeechError::Phone { path: path.into(), error })?;
+    let (used, phones, read_as) = phoneset::map_labels_with(&file.intervals, set, unknown)
+        .map_err(|error| SpeechError::Phone { path: path.into(), error })?;
     let mut notes = file.notes;
+    let warnings = if read_as.is_empty() {
+        Vec::new()
+    } else {
+        vec![format!("{}: labels no phone set knows, read as: {}", path.display(), read_as.join(", "))]
+    };
     if set == PhoneSet::Auto {
         let also = inventory().also_valid(file.intervals.iter().map(|i| i.label.as_str()), used);
         if !also.is_empty() {
@@ -62,7 +73,7 @@ pub fn read_phones(path: &Path, tier: Option<&str>, set: PhoneSet) -> Result<Pho
             ));
         }
     }
-    Ok(PhoneLabels { set: used, phones, notes })
+    Ok(PhoneLabels { set: used, phones, notes, warnings })
 }
 
 /// Phone labels mapped to the inventory.
@@ -71,6 +82,8 @@ pub struct PhoneLabels {
     pub set: PhoneSet,
     pub phones: Vec<TimedPhone>,
     pub notes: Vec<String>,
+    /// The labels no set knew and what they were read as (see [`UnknownLabels`]).
+    pub warnings: Vec<String>,
 }
 
 /// A take for the learner: the recording prepared and scored as `model` was fitted, its factors

@@ -72,7 +72,7 @@ pub struct Inventory {
 #[derive(Debug, thiserror::Error)]
 pub enum PhoneError {
     #[error(
-        "label '{label}' at {start_s:.3}–{end_s:.3} s is not a phone of the {set:?} set (see assets/speech/phones.csv)"
+        "label '{label}' at {start_s:.3}–{end_s:.3} s is not a phone of the {set:?} set (see assets/speech/phones.csv; --unknown map:{label}=PHONE or --unknown nearest read it anyway)"
     )]
     Unknown { label: String, start_s: f64, end_s: f64, set: PhoneSet },
 }
@@ -239,24 +239,127 @@ impl Inventory {
     }
 }
 
+/// What to do with a label no phone set knows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum UnknownLabels {
+    /// Refuse the labels, naming the label and its times.
+    #[default]
+    Refuse,
+    /// Read each label given (as the file spells it) as the inventory's phone; refuse others.
+    Map(Vec<(String, usize)>),
+    /// Read it as the nearest phone: the same label in another set, else its letters alone, else
+    /// its longest known beginning, else silence.
+    Nearest,
+}
+
+impl UnknownLabels {
+    /// `refuse`, `nearest`, or `map:LABEL=PHONE,…` (the phones in ARPAbet).
+    pub fn parse(text: &str) -> Result<UnknownLabels, String> {
+        match text.trim() {
+            "refuse" => Ok(UnknownLabels::Refuse),
+            "nearest" => Ok(UnknownLabels::Nearest),
+            other => {
+                let pairs = other.strip_prefix("map:").ok_or_else(|| {
+                    format!("`{other}`: give refuse, nearest or map:LABEL=PHONE,… (e.g. map:dx=D,q=T)")
+                })?;
+                let inv = inventory();
+                let map = pairs
+                    .split(',')
+                    .filter(|p| !p.trim().is_empty())
+                    .map(|pair| {
+                        let (label, phone) = pair
+                            .split_once('=')
+                            .ok_or_else(|| format!("`{pair}`: a mapping is LABEL=PHONE (e.g. dx=D)"))?;
+                        let index = inv.lookup(PhoneSet::Arpabet, phone.trim()).ok_or_else(|| {
+                            format!(
+                                "`{pair}`: `{}` is not an ARPAbet phone of the inventory (e.g. D, AH, sil)",
+                                phone.trim()
+                            )
+                        })?;
+                        Ok((label.trim().to_string(), index))
+                    })
+                    .collect::<Result<Vec<_>, String>>()?;
+                if map.is_empty() {
+                    return Err("map: give at least one LABEL=PHONE".into());
+                }
+                Ok(UnknownLabels::Map(map))
+            }
+        }
+    }
+}
+
+impl Inventory {
+    /// The phone nearest to a `label` that `set` does not know, and how it was found.
+    fn nearest(&self, set: PhoneSet, label: &str) -> (usize, &'static str) {
+        const SETS: [PhoneSet; 3] = [PhoneSet::Arpabet, PhoneSet::Ipa, PhoneSet::Mocha];
+        let anywhere = |l: &str| {
+            std::iter::once(set).chain(SETS.into_iter().filter(|&s| s != set)).find_map(|s| self.lookup(s, l))
+        };
+        if let Some(i) = SETS.into_iter().filter(|&s| s != set).find_map(|s| self.lookup(s, label)) {
+            return (i, "the same label in another set");
+        }
+        let letters: String = label.chars().filter(|c| c.is_alphabetic() || "@ɪʊəɛɔæɑʌɜ".contains(*c)).collect();
+        if !letters.is_empty()
+            && let Some(i) = anywhere(&letters)
+        {
+            return (i, "its letters alone");
+        }
+        let chars: Vec<char> = letters.chars().collect();
+        for end in (1..chars.len()).rev() {
+            if let Some(i) = anywhere(&chars[..end].iter().collect::<String>()) {
+                return (i, "its longest known beginning");
+            }
+        }
+        (self.silence(), "nothing like it: silence")
+    }
+}
+
 /// Labels mapped to the inventory: `(start, end, phone index)`, in time order. `set` Auto picks
-/// the set that recognises most labels.
+/// the set that recognises most labels. A label no set knows is refused.
 pub fn map_labels(
     intervals: &[crate::anim::Interval],
     set: PhoneSet,
 ) -> Result<(PhoneSet, Vec<TimedPhone>), PhoneError> {
+    map_labels_with(intervals, set, &UnknownLabels::Refuse).map(|(set, phones, _)| (set, phones))
+}
+
+/// [`map_labels`], with labels no set knows read as `unknown` says; the third part names each
+/// such label with the phone it was read as (`dx → D (the same label in another set)`).
+pub fn map_labels_with(
+    intervals: &[crate::anim::Interval],
+    set: PhoneSet,
+    unknown: &UnknownLabels,
+) -> Result<(PhoneSet, Vec<TimedPhone>, Vec<String>), PhoneError> {
     let inv = inventory();
     let set = if set == PhoneSet::Auto { inv.detect(intervals.iter().map(|i| i.label.as_str())) } else { set };
     let mut out = Vec::with_capacity(intervals.len());
+    let mut read_as: Vec<String> = Vec::new();
     for iv in intervals {
-        let phone = inv.lookup(set, &iv.label).ok_or_else(|| PhoneError::Unknown {
-            label: iv.label.clone(),
-            start_s: iv.start_s,
-            end_s: iv.end_s,
-            set,
-        })?;
+        let phone = match (inv.lookup(set, &iv.label), unknown) {
+            (Some(phone), _) => phone,
+            (None, UnknownLabels::Map(map)) if map.iter().any(|(l, _)| *l == iv.label.trim()) => {
+                let phone = map.iter().find(|(l, _)| *l == iv.label.trim()).map(|m| m.1).expect("found");
+                note(&mut read_as, format!("{} → {} (as mapped)", iv.label.trim(), inv.phones[phone].symbol));
+                phone
+            }
+            (None, UnknownLabels::Nearest) => {
+                let (phone, how) = inv.nearest(set, iv.label.trim());
+                note(&mut read_as, format!("{} → {} ({how})", iv.label.trim(), inv.phones[phone].symbol));
+                phone
+            }
+            (None, _) => {
+                return Err(PhoneError::Unknown { label: iv.label.clone(), start_s: iv.start_s, end_s: iv.end_s, set });
+            }
+        };
         out.push((iv.start_s, iv.end_s, phone));
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((set, out))
+    Ok((set, out, read_as))
+}
+
+/// Adds `line` to `notes` unless it is there.
+fn note(notes: &mut Vec<String>, line: String) {
+    if !notes.contains(&line) {
+        notes.push(line);
+    }
 }

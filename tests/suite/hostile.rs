@@ -378,7 +378,8 @@ fn labels_valid_in_two_phone_sets_say_which_was_read() {
     let dir = tempdir();
     // "m", "n" and "b" spell the same phones in ARPAbet and MOCHA.
     let path = write(dir.path(), "m.csv", "0,0.1,m\n0.1,0.2,n\n0.2,0.3,b\n");
-    let read = facefactor::speech::read_phones(&path, None, facefactor::speech::PhoneSet::Auto).unwrap();
+    let read =
+        facefactor::speech::read_phones(&path, None, facefactor::speech::PhoneSet::Auto, &Default::default()).unwrap();
     assert!(read.notes.iter().any(|n| n.contains("valid") && n.contains("--phoneset")), "{:?}", read.notes);
 }
 

@@ -8,7 +8,7 @@ use facefactor::anim::{Interval, Track, read_labels, to_textgrid};
 use facefactor::model::FactorModel;
 use facefactor::speech::coarticulation::{self, Dominance, Shape};
 use facefactor::speech::measure::Measure;
-use facefactor::speech::phoneset::map_labels;
+use facefactor::speech::phoneset::{UnknownLabels, map_labels, map_labels_with};
 use facefactor::speech::{self, PhoneSet, SpeechModel, Take, Voice, inventory, orient, pearson};
 use facefactor::{builtin, synth};
 
@@ -56,6 +56,41 @@ fn every_phone_set_maps_onto_one_inventory() {
     assert_eq!(mapped[1].2, phone("AH"));
     let e = map_labels(&[iv(0.0, 0.1, "AA1"), iv(0.5, 0.75, "QQ")], PhoneSet::Auto).unwrap_err().to_string();
     assert!(e.contains("'QQ'") && e.contains("0.500") && e.contains("Arpabet"), "{e}");
+    assert!(e.contains("--unknown"), "{e}");
+}
+
+/// A label no set knows: refused, read as mapped, or read as the nearest phone, each named.
+#[test]
+fn labels_no_set_knows_are_refused_mapped_or_read_as_the_nearest_phone() {
+    let phone = |p: &str| inventory().index(p).unwrap();
+    // MOCHA labels with TIMIT's flap `dx`, its closure-marked `tcl`, and `ax-h`.
+    let labels = [iv(0.0, 0.1, "sh"), iv(0.1, 0.2, "dx"), iv(0.2, 0.3, "ax-h"), iv(0.3, 0.4, "tcl"), iv(0.4, 0.5, "§")];
+    let read = |unknown: &str| map_labels_with(&labels, PhoneSet::Mocha, &UnknownLabels::parse(unknown).unwrap());
+    assert!(read("refuse").unwrap_err().to_string().contains("'dx'"));
+    let e = read("map:dx=D").unwrap_err().to_string();
+    assert!(e.contains("'ax-h'"), "mapped only dx: {e}");
+    let (_, mapped, notes) = read("map:dx=D,ax-h=AH,tcl=T,§=sil").unwrap();
+    assert_eq!(mapped.iter().map(|m| m.2).collect::<Vec<_>>(), ["SH", "D", "AH", "T", "sil"].map(phone));
+    assert_eq!(notes.len(), 4, "{notes:?}");
+    let (_, nearest, notes) = read("nearest").unwrap();
+    assert_eq!(nearest.iter().map(|m| m.2).collect::<Vec<_>>(), ["SH", "D", "AH", "T", "sil"].map(phone));
+    let notes = notes.join("; ");
+    assert!(notes.contains("dx → D (the same label in another set)") && notes.contains("§ → sil"), "{notes}");
+    for bad in ["map:dx", "map:dx=QQ", "map:", "guess"] {
+        assert!(UnknownLabels::parse(bad).is_err(), "{bad}");
+    }
+
+    // speak: refused by default with the way out named; warned and said with --unknown.
+    let dir = tempdir();
+    let path = dir.path().join("timit.lab");
+    std::fs::write(&path, "0.0 0.2 sil\n0.2 0.3 b\n0.3 0.45 dx\n0.45 0.6 aa\n0.6 0.8 sil\n").unwrap();
+    let (labels_s, out) = (path.display().to_string(), dir.path().join("t.csv").display().to_string());
+    let run = facefactor(&["speak", "--labels", &labels_s, "--phoneset", "mocha", "-o", &out]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("'dx'") && err.contains("--unknown"), "{err}");
+    let run = ok(&["speak", "--labels", &labels_s, "--phoneset", "mocha", "--unknown", "nearest", "-o", &out]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("warning") && err.contains("dx → D"), "{err}");
 }
 
 #[test]
