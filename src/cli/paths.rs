@@ -200,6 +200,7 @@ fn expected_extensions(command: &str, id: &str) -> &'static [&'static str] {
         ("render", "output") | ("view", "screenshot") => &["png"],
         ("fit", "output") | ("learn-speech", "output") | ("synth", "truth") => &["json"],
         ("sequence", "video") => &["mp4"],
+        ("speak", "audio_out") | ("sequence", "audio_out") => &["wav"],
         ("export", "output") => &["glb", "gltf"],
         ("synth", "output") => &["c3d", "trc", "csv"],
         ("view", "save") => &["json"],
