@@ -1,5 +1,6 @@
 // Pass 1: p'[v] = p[v] + Σ_k f_k B[v][k], the occlusion (w) deformed with the position: it
-// follows how far the lips are apart, which is linear in the factors too. Then the vertex is
+// follows how far the lips are apart, which is linear in the factors too. Then the lower lip is
+// drawn onto the upper incisors as far as the labiodental contact says. Then the vertex is
 // carried: an eyeball's vertex turns with its eye, a lid's turns about its eye's lateral axis as
 // the lid closes and follows the eye's pitch, and everything turns with the head as far as the
 // neck lets it.
@@ -31,6 +32,16 @@ struct Pose {
     lids: array<vec4<f32>, 2>,
     // xyz: the way each eye looks.
     forwards: array<vec4<f32>, 2>,
+    // x: the labiodental contact (0 … 1).
+    contact: vec4<f32>,
+}
+
+// The labiodental contact of a vertex: it moves by contact · reach · (goal of its anchor − where
+// the factors moved the anchor), so the anchor (a lower lip's edge vertex) lands on its goal.
+struct Tuck {
+    goal: vec3<f32>,
+    reach: f32,
+    anchor: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -44,6 +55,7 @@ struct Pose {
 @group(0) @binding(4) var<storage, read> values: array<f32>;
 @group(0) @binding(5) var<storage, read> carry: array<Carry>;
 @group(0) @binding(6) var<uniform> pose: Pose;
+@group(0) @binding(7) var<storage, read> tucks: array<Tuck>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -55,6 +67,15 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let first = v * params.factor_count;
     for (var k = 0u; k < params.factor_count; k++) {
         p += values[k] * basis[first + k];
+    }
+    let tuck = tucks[v];
+    if tuck.reach > 0.0 && pose.contact.x > 0.0 {
+        let a = tuck.anchor;
+        var moved = vec3<f32>(0.0);
+        for (var k = 0u; k < params.factor_count; k++) {
+            moved += values[k] * basis[a * params.factor_count + k].xyz;
+        }
+        p = vec4<f32>(p.xyz + pose.contact.x * tuck.reach * (tucks[a].goal - moved), p.w);
     }
     let c = carry[v];
     var q = p.xyz;

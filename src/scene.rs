@@ -7,9 +7,11 @@ use glam::{Mat4, Quat, Vec3};
 use crate::anim::{Channels, channels};
 use crate::appearance::carriage::{self, Carriage};
 use crate::appearance::eyes::{self, Gaze};
+use crate::appearance::labiodental::{self, Labiodental};
 use crate::appearance::{self, Look};
 use crate::gpu::{
-    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, View,
+    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, Tuck,
+    View,
 };
 use crate::rig::{FaceBasis, Mesh, Rig};
 
@@ -47,7 +49,9 @@ impl OverlayKind {
 }
 
 /// A mesh, its look and its basis (`factors` per vertex; empty for none) as the renderer takes
-/// them; `occlusion_motion` (as `basis`, or empty) is the change of each vertex's occlusion per σ.
+/// them; `occlusion_motion` (as `basis`, or empty) is the change of each vertex's occlusion per σ;
+/// `carriage` and `tucks` are per vertex, or empty.
+#[allow(clippy::too_many_arguments)]
 pub fn face_buffers<'a>(
     mesh: &'a Mesh,
     look: &'a Look,
@@ -55,6 +59,7 @@ pub fn face_buffers<'a>(
     occlusion_motion: &'a [f32],
     factors: usize,
     carriage: &'a [Carry],
+    tucks: &'a [Tuck],
 ) -> FaceBuffers<'a> {
     FaceBuffers {
         positions: &mesh.positions,
@@ -66,6 +71,7 @@ pub fn face_buffers<'a>(
         occlusion_motion,
         factors,
         carriage,
+        tucks,
     }
 }
 
@@ -127,6 +133,8 @@ pub struct Scene {
     /// Blinks, gaze and head pose for the next frame (rest unless set).
     pub channels: Channels,
     carriage: Carriage,
+    /// Where the lower lip meets the upper teeth at /f v/, where the mesh shows both.
+    pub labiodental: Option<Labiodental>,
 }
 
 impl Scene {
@@ -143,9 +151,12 @@ impl Scene {
         let center = (lo + hi) / 2.0;
         let radius = (hi - lo).length() / 2.0 * 0.92;
         let carriage = carriage::carriage(mesh, &look, &eyes::eyes(mesh, &look), center, radius);
-        let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices);
+        let labiodental = labiodental::labiodental(mesh, &look, &rig.binding);
+        let tucks = labiodental.as_ref().map_or(&[][..], |l| &l.tucks);
+        let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices, tucks);
         let renderer = FaceRenderer::new(gpu, &buffers, samples);
-        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, channels: Channels::default(), carriage }
+        let channels = Channels::default();
+        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, channels, carriage, labiodental }
     }
 
     /// The head's rigid motion for the channels (mesh coordinates): turned about the neck's
@@ -185,7 +196,7 @@ impl Scene {
             }
             (None, Gaze::Ahead) => None,
         };
-        let mut pose = Pose { head, ..Pose::default() };
+        let mut pose = Pose { head, labiodental: self.channels.labiodental as f32, ..Pose::default() };
         for (slot, eye) in self.carriage.eyes.iter().enumerate() {
             let turn = target.map_or(Quat::IDENTITY, |t| eyes::turn(eye, t));
             pose.eyes[slot] =

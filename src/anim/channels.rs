@@ -1,4 +1,5 @@
-//! What a face does besides its factors: blinks, gaze and head pose, as named channels of a track
+//! What a face does besides its factors: blinks, gaze, head pose and the lower lip's contact with
+//! the upper teeth (/f v/), as named channels of a track
 //! (JSON keys and CSV columns beside f1…fN) and of `render --set`.
 //!
 //! Angles are degrees in the head's frame (+y up, +z forward, as every view assumes): yaw turns
@@ -9,7 +10,7 @@
 use glam::{DMat3, DQuat, EulerRot};
 
 /// The channels by name, with the range each value must lie in.
-pub const CHANNELS: [(&str, f64, f64); 11] = [
+pub const CHANNELS: [(&str, f64, f64); 12] = [
     ("blink", 0.0, 1.0),
     ("blink_l", 0.0, 1.0),
     ("blink_r", 0.0, 1.0),
@@ -21,6 +22,7 @@ pub const CHANNELS: [(&str, f64, f64); 11] = [
     ("head_x", -1000.0, 1000.0),
     ("head_y", -1000.0, 1000.0),
     ("head_z", -1000.0, 1000.0),
+    ("labiodental", 0.0, 1.0),
 ];
 
 /// Whether `name` is a channel (not a factor).
@@ -34,6 +36,8 @@ pub fn check(name: &str, value: f64) -> Result<(), String> {
         Some(&(_, lo, hi)) if !(lo..=hi).contains(&value) => {
             let unit = if name.starts_with("blink") {
                 " (0 open … 1 shut)"
+            } else if name == "labiodental" {
+                " (0 apart … 1 the lower lip on the upper teeth)"
             } else if name.starts_with("head_") && name.len() == 6 {
                 " mm"
             } else {
@@ -61,6 +65,9 @@ pub struct Channels {
     pub head_rotation: [f64; 3],
     /// The head's translation (mm).
     pub head_translation: [f64; 3],
+    /// How far the lower lip is drawn onto the upper incisors, 0 … 1 (/f v/; see
+    /// `appearance::labiodental`).
+    pub labiodental: f64,
 }
 
 /// How far the point the eyes converge on is, when the channels say where they look (mm).
@@ -86,6 +93,7 @@ impl Channels {
                 "head_x" => c.head_translation[0] = v,
                 "head_y" => c.head_translation[1] = v,
                 "head_z" => c.head_translation[2] = v,
+                "labiodental" => c.labiodental = v,
                 _ => {}
             }
         }

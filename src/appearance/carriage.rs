@@ -54,7 +54,7 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
     eyes.truncate(2);
     let n = mesh.vertex_count();
     let mut vertices = vec![Carry::default(); n];
-    let tissue_of = vertex_tissues(mesh, look);
+    let tissue_of = look.vertex_tissues(mesh);
     let lash = lash_vertices(mesh);
     for (slot, eye) in eyes.iter().enumerate() {
         for &v in &eye.vertices {
@@ -122,23 +122,6 @@ fn lash_vertices(mesh: &Mesh) -> Vec<bool> {
 /// Marks a lid vertex's `Carry::eye` (its eye's slot + 1 in the low bits).
 pub const LID: u32 = 0x100;
 
-/// Each vertex's tissue, from the part that draws it (the first; `Hidden` for none).
-fn vertex_tissues(mesh: &Mesh, look: &Look) -> Vec<Tissue> {
-    let mut out = vec![Tissue::Hidden; mesh.vertex_count()];
-    let mut seen = vec![false; mesh.vertex_count()];
-    for part in &look.parts {
-        let tissue = look.tissues[part.material];
-        for t in &mesh.triangles[part.first as usize..(part.first + part.count) as usize] {
-            for &v in t {
-                if !seen[v as usize] {
-                    seen[v as usize] = true;
-                    out[v as usize] = tissue;
-                }
-            }
-        }
-    }
-    out
-}
 
 /// An eye's lid margins: per azimuth bin, the elevation (radians, from the eye's centre) of the
 /// upper and the lower margin.

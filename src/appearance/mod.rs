@@ -6,6 +6,7 @@
 
 pub mod carriage;
 pub mod eyes;
+pub mod labiodental;
 pub mod occlusion;
 
 use glam::{Vec2, Vec3};
@@ -102,6 +103,26 @@ pub struct Look {
     /// Per baked pose, each vertex's occlusion as drawn; `surface` has the largest over the poses
     /// (so teeth baked with the mouth both closed and open are not black when it opens).
     pub pose_occlusion: Vec<Vec<f32>>,
+}
+
+impl Look {
+    /// Each vertex's tissue, from the part that draws it (the first; `Hidden` for none).
+    pub fn vertex_tissues(&self, mesh: &Mesh) -> Vec<Tissue> {
+        let mut out = vec![Tissue::Hidden; mesh.vertex_count()];
+        let mut seen = vec![false; mesh.vertex_count()];
+        for part in &self.parts {
+            let tissue = self.tissues[part.material];
+            for t in &mesh.triangles[part.first as usize..(part.first + part.count) as usize] {
+                for &v in t {
+                    if !seen[v as usize] {
+                        seen[v as usize] = true;
+                        out[v as usize] = tissue;
+                    }
+                }
+            }
+        }
+        out
+    }
 }
 
 /// Resolves the mesh's materials, colours its vertices and bakes occlusion over `poses` (vertex

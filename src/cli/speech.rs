@@ -340,19 +340,22 @@ pub struct Said {
     pub voice: Voice,
     pub times: Vec<f64>,
     pub values: Vec<Vec<f64>>,
+    /// The lower lip's contact with the upper teeth at each time (`labiodental`, 0 … 1).
+    pub contact: Vec<f64>,
 }
 
 impl Said {
-    /// The track as CSV (`frame,time,f1,…`, the face's factor names).
+    /// The track as CSV (`frame,time,f1,…,labiodental`: the face's factor names, then the
+    /// lip's contact with the teeth).
     pub fn csv(&self, face: &FactorModel) -> String {
         let names: Vec<&str> = face.factors.iter().map(|f| f.name.as_str()).collect();
-        let mut out = format!("frame,time,{}\n", names.join(","));
-        for (i, (t, v)) in self.times.iter().zip(&self.values).enumerate() {
+        let mut out = format!("frame,time,{},labiodental\n", names.join(","));
+        for (i, ((t, v), c)) in self.times.iter().zip(&self.values).zip(&self.contact).enumerate() {
             out.push_str(&format!("{i},{t:.6}"));
             for x in v {
                 out.push_str(&format!(",{x:.6}"));
             }
-            out.push('\n');
+            out.push_str(&format!(",{c:.4}\n"));
         }
         out
     }
@@ -423,7 +426,8 @@ pub fn say(
             times[i]
         );
     }
-    Ok(Said { phoneset, end_s, voice, times, values })
+    let contact = facefactor::speech::contact::labiodental(&phones, &voice, &times);
+    Ok(Said { phoneset, end_s, voice, times, values, contact })
 }
 
 /// Instants i / fps from 0 to `end` inclusive.

@@ -1,6 +1,7 @@
 //! The deformation passes (`shaders/deform.wgsl`, `shaders/normals.wgsl`): each vertex moved by
 //! the factors, p'[v] = p[v] + Σ_k f_k B[v][k] (its occlusion with it, as the fourth coordinate),
-//! then carried by the eyes, lids and head ([`Carry`], [`Pose`]), then its normal gathered from
+//! the lower lip drawn onto the upper teeth ([`Tuck`]), then carried by the eyes, lids and head
+//! ([`Carry`], [`Pose`]), then its normal gathered from
 //! the deformed triangles around it.
 
 use bytemuck::{Pod, Zeroable};
@@ -35,6 +36,20 @@ pub struct Carry {
     pub head: f32,
 }
 
+/// How a vertex follows the labiodental contact (see `appearance::labiodental`, which makes them):
+/// it moves by w·`reach`·(g − d), g the `goal` of its `anchor` (an edge vertex of the lower lip)
+/// and d where the factors have moved that anchor.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Tuck {
+    /// For an anchor: its displacement from rest onto the upper incisors' edge.
+    pub goal: [f32; 3],
+    /// The share of the contact the vertex follows (0: none).
+    pub reach: f32,
+    pub anchor: u32,
+    pub _pad: [u32; 3],
+}
+
 /// Where the eyes, lids and head are for one frame, in mesh coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
@@ -53,6 +68,8 @@ pub struct Pose {
     /// Each eye slot's cornea: how far it stands out of `clear_radius`, the cosine of its angular
     /// radius, and the way it looks.
     pub cornea: [(f32, f32, glam::Vec3); 2],
+    /// How far the lower lip is drawn onto the upper incisors (0 … 1).
+    pub labiodental: f32,
 }
 
 impl Default for Pose {
@@ -65,6 +82,7 @@ impl Default for Pose {
             pitch: [0.0; 2],
             clear_radius: [0.0; 2],
             cornea: [(0.0, 1.0, glam::Vec3::Z); 2],
+            labiodental: 0.0,
         }
     }
 }
@@ -77,6 +95,7 @@ struct PoseUniform {
     centres: [[f32; 4]; 2],
     lids: [[f32; 4]; 2],
     forwards: [[f32; 4]; 2],
+    contact: [f32; 4],
 }
 
 impl From<&Pose> for PoseUniform {
@@ -87,6 +106,7 @@ impl From<&Pose> for PoseUniform {
             centres: [0, 1].map(|i| p.centres[i].extend(p.clear_radius[i]).to_array()),
             lids: [0, 1].map(|i| [p.blink[i], p.pitch[i], p.cornea[i].0, p.cornea[i].1]),
             forwards: p.cornea.map(|c| c.2.extend(0.0).to_array()),
+            contact: [p.labiodental, 0.0, 0.0, 0.0],
         }
     }
 }
@@ -145,6 +165,9 @@ impl Deformation {
             if face.carriage.is_empty() { vec![Carry::default(); n.max(1)] } else { face.carriage.to_vec() };
         assert_eq!(carry_data.len(), n.max(1), "one carriage per vertex");
         let carry = storage(gpu, "carry", bytemuck::cast_slice(&carry_data), wgpu::BufferUsages::empty());
+        let tuck_data = if face.tucks.is_empty() { vec![Tuck::default(); n.max(1)] } else { face.tucks.to_vec() };
+        assert_eq!(tuck_data.len(), n.max(1), "one tuck per vertex");
+        let tucks = storage(gpu, "tucks", bytemuck::cast_slice(&tuck_data), wgpu::BufferUsages::empty());
         let pose = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("pose"),
             contents: bytemuck::bytes_of(&PoseUniform::from(&Pose::default())),
@@ -187,7 +210,7 @@ impl Deformation {
             gpu,
             "deform",
             cs,
-            &[Uniform, Storage, Storage, StorageWritable, Storage, Storage, Uniform],
+            &[Uniform, Storage, Storage, StorageWritable, Storage, Storage, Uniform, Storage],
         );
         let normals_layout =
             resources::layout(gpu, "normals", cs, &[Uniform, Storage, Storage, Storage, Storage, StorageWritable]);
@@ -195,7 +218,7 @@ impl Deformation {
             gpu,
             "deform",
             &deform_layout,
-            &[&deform_params, &rest, &basis, &deformed, &factor_values, &carry, &pose],
+            &[&deform_params, &rest, &basis, &deformed, &factor_values, &carry, &pose, &tucks],
         );
         let normals_group = resources::buffer_group(
             gpu,
@@ -249,7 +272,7 @@ impl Deformation {
 #[cfg(test)]
 mod tests {
     use super::super::{shader, wgsl_layout};
-    use super::{Carry, DeformParams, PoseUniform};
+    use super::{Carry, DeformParams, PoseUniform, Tuck};
 
     #[test]
     fn the_deformation_parameters_match_their_wgsl_layout() {
@@ -263,6 +286,10 @@ mod tests {
         let pose = wgsl_layout(shader("deform.wgsl"), "Pose");
         assert_eq!(pose.0 as usize, std::mem::size_of::<PoseUniform>());
         let offsets: Vec<u32> = pose.1.iter().map(|f| f.1).collect();
-        assert_eq!(offsets, [0, 64, 192, 224, 256]);
+        assert_eq!(offsets, [0, 64, 192, 224, 256, 288]);
+        let tuck = wgsl_layout(shader("deform.wgsl"), "Tuck");
+        assert_eq!(tuck.0 as usize, std::mem::size_of::<Tuck>());
+        let offsets: Vec<u32> = tuck.1.iter().map(|f| f.1).collect();
+        assert_eq!(offsets, [0, 12, 16]);
     }
 }

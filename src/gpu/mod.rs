@@ -14,7 +14,7 @@ mod shadow;
 
 pub use blit::Blit;
 pub use camera::{Camera, View};
-pub use deform::{Carry, Pose, incident_triangles};
+pub use deform::{Carry, Pose, Tuck, incident_triangles};
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{
     Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, max_factors,

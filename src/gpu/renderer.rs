@@ -5,7 +5,7 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::deform::{Carry, Deformation, Pose};
+use super::deform::{Carry, Deformation, Pose, Tuck};
 use super::material::{self, Blending, MaterialDesc, PartDraw, SurfaceVertex};
 use super::resources::{self, Slot, storage};
 use super::shadow::KeyShadow;
@@ -40,6 +40,8 @@ pub struct FaceBuffers<'a> {
     pub factors: usize,
     /// How each vertex moves with the eyes, lids and head (empty: it does not).
     pub carriage: &'a [Carry],
+    /// How each vertex follows the labiodental contact (empty: none does).
+    pub tucks: &'a [Tuck],
 }
 
 /// The deformation as the GPU computed it, per vertex.

@@ -3,6 +3,7 @@
 //! saying any labelled utterance as a track.
 
 pub mod coarticulation;
+pub mod contact;
 pub mod learn;
 pub mod measure;
 pub mod model;

@@ -31,7 +31,7 @@ fn render_plain(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32)) -> (
 /// [`render_plain`], with the key light's shadow on or off.
 fn render_lit(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32), shadows: bool) -> (image::RgbaImage, Camera) {
     let look = appearance::look(mesh, None, std::slice::from_ref(&mesh.positions));
-    let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], &[], 0, &[]), 1);
+    let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], &[], 0, &[], &[]), 1);
     renderer.set_key_shadow(gpu, shadows);
     let camera = Camera::framing(View::Front, glam::Vec3::ZERO, radius, size.0 as f32 / size.1 as f32);
     (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)

@@ -14,6 +14,7 @@ mod gpu;
 mod hostile;
 mod hprc;
 mod io;
+mod labiodental;
 mod kill;
 mod long_recording;
 mod look;
