@@ -37,11 +37,14 @@ struct Pose {
 }
 
 // The labiodental contact of a vertex: it moves by contact · reach · (goal of its anchor − where
-// the factors moved the anchor), so the anchor (a lower lip's edge vertex) lands on its goal.
+// the factors moved the anchor), so the anchor (a lower lip's edge vertex) lands on its goal; an
+// upper lip's vertex (lift 1) only rises, as far as its anchor is below its goal's height; a front
+// tooth (lift 2) is not moved, its occlusion goes to goal.x (as with the mouth open).
 struct Tuck {
     goal: vec3<f32>,
     reach: f32,
     anchor: u32,
+    lift: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -69,13 +72,19 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         p += values[k] * basis[first + k];
     }
     let tuck = tucks[v];
-    if tuck.reach > 0.0 && pose.contact.x > 0.0 {
+    if tuck.lift == 2u {
+        p.w = mix(p.w, tuck.goal.x, pose.contact.x);
+    } else if tuck.reach > 0.0 && pose.contact.x > 0.0 {
         let a = tuck.anchor;
         var moved = vec3<f32>(0.0);
         for (var k = 0u; k < params.factor_count; k++) {
             moved += values[k] * basis[a * params.factor_count + k].xyz;
         }
-        p = vec4<f32>(p.xyz + pose.contact.x * tuck.reach * (tucks[a].goal - moved), p.w);
+        var shift = tucks[a].goal - moved;
+        if tuck.lift == 1u {
+            shift = vec3<f32>(0.0, max(shift.y, 0.0), 0.0);
+        }
+        p = vec4<f32>(p.xyz + pose.contact.x * tuck.reach * shift, p.w);
     }
     let c = carry[v];
     var q = p.xyz;

@@ -11,7 +11,8 @@
 //! nearest v over the skin, g_a takes a from its rest onto the teeth's edge, and d_a(f) is where
 //! the factors have moved a. So at w = 1 the edge meets the teeth whatever the jaw and lips do,
 //! and the lip below it follows less and less (s: 1 at the edge, 0 some 12 mm down the skin and
-//! toward the mouth's corners).
+//! toward the mouth's corners). The upper lip lifts as far as it must to show 1.5 mm of the
+//! incisors (the factors of a speaker who closes the lips for /f/ would press it onto them).
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
@@ -28,10 +29,13 @@ const REACH_MM: f32 = 12.0;
 const WHOLE: f32 = 0.2;
 /// Across the slit (as a share of its half-width), where the lip begins and ends to follow: the
 /// corners stay.
-const ACROSS: [f32; 2] = [0.5, 0.9];
+const ACROSS: [f32; 2] = [0.35, 0.95];
 /// Where the lip's edge comes to rest against the teeth: this far in front of and below their
 /// edge (mm), so that it touches without passing into them.
 const CLEARANCE_MM: f32 = 0.3;
+/// How much of the upper incisors the upper lip shows at the contact, at least (mm): it lifts
+/// clear of them, as in /f v/, where the factors press it down.
+const SHOW_MM: f32 = 1.5;
 /// The widest notch between two crowns' edges that the teeth's edge spans (mm).
 const GAP_MM: f32 = 2.0;
 /// The front teeth: those within this depth of the foremost upper tooth (mm).
@@ -111,35 +115,55 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
     let both: Vec<u32> = lower.iter().chain(&upper).copied().collect();
     let (near, side_of) = nearest_over_skin(n, skin, &at, &both, REACH_MM * mm, open);
     let in_lower: Vec<bool> = (0..n).map(|v| near[v].is_some() && lower.contains(&side_of[v])).collect();
-    // Its edge toward the mouth: per millimetre across, its highest vertex (the slit's side on a lip
-    // without an inner surface, the crest of one that curls in).
-    let mut crest: HashMap<i32, u32> = HashMap::new();
-    for v in (0..n as u32).filter(|&v| in_lower[v as usize] && (at(v).x - middle).abs() <= half_width) {
-        let e = crest.entry(((at(v).x - middle) / mm).floor() as i32).or_insert(v);
-        if at(v).y > at(*e).y {
-            *e = v;
+    let in_upper: Vec<bool> = (0..n).map(|v| near[v].is_some() && !in_lower[v]).collect();
+    // Each lip's edge toward the mouth: per millimetre across, the lower lip's highest vertex and
+    // the upper lip's lowest (the slit's side on a lip without an inner surface, the crest of one
+    // that curls in).
+    let crest = |region: &[bool], higher: bool| -> Vec<u32> {
+        let mut crest: HashMap<i32, u32> = HashMap::new();
+        for v in (0..n as u32).filter(|&v| region[v as usize] && (at(v).x - middle).abs() <= half_width) {
+            let e = crest.entry(((at(v).x - middle) / mm).floor() as i32).or_insert(v);
+            if (at(v).y > at(*e).y) == higher {
+                *e = v;
+            }
         }
-    }
-    let mut lip_edge: Vec<u32> = crest.into_values().collect();
-    lip_edge.sort_by(|&p, &q| at(p).x.total_cmp(&at(q).x));
+        let mut crest: Vec<u32> = crest.into_values().collect();
+        crest.sort_by(|&p, &q| at(p).x.total_cmp(&at(q).x));
+        crest
+    };
+    let (lip_edge, upper_edge) = (crest(&in_lower, true), crest(&in_upper, false));
     let teeth_edge = lowest_per_millimetre(&front, &at, middle, half_width, mm);
     if lip_edge.len() < 3 || teeth_edge.is_empty() {
         return None;
     }
-    let (reach, anchor) = nearest_over_skin(n, skin, &at, &lip_edge, REACH_MM * mm, |v| in_lower[v as usize]);
     let mut tucks = vec![Tuck::default(); n];
-    for (v, tuck) in tucks.iter_mut().enumerate() {
-        let Some(d) = reach[v] else { continue };
-        let across = (at(v as u32).x - middle).abs() / half_width;
-        tuck.reach = (1.0 - smoothstep(WHOLE * REACH_MM * mm, REACH_MM * mm, d))
-            * (1.0 - smoothstep(ACROSS[0], ACROSS[1], across));
-        tuck.anchor = anchor[v];
+    for (edge, region, lift) in [(&lip_edge, &in_lower, 0), (&upper_edge, &in_upper, 1)] {
+        let (reach, anchor) = nearest_over_skin(n, skin, &at, edge, REACH_MM * mm, |v| region[v as usize]);
+        for (v, tuck) in tucks.iter_mut().enumerate() {
+            let Some(d) = reach[v] else { continue };
+            let across = (at(v as u32).x - middle).abs() / half_width;
+            tuck.reach = (1.0 - smoothstep(WHOLE * REACH_MM * mm, REACH_MM * mm, d))
+                * (1.0 - smoothstep(ACROSS[0], ACROSS[1], across));
+            tuck.anchor = anchor[v];
+            tuck.lift = lift;
+        }
     }
     for &a in &lip_edge {
         let p = at(a);
         let (y, z) = interpolate(&teeth_edge, p.x);
         let goal = Vec3::new(p.x, y - CLEARANCE_MM * mm, z + CLEARANCE_MM * mm);
         tucks[a as usize].goal = (goal - p).to_array();
+    }
+    for &a in &upper_edge {
+        let p = at(a);
+        tucks[a as usize].goal = [0.0, interpolate(&teeth_edge, p.x).0 + SHOW_MM * mm - p.y, 0.0];
+    }
+    // The front teeth the lips part from are lit as with the mouth open (the occlusion follows
+    // the factors' opening, which the contact does not change).
+    if let Some(open) = look.pose_occlusion.get(1) {
+        for &v in &front {
+            tucks[v as usize] = Tuck { goal: [open[v as usize], 0.0, 0.0], reach: 1.0, anchor: v, lift: 2, ..Tuck::default() };
+        }
     }
     Some(Labiodental { tucks, lip_edge, teeth_edge })
 }

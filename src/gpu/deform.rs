@@ -47,7 +47,10 @@ pub struct Tuck {
     /// The share of the contact the vertex follows (0: none).
     pub reach: f32,
     pub anchor: u32,
-    pub _pad: [u32; 3],
+    /// 1: an upper lip's vertex, which only rises, as far as its anchor is below its goal's height;
+    /// 2: a front tooth's, whose occlusion goes to `goal[0]` (it is not moved).
+    pub lift: u32,
+    pub _pad: [u32; 2],
 }
 
 /// Where the eyes, lids and head are for one frame, in mesh coordinates.
@@ -290,6 +293,6 @@ mod tests {
         let tuck = wgsl_layout(shader("deform.wgsl"), "Tuck");
         assert_eq!(tuck.0 as usize, std::mem::size_of::<Tuck>());
         let offsets: Vec<u32> = tuck.1.iter().map(|f| f.1).collect();
-        assert_eq!(offsets, [0, 12, 16]);
+        assert_eq!(offsets, [0, 12, 16, 20]);
     }
 }
