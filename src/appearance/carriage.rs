@@ -122,7 +122,6 @@ fn lash_vertices(mesh: &Mesh) -> Vec<bool> {
 /// Marks a lid vertex's `Carry::eye` (its eye's slot + 1 in the low bits).
 pub const LID: u32 = 0x100;
 
-
 /// An eye's lid margins: per azimuth bin, the elevation (radians, from the eye's centre) of the
 /// upper and the lower margin.
 struct Margins {

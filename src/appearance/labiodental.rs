@@ -65,8 +65,9 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
         carried
     };
     let at = |v: u32| Vec3::from(mesh.positions[v as usize]);
-    let upper: Vec<u32> =
-        (0..mesh.vertex_count() as u32).filter(|&v| tissue[v as usize] == Tissue::Teeth && !carried[v as usize]).collect();
+    let upper: Vec<u32> = (0..mesh.vertex_count() as u32)
+        .filter(|&v| tissue[v as usize] == Tissue::Teeth && !carried[v as usize])
+        .collect();
     let foremost = upper.iter().map(|&v| at(v).z).fold(f32::MIN, f32::max);
     let front: Vec<u32> = upper.iter().copied().filter(|&v| at(v).z >= foremost - FRONT_DEPTH_MM * mm).collect();
     if front.is_empty() {
@@ -87,9 +88,10 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
         .chain(&parts)
         .filter_map(|triangles| mouth_slit(triangles, &at, teeth_centre, mm).map(|slit| (triangles, slit)))
         .min_by(|a, b| height(&a.1, &at).total_cmp(&height(&b.1, &at)))?;
-    let (lo, hi) = slit.iter().flat_map(|&(a, b, _)| [at(a).x, at(b).x]).fold((f32::MAX, f32::MIN), |(lo, hi), x| {
-        (lo.min(x), hi.max(x))
-    });
+    let (lo, hi) = slit
+        .iter()
+        .flat_map(|&(a, b, _)| [at(a).x, at(b).x])
+        .fold((f32::MAX, f32::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
     let (middle, half_width) = ((lo + hi) / 2.0, (hi - lo) / 2.0);
     // The slit's two sides, corner to corner. The lower lip's is the lower over the middle, or
     // where they lie within a millimetre (lips sealed at rest), the one whose skin lies below it.
@@ -162,7 +164,8 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
     // the factors' opening, which the contact does not change).
     if let Some(open) = look.pose_occlusion.get(1) {
         for &v in &front {
-            tucks[v as usize] = Tuck { goal: [open[v as usize], 0.0, 0.0], reach: 1.0, anchor: v, lift: 2, ..Tuck::default() };
+            tucks[v as usize] =
+                Tuck { goal: [open[v as usize], 0.0, 0.0], reach: 1.0, anchor: v, lift: 2, ..Tuck::default() };
         }
     }
     Some(Labiodental { tucks, lip_edge, teeth_edge })
@@ -276,7 +279,8 @@ fn lowest_per_millimetre(
     let reach = GAP_MM as i32;
     bins.iter()
         .map(|&(bin, p)| {
-            let low = bins.iter().filter(|b| (b.0 - bin).abs() <= reach).map(|b| b.1).min_by(|a, b| a.y.total_cmp(&b.y));
+            let low =
+                bins.iter().filter(|b| (b.0 - bin).abs() <= reach).map(|b| b.1).min_by(|a, b| a.y.total_cmp(&b.y));
             Vec3::new(p.x, low.unwrap_or(p).y, low.unwrap_or(p).z)
         })
         .collect()

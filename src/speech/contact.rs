@@ -22,11 +22,8 @@ pub fn is_labiodental(phone: usize) -> bool {
 /// offset from the sound, as [`super::SpeechModel::say`] applies them): 1 over each labiodental
 /// phone's middle, easing in from [`TRAVEL_S`] before it and out as long after.
 pub fn labiodental(labels: &[TimedPhone], voice: &Voice, times: &[f64]) -> Vec<f64> {
-    let spans: Vec<(f64, f64)> = labels
-        .iter()
-        .filter(|l| is_labiodental(l.2))
-        .map(|&(a, b, _)| (a / voice.rate, b / voice.rate))
-        .collect();
+    let spans: Vec<(f64, f64)> =
+        labels.iter().filter(|l| is_labiodental(l.2)).map(|&(a, b, _)| (a / voice.rate, b / voice.rate)).collect();
     times
         .iter()
         .map(|&t| {

@@ -32,7 +32,8 @@ fn positions_match_the_gpu(rig: Rig, sparse: bool) {
     let basis = rig.drive(&model).unwrap();
     let mesh = &rig.mesh;
     let look = appearance::look(mesh, Some(&rig.binding), &[]);
-    let renderer = FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, &[], basis.factors, &[], &[]), 1);
+    let renderer =
+        FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, &[], basis.factors, &[], &[]), 1);
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let face = Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
     let options = Options { sparse, ..Options::default() };

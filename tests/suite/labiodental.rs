@@ -123,7 +123,9 @@ fn at_f_and_v_the_lower_lip_meets_the_upper_incisors_on_both_heads() {
             let gap = gap_mm(scene, &touching, &edges);
             let away = deformed(&gpu, scene, &values, Channels::default());
             let apart = gap_mm(scene, &away, &edges);
-            eprintln!("{head}: /{phone}/ at {t:.3} s: {gap:.2} mm from the incisors (without the contact {apart:.2} mm)");
+            eprintln!(
+                "{head}: /{phone}/ at {t:.3} s: {gap:.2} mm from the incisors (without the contact {apart:.2} mm)"
+            );
             assert!(gap < 1.0, "{head}: /{phone}/ at {t:.3} s: the lower lip is {gap:.2} mm from the upper incisors");
             without.push(apart);
         }
