@@ -20,7 +20,7 @@ pub fn is_labiodental(phone: usize) -> bool {
 
 /// The contact (0 … 1) at `times` (s) for `labels` said with `voice` (its rate and the face's
 /// offset from the sound, as [`super::SpeechModel::say`] applies them): 1 over each labiodental
-/// phone's middle, easing in from [`TRAVEL_S`] before it and out as long after.
+/// phone's middle, easing in from 60 ms before it and out as long after.
 pub fn labiodental(labels: &[TimedPhone], voice: &Voice, times: &[f64]) -> Vec<f64> {
     let spans: Vec<(f64, f64)> =
         labels.iter().filter(|l| is_labiodental(l.2)).map(|&(a, b, _)| (a / voice.rate, b / voice.rate)).collect();
