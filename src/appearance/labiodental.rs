@@ -150,11 +150,22 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
             tuck.lift = lift;
         }
     }
-    for &a in &lip_edge {
+    // Past the teeth's edge at either end (the arch turns back there), the lip moves as it does at
+    // that end: a goal held at the end's point would fold the lip where the two meet.
+    let (left, right) = (teeth_edge[0].x, teeth_edge[teeth_edge.len() - 1].x);
+    let ends = |x: f32| x.clamp(left, right);
+    let offset = |a: u32| -> Vec3 {
         let p = at(a);
         let (y, z) = interpolate(&teeth_edge, p.x);
-        let goal = Vec3::new(p.x, y - CLEARANCE_MM * mm, z + CLEARANCE_MM * mm);
-        tucks[a as usize].goal = (goal - p).to_array();
+        Vec3::new(p.x, y - CLEARANCE_MM * mm, z + CLEARANCE_MM * mm) - p
+    };
+    for &a in &lip_edge {
+        let x = at(a).x;
+        let end = lip_edge.iter().copied().filter(|&e| (left..=right).contains(&at(e).x)).min_by(|&p, &q| {
+            (at(p).x - ends(x)).abs().total_cmp(&(at(q).x - ends(x)).abs())
+        });
+        let goal = if (left..=right).contains(&x) { offset(a) } else { end.map_or(Vec3::ZERO, offset) };
+        tucks[a as usize].goal = goal.to_array();
     }
     for &a in &upper_edge {
         let p = at(a);
