@@ -4,7 +4,9 @@
 //!    recorded jaw height, lip aperture and lip protrusion (the model's markers against the
 //!    recording prepared as the model was), for the dominance model and the naive baseline.
 //! 2. HPRC across speakers: learn from two speakers (each take scored with its own model), say the
-//!    third's labels, compare with its recording (jaw height, lip aperture) and its scores.
+//!    third's labels, compare with its recording (jaw height, lip aperture) and its scores; for
+//!    the learner held back by several weights toward its features' predictions
+//!    (`LearnOptions::shrink_frames`), beside the naive baseline.
 //! 3. Speed: `say` on a 10-minute utterance at 100 frames/s; learning from 100 takes.
 
 use std::path::Path;
@@ -13,7 +15,8 @@ use std::time::Instant;
 use facefactor::mocap::{self, AxisMap, MarkerSet, ReadOptions};
 use facefactor::model::{self, EigenMethod, FactorModel, FitConfig, Metric, Variable};
 use facefactor::prep::{self, PrepConfig, Selection};
-use facefactor::speech::Segment;
+use facefactor::speech::baseline::Baseline;
+use facefactor::speech::learn::{LearnOptions, SHRINK_FRAMES, learn_with};
 use facefactor::speech::measure::Measure;
 use facefactor::speech::orient::{self, Signature};
 use facefactor::speech::{self, PhoneSet, SpeechModel, Take, Voice, inventory, pearson};
@@ -43,42 +46,6 @@ impl Pooled {
     }
 }
 
-/// The naive baseline: each phone's mean score at its midpoints, blended by Gaussians (σ = half
-/// the phone's duration) around the midpoints; phones the takes never showed contribute nothing.
-fn baseline(takes: &[Take], factors: usize) -> Vec<Option<Vec<f64>>> {
-    let mut sums: Vec<(usize, Vec<f64>)> = vec![(0, vec![0.0; factors]); inventory().phones.len()];
-    for t in takes {
-        for s in &t.segments {
-            let mid = 0.5 * (s.start_s + s.end_s);
-            let i = t.times.partition_point(|&x| x < mid).min(t.times.len() - 1);
-            sums[s.phone].0 += 1;
-            for k in 0..factors {
-                sums[s.phone].1[k] += t.scores[i][k];
-            }
-        }
-    }
-    sums.into_iter().map(|(n, s)| (n > 0).then(|| s.iter().map(|v| v / n as f64).collect())).collect()
-}
-
-fn say_baseline(means: &[Option<Vec<f64>>], segments: &[Segment], times: &[f64], factors: usize) -> Vec<Vec<f64>> {
-    times
-        .iter()
-        .map(|&t| {
-            let (mut num, mut den) = (vec![0.0; factors], 0.0);
-            for s in segments {
-                let Some(m) = &means[s.phone] else { continue };
-                let sd = (0.5 * (s.end_s - s.start_s)).max(0.02);
-                let w = (-0.5 * ((t - 0.5 * (s.start_s + s.end_s)) / sd).powi(2)).exp() + 1e-12;
-                den += w;
-                for k in 0..factors {
-                    num[k] += w * m[k];
-                }
-            }
-            num.iter().map(|v| v / den).collect()
-        })
-        .collect()
-}
-
 /// One utterance to say: its face model, its recording prepared as the model was, its labels.
 struct Utterance {
     model: FactorModel,
@@ -94,20 +61,14 @@ fn utterance(model: &FactorModel, reference: &Signature, set: &MarkerSet, labels
 }
 
 /// Pools each measure (said by the speech model and by the baseline) against the recording.
-fn judge(
-    speech_model: &SpeechModel,
-    base: &[Option<Vec<f64>>],
-    u: &Utterance,
-    measures: &[Measure],
-    out: [&mut Pooled; 2],
-) {
-    let factors = u.model.factors.len();
+fn judge(speech_model: &SpeechModel, base: &Baseline, u: &Utterance, measures: &[Measure], out: [&mut Pooled; 2]) {
     let end = SpeechModel::duration(&u.labels, 1.0);
     let frames: Vec<usize> = (0..u.prepared.frames()).filter(|&f| u.prepared.time_s(f) <= end).collect();
     let times: Vec<f64> = frames.iter().map(|&f| u.prepared.time_s(f)).collect();
     let said = speech_model.say(&u.model, &u.labels, &Voice::default(), end, &times);
     let signs = orient::signs(&orient::signature(&u.model), &speech_model.reference);
-    let naive: Vec<Vec<f64>> = say_baseline(base, &u.take.segments, &times, factors)
+    let naive: Vec<Vec<f64>> = base
+        .say(&u.take.segments, &times)
         .into_iter()
         .map(|v| v.iter().zip(&signs).map(|(x, s)| x * s).collect())
         .collect();
@@ -147,7 +108,7 @@ fn synthetic() {
             speech::score_take(&model, &reference, &t.recording.observed, &l).expect("scores")
         })
         .collect();
-    let base = baseline(&training, model.factors.len());
+    let base = Baseline::from_takes(&training);
     let measures = [
         Measure::jaw_height(synth::JAW_MARKER),
         Measure::lip_aperture("L4", "L10"),
@@ -210,49 +171,56 @@ fn hprc() {
     };
     let measures = [Measure::jaw_height("JAW"), Measure::lip_aperture("UL", "LL")];
     println!(
-        "| held out | jaw r | jaw RMS (mm) | aperture r | aperture RMS (mm) | baseline jaw r | baseline aperture r | f1…f5 r |"
+        "| held out | shrink (frames) | jaw r | jaw RMS (mm) | aperture r | aperture RMS (mm) | baseline jaw r | baseline aperture r | f1…f5 r |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut shrinks = vec![0.0, 2.0, 5.0, 10.0, 20.0, 50.0];
+    if !shrinks.contains(&SHRINK_FRAMES) {
+        shrinks.push(SHRINK_FRAMES);
+    }
     for (h, id) in speakers.iter().enumerate() {
-        let training: Vec<usize> = (0..3).filter(|&i| i != h).collect();
-        // The first training speaker's model says what each factor means.
-        let reference = orient::signature(&fitted[training[0]].0);
-        let takes: Vec<Take> = training
-            .iter()
-            .map(|&i| utterance(&fitted[i].0, &reference, &fitted[i].1, labels(speakers[i])).take)
-            .collect();
-        let learned = speech::learn(&takes).expect("learns");
-        let names = fitted[h].0.factors.iter().map(|f| f.name.clone()).collect();
-        let speech_model = SpeechModel::from_learned(&learned, names, Vec::new(), reference.clone(), takes.len());
-        let base = baseline(&takes, fitted[h].0.factors.len());
-        let (mut ours, mut naive) = (Pooled::default(), Pooled::default());
-        // The held-out speaker's own orientation: its scores are compared as its model gives them.
-        let own = orient::signature(&fitted[h].0);
-        let u = utterance(&fitted[h].0, &own, &fitted[h].1, labels(id));
-        judge(&speech_model, &base, &u, &measures, [&mut ours, &mut naive]);
-        let u = &u;
-        let said = speech_model.say(
-            &u.model,
-            &u.labels,
-            &Voice::default(),
-            SpeechModel::duration(&u.labels, 1.0),
-            &u.take.times,
-        );
-        let factor_r: Vec<String> = (0..u.model.factors.len())
-            .map(|k| {
-                let a: Vec<f64> = said.iter().map(|v| v[k]).collect();
-                let b: Vec<f64> = u.take.scores.iter().map(|v| v[k]).collect();
-                format!("{:.2}", pearson(&a, &b))
-            })
-            .collect();
-        let ((jr, jrms), (ar, arms)) = (ours.r_rms(0), ours.r_rms(1));
-        println!(
-            "| {} | {jr:.3} | {jrms:.2} | {ar:.3} | {arms:.2} | {:.3} | {:.3} | {} |",
-            &id[..3],
-            naive.r_rms(0).0,
-            naive.r_rms(1).0,
-            factor_r.join(" ")
-        );
+        for &shrink in &shrinks {
+            let training: Vec<usize> = (0..3).filter(|&i| i != h).collect();
+            // The first training speaker's model says what each factor means.
+            let reference = orient::signature(&fitted[training[0]].0);
+            let takes: Vec<Take> = training
+                .iter()
+                .map(|&i| utterance(&fitted[i].0, &reference, &fitted[i].1, labels(speakers[i])).take)
+                .collect();
+            let learned = learn_with(&takes, &LearnOptions { shrink_frames: shrink }).expect("learns");
+            let names = fitted[h].0.factors.iter().map(|f| f.name.clone()).collect();
+            let speech_model = SpeechModel::from_learned(&learned, names, Vec::new(), reference.clone(), takes.len());
+            let base = Baseline::from_takes(&takes);
+            let (mut ours, mut naive) = (Pooled::default(), Pooled::default());
+            // The held-out speaker's own orientation: its scores are compared as its model gives them.
+            let own = orient::signature(&fitted[h].0);
+            let u = utterance(&fitted[h].0, &own, &fitted[h].1, labels(id));
+            judge(&speech_model, &base, &u, &measures, [&mut ours, &mut naive]);
+            let u = &u;
+            let said = speech_model.say(
+                &u.model,
+                &u.labels,
+                &Voice::default(),
+                SpeechModel::duration(&u.labels, 1.0),
+                &u.take.times,
+            );
+            let factor_r: Vec<String> = (0..u.model.factors.len())
+                .map(|k| {
+                    let a: Vec<f64> = said.iter().map(|v| v[k]).collect();
+                    let b: Vec<f64> = u.take.scores.iter().map(|v| v[k]).collect();
+                    format!("{:.2}", pearson(&a, &b))
+                })
+                .collect();
+            let ((jr, jrms), (ar, arms)) = (ours.r_rms(0), ours.r_rms(1));
+            println!(
+                "| {} | {shrink}{} | {jr:.3} | {jrms:.2} | {ar:.3} | {arms:.2} | {:.3} | {:.3} | {} |",
+                &id[..3],
+                if shrink == SHRINK_FRAMES { " (default)" } else { "" },
+                naive.r_rms(0).0,
+                naive.r_rms(1).0,
+                factor_r.join(" ")
+            );
+        }
     }
 }
 

@@ -161,9 +161,11 @@ pub fn labiodental(mesh: &Mesh, look: &Look, binding: &ResolvedBinding) -> Optio
     };
     for &a in &lip_edge {
         let x = at(a).x;
-        let end = lip_edge.iter().copied().filter(|&e| (left..=right).contains(&at(e).x)).min_by(|&p, &q| {
-            (at(p).x - ends(x)).abs().total_cmp(&(at(q).x - ends(x)).abs())
-        });
+        let end = lip_edge
+            .iter()
+            .copied()
+            .filter(|&e| (left..=right).contains(&at(e).x))
+            .min_by(|&p, &q| (at(p).x - ends(x)).abs().total_cmp(&(at(q).x - ends(x)).abs()));
         let goal = if (left..=right).contains(&x) { offset(a) } else { end.map_or(Vec3::ZERO, offset) };
         tucks[a as usize].goal = goal.to_array();
     }

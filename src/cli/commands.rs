@@ -431,6 +431,7 @@ fn speech_demo(dir: &Path, model: &Path) -> Result<()> {
         takes,
         phones: Default::default(),
         rate: None,
+        shrink: facefactor::speech::learn::SHRINK_FRAMES,
         output: speech_path.clone().into(),
     })?;
     // "The birch canoe slid on the smooth planks", timed as the speaker would say it.

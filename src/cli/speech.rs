@@ -56,6 +56,12 @@ pub struct LearnSpeechArgs {
     /// Frame rate in Hz, for recordings in CSV without a time column.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
+    /// Fit every phone again drawn toward what its phonological features predict, with this
+    /// weight (frames' worth of squared error): phones with few tokens stay near the prediction.
+    /// 0 (the default) fits the takes alone; on HPRC with each speaker held out it did best
+    /// (docs/guide/speech.md).
+    #[arg(long, value_name = "FRAMES", default_value_t = speech::learn::SHRINK_FRAMES, value_parser = non_negative)]
+    pub shrink: f64,
     /// The speech model (JSON).
     #[arg(short, long, value_name = "SPEECH.json")]
     pub output: OutFile,
@@ -163,7 +169,8 @@ pub fn learn_speech(args: &LearnSpeechArgs) -> Result<()> {
         models[at].3 += 1;
         scored.push(take);
     }
-    let learned = speech::learn(&scored).context("learning the speech model")?;
+    let options = speech::learn::LearnOptions { shrink_frames: args.shrink };
+    let learned = speech::learn::learn_with(&scored, &options).context("learning the speech model")?;
     let face_models = models
         .iter()
         .map(|(path, _, sha256, takes)| FaceModelRef {
@@ -520,4 +527,12 @@ pub fn speech_source(
         None => output::Provenance { path: None, sha256: sha256_hex(&serde_json::to_vec(speech)?) },
     };
     Ok(SpeechSource { model, labels: file_source(labels)?, phoneset, voice, aligned: None })
+}
+
+/// A finite number ≥ 0 (`--shrink`).
+fn non_negative(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("`{text}` is not a number ≥ 0")),
+    }
 }

@@ -116,31 +116,41 @@ fn rate_prior(shape: &Shape) -> f64 {
     -shape.exponent * FALL_OFF_S.ln()
 }
 
+/// A Gaussian prior on every fitted phone's parameters: their means, and the weights (in frames'
+/// worth of squared error) of the target, the log magnitude and each log rate.
+struct Prior {
+    means: Vec<Dominance>,
+    weights: [f64; 3],
+}
+
+impl Prior {
+    fn of(&self, p: &[Dominance]) -> f64 {
+        let [wt, wm, wr] = self.weights;
+        p.iter()
+            .zip(&self.means)
+            .map(|(d, m)| {
+                wt * (d.target - m.target).powi(2)
+                    + wm * (d.log_magnitude - m.log_magnitude).powi(2)
+                    + wr * d.log_rate.iter().zip(&m.log_rate).map(|(b, c)| (b - c).powi(2)).sum::<f64>()
+            })
+            .sum()
+    }
+}
+
 /// Fits one factor: `slot[phone]` is the phone's place among the fitted ones, `start` their
-/// starting parameters and `anchor` their targets' prior means. Returns the parameters and the
-/// data's squared error.
+/// starting parameters. Returns the parameters and the data's squared error.
 fn fit_factor(
     data: &[Prepared],
     shape: &Shape,
     k: usize,
     slot: &[Option<usize>],
     start: Vec<Dominance>,
-    anchor: &[f64],
+    prior: &Prior,
 ) -> (Vec<Dominance>, f64) {
     let n = start.len() * 4;
     let b0 = rate_prior(shape);
     // Fall-offs stay between 30 ms and 1.2 s (for c = 1): faster would be a jump.
     let (a_lim, b_lim) = ((-6.0, 6.0), (b0 - 3.0, b0 + 0.7));
-    let prior = |p: &[Dominance]| -> f64 {
-        p.iter()
-            .zip(anchor)
-            .map(|(d, m)| {
-                PRIOR_TARGET * (d.target - m).powi(2)
-                    + PRIOR_MAGNITUDE * d.log_magnitude.powi(2)
-                    + PRIOR_RATE * d.log_rate.iter().map(|b| (b - b0).powi(2)).sum::<f64>()
-            })
-            .sum()
-    };
     let sse = |p: &[Dominance], jac: Option<(&mut Mat<f64>, &mut Vec<f64>)>| -> f64 {
         let get = |phone: usize| slot[phone].map_or(ZERO, |j| p[j]);
         let mut pull: Vec<Pull> = Vec::new();
@@ -186,17 +196,18 @@ fn fit_factor(
         total
     };
     let mut p = start;
-    let mut loss = sse(&p, None) + prior(&p);
+    let mut loss = sse(&p, None) + prior.of(&p);
     let mut mu = 1e-3;
     for _ in 0..ITERATIONS {
         let (mut jtj, mut jtr) = (Mat::<f64>::zeros(n, n), vec![0.0; n]);
         sse(&p, Some((&mut jtj, &mut jtr)));
-        for (j, d) in p.iter().enumerate() {
+        let [wt, wm, wr] = prior.weights;
+        for (j, (d, m)) in p.iter().zip(&prior.means).enumerate() {
             let terms = [
-                (4 * j, PRIOR_TARGET, d.target - anchor[j]),
-                (4 * j + 1, PRIOR_MAGNITUDE, d.log_magnitude),
-                (4 * j + 2, PRIOR_RATE, d.log_rate[0] - b0),
-                (4 * j + 3, PRIOR_RATE, d.log_rate[1] - b0),
+                (4 * j, wt, d.target - m.target),
+                (4 * j + 1, wm, d.log_magnitude - m.log_magnitude),
+                (4 * j + 2, wr, d.log_rate[0] - m.log_rate[0]),
+                (4 * j + 3, wr, d.log_rate[1] - m.log_rate[1]),
             ];
             for (c, w, dev) in terms {
                 jtj[(c, c)] += w;
@@ -220,7 +231,7 @@ fn fit_factor(
                     log_rate: [0, 1].map(|s| (d.log_rate[s] + step[(4 * j + 2 + s, 0)]).clamp(b_lim.0, b_lim.1)),
                 })
                 .collect();
-            let trial_loss = sse(&trial, None) + prior(&trial);
+            let trial_loss = sse(&trial, None) + prior.of(&trial);
             if trial_loss.is_finite() && trial_loss < loss {
                 let relative = (loss - trial_loss) / loss.max(1e-300);
                 p = trial;
@@ -241,16 +252,10 @@ fn fit_factor(
 
 const ZERO: Dominance = Dominance { target: 0.0, log_magnitude: -30.0, log_rate: [0.0, 0.0] };
 
-/// Learns the dominance model from `takes` (each scored with its own face model, all with the same
-/// number of factors).
-pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
-    let inv = inventory();
-    let factors = takes.iter().find_map(|t| t.scores.first().map(Vec::len)).ok_or(LearnError::NoFrames)?;
-    if let Some(t) = takes.iter().flat_map(|t| &t.scores).find(|s| s.len() != factors) {
-        return Err(LearnError::FactorCount(factors, t.len()));
-    }
-    // Per phone: the tokens and the scores at their midpoints (the targets' starting points).
-    let phones = inv.phones.len();
+/// Per inventory phone: its segments in `takes`, and the scores at those midpoints that fall on a
+/// scored frame (the nearest within half the segment and 20 ms).
+pub fn midpoint_scores(takes: &[Take]) -> (Vec<usize>, Vec<Vec<Vec<f64>>>) {
+    let phones = inventory().phones.len();
     let mut tokens = vec![0usize; phones];
     let mut midpoints: Vec<Vec<Vec<f64>>> = vec![Vec::new(); phones];
     for take in takes {
@@ -267,6 +272,44 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
             }
         }
     }
+    (tokens, midpoints)
+}
+
+/// How the learner is held back from fitting its takes too closely.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LearnOptions {
+    /// After the first fit, every phone is fitted again with its parameters drawn toward those its
+    /// features predict, with this weight (frames' worth of squared error): a phone with a few
+    /// tokens (a few frames each) stays near its features' prediction, one with many follows its
+    /// data. 0: the first fit, drawn only toward its midpoints' mean.
+    pub shrink_frames: f64,
+}
+
+impl Default for LearnOptions {
+    fn default() -> LearnOptions {
+        LearnOptions { shrink_frames: SHRINK_FRAMES }
+    }
+}
+
+/// [`LearnOptions::shrink_frames`] by default.
+pub const SHRINK_FRAMES: f64 = 0.0;
+
+/// Learns the dominance model from `takes` (each scored with its own face model, all with the same
+/// number of factors).
+pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
+    learn_with(takes, &LearnOptions::default())
+}
+
+/// [`learn`] with `options`.
+pub fn learn_with(takes: &[Take], options: &LearnOptions) -> Result<Learned, LearnError> {
+    let inv = inventory();
+    let factors = takes.iter().find_map(|t| t.scores.first().map(Vec::len)).ok_or(LearnError::NoFrames)?;
+    if let Some(t) = takes.iter().flat_map(|t| &t.scores).find(|s| s.len() != factors) {
+        return Err(LearnError::FactorCount(factors, t.len()));
+    }
+    // Per phone: the tokens and the scores at their midpoints (the targets' starting points).
+    let phones = inv.phones.len();
+    let (tokens, midpoints) = midpoint_scores(takes);
     let seen: Vec<usize> = (0..phones).filter(|&p| !midpoints[p].is_empty()).collect();
     if seen.is_empty() {
         return Err(LearnError::NoFrames);
@@ -301,10 +344,12 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
         let fitted: Vec<(Vec<Dominance>, f64)> = (0..factors)
             .into_par_iter()
             .map(|k| {
-                let anchor: Vec<f64> = seen.iter().map(|&p| mean(p, k)).collect();
-                let start =
-                    anchor.iter().map(|&target| Dominance { target, log_magnitude: 0.0, log_rate: [b0, b0] }).collect();
-                fit_factor(&data, &shape, k, &slot, start, &anchor)
+                let means: Vec<Dominance> = seen
+                    .iter()
+                    .map(|&p| Dominance { target: mean(p, k), log_magnitude: 0.0, log_rate: [b0, b0] })
+                    .collect();
+                let prior = Prior { means: means.clone(), weights: [PRIOR_TARGET, PRIOR_MAGNITUDE, PRIOR_RATE] };
+                fit_factor(&data, &shape, k, &slot, means, &prior)
             })
             .collect();
         let total: f64 = fitted.iter().map(|f| f.1).sum();
@@ -312,10 +357,24 @@ pub fn learn(takes: &[Take]) -> Result<Learned, LearnError> {
             best = Some((total, shape, fitted.into_iter().map(|f| f.0).collect()));
         }
     }
-    let (_, shape, by_factor) = best.expect("at least one candidate shape");
+    let (_, shape, mut by_factor) = best.expect("at least one candidate shape");
 
-    // Seen phones keep their fit; the others are predicted from their features.
-    let predicted = predict_unseen(&seen, &tokens, &by_factor, factors);
+    // Seen phones keep their fit, drawn toward what their features predict where asked; the others
+    // are predicted from their features.
+    let mut predicted = predict_unseen(&seen, &tokens, &by_factor, factors);
+    if options.shrink_frames > 0.0 {
+        let data = prepare(takes, &shape);
+        let w = options.shrink_frames;
+        by_factor = (0..factors)
+            .into_par_iter()
+            .map(|k| {
+                let means: Vec<Dominance> = seen.iter().map(|&p| predicted[p][k]).collect();
+                let prior = Prior { means, weights: [w, w, w] };
+                fit_factor(&data, &shape, k, &slot, by_factor[k].clone(), &prior).0
+            })
+            .collect();
+        predicted = predict_unseen(&seen, &tokens, &by_factor, factors);
+    }
     let params: Vec<Vec<Dominance>> = (0..phones)
         .map(|p| match slot[p] {
             Some(j) => (0..factors).map(|k| by_factor[k][j]).collect(),

@@ -2,6 +2,7 @@
 //! targets in factor space, learned from labelled takes (each scored with its own face model), and
 //! saying any labelled utterance as a track.
 
+pub mod baseline;
 pub mod coarticulation;
 pub mod contact;
 pub mod learn;

@@ -561,6 +561,29 @@ fn synth_writes_labelled_takes_that_learn_speech_learns_from() {
     assert_eq!(speech.face_models[0].path.as_deref(), Some("face.json"));
     assert_eq!(speech.fit.takes, 3);
     assert_eq!(speech.phones.len(), inventory().phones.len());
+    // --shrink draws every phone toward what its features predict: /s/ and /z/ share theirs (the
+    // features do not tell voicing), so held hard to the prediction they say the same, and
+    // learned from the takes alone they do not.
+    let targets = |speech: &SpeechModel, phone: &str| -> Vec<f64> {
+        let p = speech.phones.iter().find(|p| p.phone == phone).unwrap();
+        assert!(p.tokens > 0, "{phone} is in the takes");
+        p.factors.iter().map(|d| d.target).collect()
+    };
+    let apart = |speech: &SpeechModel| -> f64 {
+        targets(speech, "S").iter().zip(targets(speech, "Z")).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    };
+    let shrunk_path = dir.path().join("shrunk.json");
+    let mut shrunk_args = args.clone();
+    shrunk_args.truncate(shrunk_args.len() - 2);
+    shrunk_args.extend(["--shrink".into(), "1e6".into(), "-o".into(), shrunk_path.display().to_string()]);
+    ok(&shrunk_args.iter().map(String::as_str).collect::<Vec<_>>());
+    let shrunk = SpeechModel::load(&shrunk_path).unwrap();
+    assert!(
+        apart(&speech) > 0.05 && apart(&shrunk) < 0.01,
+        "/s/ and /z/ {} apart, {} shrunk",
+        apart(&speech),
+        apart(&shrunk)
+    );
     // Truncated, or a phone taken out by hand: refused with the file and what is wrong.
     let text = std::fs::read_to_string(&speech_path).unwrap();
     std::fs::write(&speech_path, &text[..text.len() / 2]).unwrap();
