@@ -89,6 +89,8 @@ fn main() -> ExitCode {
         }
         Command::View(args) => view::run(args),
         Command::Demo { output } => commands::demo(output),
+        Command::Completions { shell } => commands::completions(*shell),
+        Command::Man { command } => commands::man(command.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -530,3 +530,29 @@ fn skip_without_gpu(what: &str, result: Result<()>) -> Result<()> {
         other => other,
     }
 }
+
+/// Writes `shell`'s completion script for every command and flag to standard output.
+pub fn completions(shell: clap_complete::Shell) -> Result<()> {
+    let mut command = super::command();
+    clap_complete::generate(shell, &mut command, "facefactor", &mut std::io::stdout());
+    Ok(())
+}
+
+/// Writes the manual page of facefactor, or of its command `name`, to standard output.
+pub fn man(name: Option<&str>) -> Result<()> {
+    let command = super::command();
+    let page = match name {
+        None => clap_mangen::Man::new(command),
+        Some(name) => {
+            let names: Vec<&str> = command.get_subcommands().map(|s| s.get_name()).collect();
+            let Some(sub) = command.find_subcommand(name) else {
+                bail!("facefactor has no command `{name}` (it has {})", names.join(", "));
+            };
+            clap_mangen::Man::new(sub.clone()).title(format!("facefactor-{name}"))
+        }
+    };
+    let mut out = Vec::new();
+    page.render(&mut out).context("rendering the manual page")?;
+    std::io::Write::write_all(&mut std::io::stdout(), &out).context("writing the manual page")?;
+    Ok(())
+}

@@ -126,6 +126,18 @@ pub enum Command {
         #[arg(short, long, default_value = "facefactor-demo")]
         output: OutDir,
     },
+    /// Print a shell's completion script for facefactor, e.g.
+    /// `facefactor completions bash > ~/.local/share/bash-completion/completions/facefactor`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print a manual page (roff), of facefactor or of one command, e.g.
+    /// `facefactor man sequence | man -l -`.
+    Man {
+        /// The command (e.g. `sequence`); without one, facefactor's own page.
+        command: Option<String>,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -134,7 +146,8 @@ pub struct RenderArgs {
     pub face: FaceArgs,
     /// Factor values in σ units, e.g. `f1=2,f4=-1` (unset factors are 0), and channels:
     /// `blink`, `blink_l`, `blink_r` (0 open … 1 shut), `gaze_yaw`, `gaze_pitch` (degrees; over
-    /// --gaze), `head_yaw`, `head_pitch`, `head_roll` (degrees) and `head_x/y/z` (mm), e.g.
+    /// --gaze), `head_yaw`, `head_pitch`, `head_roll` (degrees), `head_x/y/z` (mm) and
+    /// `labiodental` (0 … 1: the lower lip on the upper teeth, as at /f v/), e.g.
     /// `blink=1,gaze_yaw=15`.
     #[arg(long, value_name = "NAME=VALUE,...", default_value = "")]
     pub set: String,

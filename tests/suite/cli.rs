@@ -163,6 +163,38 @@ fn help_explains_every_flag() {
     }
 }
 
+/// The shells' completions and the manual pages come from the same definitions as --help: every
+/// command completes, and a command's page lists its flags.
+#[test]
+fn completions_and_manual_pages_cover_every_command() {
+    // The commands as --help lists them: the indented lines between "Commands:" and "Options:".
+    let help = String::from_utf8(ok(&["--help"]).stdout).unwrap();
+    let listed = help.split("Commands:").nth(1).and_then(|t| t.split("Options:").next()).unwrap_or_default();
+    let commands: Vec<&str> = listed
+        .lines()
+        .filter(|l| l.starts_with("  ") && !l.starts_with("   "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|n| *n != "help")
+        .collect();
+    assert!(commands.len() > 15 && commands.contains(&"completions"), "{commands:?}");
+    for shell in ["bash", "zsh", "fish"] {
+        let script = String::from_utf8(ok(&["completions", shell]).stdout).unwrap();
+        for name in &commands {
+            assert!(script.contains(name), "{shell}'s completions lack `{name}`");
+        }
+    }
+    let page = String::from_utf8(ok(&["man", "sequence"]).stdout).unwrap();
+    assert!(page.contains(".TH facefactor-sequence"), "the page is titled after its command:\n{page}");
+    for flag in ["blink\\-free", "head\\-motion", "\\-\\-labels"] {
+        assert!(page.contains(flag), "sequence's page lacks {flag}");
+    }
+    let main = String::from_utf8(ok(&["man"]).stdout).unwrap();
+    assert!(main.contains("stimuli") && main.contains("learn\\-speech"), "the main page lists the commands");
+    let out = facefactor(&["man", "nonesuch"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("nonesuch") && err.contains("sequence"), "{err}");
+}
+
 #[test]
 fn figures_and_phones_from_the_command_line_on_real_ema() {
     let Some(data) = hprc_dir() else { return };
