@@ -6,7 +6,7 @@
 //!
 //! `cargo run --example ict_binding -- ../shared/data/ict-facekit > assets/bindings/ict-facekit.json`
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use facefactor::rig::{self, Binding, BoundMarker, Still, Units};
@@ -34,8 +34,16 @@ const CHIN: usize = 8;
 /// Above this height (cm) the face is skull-fixed: forehead and brows.
 const FOREHEAD_Y: f32 = 5.0;
 
+#[allow(dead_code)] // the test suite includes this file for `binding` alone
 fn main() -> Result<()> {
     let dir = PathBuf::from(std::env::args().nth(1).context("usage: ict_binding ICT_FACEKIT_DIR")?);
+    print!("{}", binding(&dir)?.to_json());
+    Ok(())
+}
+
+/// The layout bound to the ICT head in `dir` (its `generic_neutral_mesh.obj` and
+/// `vertex_indices.json`).
+pub fn binding(dir: &Path) -> Result<Binding> {
     let mesh = rig::read_obj(&dir.join("generic_neutral_mesh.obj"))?;
     let indices: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("vertex_indices.json"))?)?;
     let landmark = |i: usize| -> Result<usize> {
@@ -139,7 +147,7 @@ fn main() -> Result<()> {
         markers: JAW_MARKERS.iter().map(|m| m.to_string()).collect(),
         vertices: Still::runs(carried),
     };
-    let binding = Binding {
+    Ok(Binding {
         description: "ICT FaceKit generic_neutral_mesh.obj (MIT, USC ICT; not included): the synthetic speaker's \
                       65-marker layout at ICT vertices. Still: forehead, back of the head, upper teeth and gums, eyes. The jaw carries the lower teeth, the tongue and the floor of the mouth. \
                       Written by `cargo run --example ict_binding`."
@@ -150,7 +158,5 @@ fn main() -> Result<()> {
         face: Some(FACE),
         jaw: Some(jaw),
         lip_contour: None,
-    };
-    print!("{}", binding.to_json());
-    Ok(())
+    })
 }

@@ -164,6 +164,10 @@ struct Running {
     state: ViewerState,
     panel: PanelState,
     last_frame: Instant,
+    /// The face's area in the last frame: egui sizes its panels over the first frames, and a
+    /// window screenshot waits until the area holds still (else it shows a band of nothing beside
+    /// the side panel and the timeline half laid out).
+    last_face_rect: Option<egui::Rect>,
 }
 
 impl ApplicationHandler for App {
@@ -282,6 +286,7 @@ impl App {
             egui_renderer,
             blit,
             face_drawn: None,
+            last_face_rect: None,
             panels: None,
             panel_interval: if cpu { PANEL_INTERVAL_CPU } else { Duration::ZERO },
             copies,
@@ -344,6 +349,11 @@ impl App {
 
         // The face, at the physical size of the area the panels leave.
         let rect = ui_output.face_rect;
+        let settled = running.last_face_rect.replace(rect) == Some(rect);
+        if matches!(shot, Some(Shot::Window(_))) && !settled {
+            self.script.push_front((usize::MAX, Step::Screenshot(shot.take().expect("a window shot"))));
+            running.window.request_redraw();
+        }
         let face_size = ((rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32);
         if let Some(view) = running.state.preset {
             running.state.camera = running.scene.camera(view, face_size);

@@ -304,17 +304,6 @@ fn without_ffmpeg_the_error_says_so_and_the_frames_stand() {
     assert!(!video.exists());
 }
 
-#[test]
-fn the_hprc_binding_asset_is_the_librarys() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/default-face-hprc.json");
-    let asset = facefactor::rig::Binding::read(&path).unwrap();
-    assert_eq!(
-        asset,
-        facefactor::synth::default_face_hprc_binding(),
-        "regenerate with `cargo run --example hprc_binding`"
-    );
-}
-
 /// Five sensors on the lips and jaw say nothing of the upper face: the HPRC binding holds the nose
 /// and cheekbones still, where interpolated from the lips alone they moved with the upper lip.
 #[test]

@@ -201,6 +201,22 @@ fn the_screenshot_shows_the_face_beside_the_panels() {
     }
 }
 
+/// egui lays its panels out over the first frames: a script that asks for the window at once
+/// gets it once they hold still, every pixel opaque and the timeline whole (taken at once, a band
+/// beside the side panel was transparent and the timeline's curves were missing).
+#[test]
+fn a_window_screenshot_asked_for_at_once_waits_for_the_panels() {
+    let dir = tempdir();
+    std::fs::write(dir.path().join("s.json"), r#"{"steps": [{"set": {"f1": -1.5}}, {"screenshot": "w.png"}, "quit"]}"#)
+        .unwrap();
+    view(dir.path(), &["--view", "front", "--msaa", "1", "--script", "s.json"]);
+    let shot = png(&dir.path().join("w.png"));
+    let (w, h) = shot.dimensions();
+    assert_eq!(count(&shot, 0..w, 0..h, |p| p.0[3] < 255), 0, "transparent pixels");
+    let timeline = count(&shot, 320..w, h - 150..h, is_background);
+    assert_eq!(timeline, 0, "the face shows where the timeline belongs");
+}
+
 #[test]
 fn a_scripted_slider_change_changes_the_face_within_the_frame() {
     let dir = tempdir();
