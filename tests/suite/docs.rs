@@ -247,7 +247,7 @@ fn every_page_is_run_and_every_shell_block_is_tagged() {
     assert!(run > shown, "most blocks run: {run} run, {shown} shown only");
 }
 
-// The pages' runs take about 11 minutes together on a 2-core machine (lavapipe renders every
+// The pages' runs take about 8 minutes together on a 2-core machine (lavapipe renders every
 // sequence and stimulus set they make), so `cargo test` leaves them to `.ci/run`, which runs them
 // with `cargo test docs:: -- --ignored`.
 
