@@ -231,10 +231,10 @@ fn every_page_is_run_and_every_shell_block_is_tagged() {
                 block.line,
                 block.info
             );
-            if let Some(path) = block.info.split_whitespace().nth(1).and_then(|w| w.strip_prefix("file=")) {
-                if let Ok(committed) = std::fs::read_to_string(repo().join(path)) {
-                    assert_eq!(block.text, committed, "{page}:{}: the text shows {path} other than it is", block.line);
-                }
+            if let Some(path) = block.info.split_whitespace().nth(1).and_then(|w| w.strip_prefix("file="))
+                && let Ok(committed) = std::fs::read_to_string(repo().join(path))
+            {
+                assert_eq!(block.text, committed, "{page}:{}: the text shows {path} other than it is", block.line);
             }
             match block.info.as_str() {
                 "sh" => run += 1,
