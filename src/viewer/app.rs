@@ -350,8 +350,8 @@ impl App {
         // The face, at the physical size of the area the panels leave.
         let rect = ui_output.face_rect;
         let settled = running.last_face_rect.replace(rect) == Some(rect);
-        if matches!(shot, Some(Shot::Window(_))) && !settled {
-            self.script.push_front((usize::MAX, Step::Screenshot(shot.take().expect("a window shot"))));
+        if let Some(early) = shot.take_if(|s| !settled && matches!(s, Shot::Window(_))) {
+            self.script.push_front((usize::MAX, Step::Screenshot(early)));
             running.window.request_redraw();
         }
         let face_size = ((rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32);

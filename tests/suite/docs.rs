@@ -112,18 +112,9 @@ fn run_page(page: &Path) -> Ran {
             }
             ["sh", "no_run"] => shown += 1,
             [_, file] if file.starts_with("file=") => {
-                // A file the text shows whole: the committed one where it is committed, and in the
-                // scratch clone for the commands that read it.
+                // A file the text shows whole, in the scratch clone for the commands that read it
+                // (equal to the committed one: `every_page_is_run_and_every_shell_block_is_tagged`).
                 let path = &file["file=".len()..];
-                if let Ok(committed) = std::fs::read_to_string(root.join(path)) {
-                    assert_eq!(
-                        block.text,
-                        committed,
-                        "{}:{}: the text shows {path} other than it is",
-                        page.display(),
-                        block.line
-                    );
-                }
                 let to = clone.join(path);
                 std::fs::create_dir_all(to.parent().unwrap()).unwrap();
                 std::fs::write(to, &block.text).unwrap();
