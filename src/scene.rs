@@ -2,9 +2,9 @@
 //! `appearance`), the camera framing of the face, and the overlays of the method's figures
 //! (markers, ±kσ vectors).
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{Mat4, Vec3};
 
-use crate::anim::{Channels, channels};
+use crate::anim::Channels;
 use crate::appearance::carriage::{self, Carriage};
 use crate::appearance::eyes::{self, Gaze};
 use crate::appearance::labiodental::{self, Labiodental};
@@ -119,6 +119,22 @@ pub fn occlusion_motion(look: &mut Look, basis: &FaceBasis) -> Vec<f32> {
     motion
 }
 
+/// The sphere around the face region (mesh units): what the preset cameras frame.
+pub fn face_sphere(rig: &Rig) -> (Vec3, f32) {
+    let face = &rig.mesh.positions[rig.binding.face.clone()];
+    let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
+        let p = Vec3::from(*p);
+        (lo.min(p), hi.max(p))
+    });
+    ((lo + hi) / 2.0, (hi - lo).length() / 2.0 * 0.92)
+}
+
+/// How `rig`'s vertices are carried besides the factors, for its `look`.
+pub fn carriage_of(rig: &Rig, look: &Look) -> Carriage {
+    let (center, radius) = face_sphere(rig);
+    carriage::carriage(&rig.mesh, look, &eyes::eyes(&rig.mesh, look), center, radius)
+}
+
 /// A rigged, model-driven face on the GPU.
 pub struct Scene {
     pub rig: Rig,
@@ -143,14 +159,8 @@ impl Scene {
         let mesh = &rig.mesh;
         let mut look = appearance::look(mesh, Some(&rig.binding), &occlusion_poses(&rig, &basis));
         let motion = occlusion_motion(&mut look, &basis);
-        let face = &mesh.positions[rig.binding.face.clone()];
-        let (lo, hi) = face.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| {
-            let p = Vec3::from(*p);
-            (lo.min(p), hi.max(p))
-        });
-        let center = (lo + hi) / 2.0;
-        let radius = (hi - lo).length() / 2.0 * 0.92;
-        let carriage = carriage::carriage(mesh, &look, &eyes::eyes(mesh, &look), center, radius);
+        let (center, radius) = face_sphere(&rig);
+        let carriage = carriage_of(&rig, &look);
         let labiodental = labiodental::labiodental(mesh, &look, &rig.binding);
         let tucks = labiodental.as_ref().map_or(&[][..], |l| &l.tucks);
         let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices, tucks);
@@ -159,59 +169,21 @@ impl Scene {
         Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, channels, carriage, labiodental }
     }
 
-    /// The head's rigid motion for the channels (mesh coordinates): turned about the neck's
-    /// pivot, then moved.
+    /// The head's rigid motion for the channels (mesh coordinates; see [`Carriage::head_motion`]).
     pub fn head_motion(&self) -> Mat4 {
-        let c = &self.channels;
-        let rotation = Quat::from_mat3(&c.head_matrix().as_mat3());
-        let shift = Vec3::from(c.head_translation.map(|v| v as f32)) * self.rig.binding.units.per_mm();
-        let pivot = self.carriage.pivot;
-        Mat4::from_translation(pivot + shift) * Mat4::from_quat(rotation) * Mat4::from_translation(-pivot)
+        self.carriage.head_motion(&self.channels, self.rig.binding.units.per_mm())
     }
 
     /// Where the eyes, lids and head are for the channels, the eyes turned to the camera when
     /// the gaze is the camera's and the channels do not say where they look.
     pub fn pose(&self, camera: &Camera) -> Pose {
-        let head = self.head_motion();
-        let eyes = &self.carriage.eyes;
-        let middle = eyes.iter().map(|e| e.centre).sum::<Vec3>() / eyes.len().max(1) as f32;
-        let distance = (channels::GAZE_DISTANCE_MM as f32) * self.rig.binding.units.per_mm();
-        let offset = self.channels.gaze_offset;
-        let target = match (self.channels.gaze, self.gaze) {
-            (Some(angles), _) => Some(middle + channels::gaze_direction(angles).as_vec3() * distance),
-            // The camera as the head sees it, moved by natural gaze.
-            (None, Gaze::Camera) => {
-                let camera = head.inverse().transform_point3(camera.eye());
-                Some(if offset == [0.0; 2] {
-                    camera
-                } else {
-                    let to = (camera - middle).as_dvec3();
-                    let aim = [to.x.atan2(to.z).to_degrees(), (to.y / to.length()).asin().to_degrees()];
-                    let angles = [aim[0] + offset[0], aim[1] + offset[1]];
-                    middle + channels::gaze_direction(angles).as_vec3() * to.length() as f32
-                })
-            }
-            (None, Gaze::Ahead) if offset != [0.0; 2] => {
-                Some(middle + channels::gaze_direction(offset).as_vec3() * distance)
-            }
-            (None, Gaze::Ahead) => None,
-        };
-        let mut pose = Pose { head, labiodental: self.channels.labiodental as f32, ..Pose::default() };
-        for (slot, eye) in self.carriage.eyes.iter().enumerate() {
-            let turn = target.map_or(Quat::IDENTITY, |t| eyes::turn(eye, t));
-            pose.eyes[slot] =
-                Mat4::from_translation(eye.centre) * Mat4::from_quat(turn) * Mat4::from_translation(-eye.centre);
-            pose.centres[slot] = eye.centre;
-            pose.blink[slot] = self.channels.blink[slot] as f32;
-            let looking = turn * eye.forward;
-            pose.pitch[slot] = looking.y.asin() - eye.forward.y.asin();
-            // The lids keep a hair's breadth (0.3 mm) off the eyeball.
-            let (bulge, edge) = self.carriage.corneas[slot];
-            let hair = 0.3 * self.rig.binding.units.per_mm();
-            pose.clear_radius[slot] = eye.radius + hair;
-            pose.cornea[slot] = (bulge, edge, looking);
-        }
-        pose
+        let camera = (self.gaze == Gaze::Camera).then(|| camera.eye());
+        self.carriage.pose(&self.channels, self.rig.binding.units.per_mm(), camera)
+    }
+
+    /// How the vertices are carried besides the factors (eyes, lids, head).
+    pub fn carriage(&self) -> &Carriage {
+        &self.carriage
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {

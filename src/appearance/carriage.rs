@@ -10,11 +10,12 @@
 //! lower one, and the lower margin up to it; skin further from the margins turns less, fading out
 //! toward the brow and the cheek.
 
-use glam::Vec3;
+use glam::{Mat4, Quat, Vec3};
 
-use super::eyes::Eye;
+use super::eyes::{self, Eye};
 use super::{Look, Tissue, smoothstep};
-use crate::gpu::Carry;
+use crate::anim::{Channels, channels};
+use crate::gpu::{Carry, Pose};
 use crate::rig::Mesh;
 
 /// Where the closed lids meet, as a share of the fissure's height above the lower margin: the
@@ -44,6 +45,90 @@ pub struct Carriage {
     /// Per eye, how far its front (cornea, iris) stands out of its sphere (mesh units), and the
     /// cosine of the angle from its forward within which it does: closing lids pass over it.
     pub corneas: Vec<(f32, f32)>,
+}
+
+/// How far the lids keep off the eyeball (mm): a hair's breadth.
+const LID_CLEARANCE_MM: f32 = 0.3;
+
+impl Carriage {
+    /// The head's rigid motion for `channels` (mesh coordinates, `per_mm` mesh units to the mm):
+    /// turned about the neck's pivot, then moved.
+    pub fn head_motion(&self, channels: &Channels, per_mm: f32) -> Mat4 {
+        let rotation = Quat::from_mat3(&channels.head_matrix().as_mat3());
+        let shift = Vec3::from(channels.head_translation.map(|v| v as f32)) * per_mm;
+        Mat4::from_translation(self.pivot + shift) * Mat4::from_quat(rotation) * Mat4::from_translation(-self.pivot)
+    }
+
+    /// Where the eyes, lids and head are for `channels`. The eyes look where the channels say,
+    /// else at `camera` (a point in the world, moved by natural gaze) where given, else ahead
+    /// (moved by natural gaze).
+    pub fn pose(&self, channels: &Channels, per_mm: f32, camera: Option<Vec3>) -> Pose {
+        let head = self.head_motion(channels, per_mm);
+        let eyes = &self.eyes;
+        let middle = eyes.iter().map(|e| e.centre).sum::<Vec3>() / eyes.len().max(1) as f32;
+        let distance = (channels::GAZE_DISTANCE_MM as f32) * per_mm;
+        let offset = channels.gaze_offset;
+        let target = match (channels.gaze, camera) {
+            (Some(angles), _) => Some(middle + channels::gaze_direction(angles).as_vec3() * distance),
+            // The camera as the head sees it, moved by natural gaze.
+            (None, Some(camera)) => {
+                let camera = head.inverse().transform_point3(camera);
+                Some(if offset == [0.0; 2] {
+                    camera
+                } else {
+                    let to = (camera - middle).as_dvec3();
+                    let aim = [to.x.atan2(to.z).to_degrees(), (to.y / to.length()).asin().to_degrees()];
+                    let angles = [aim[0] + offset[0], aim[1] + offset[1]];
+                    middle + channels::gaze_direction(angles).as_vec3() * to.length() as f32
+                })
+            }
+            (None, None) if offset != [0.0; 2] => Some(middle + channels::gaze_direction(offset).as_vec3() * distance),
+            (None, None) => None,
+        };
+        let mut pose = Pose { head, labiodental: channels.labiodental as f32, ..Pose::default() };
+        for (slot, eye) in eyes.iter().enumerate() {
+            let turn = target.map_or(Quat::IDENTITY, |t| eyes::turn(eye, t));
+            pose.eyes[slot] =
+                Mat4::from_translation(eye.centre) * Mat4::from_quat(turn) * Mat4::from_translation(-eye.centre);
+            pose.centres[slot] = eye.centre;
+            pose.blink[slot] = channels.blink[slot] as f32;
+            let looking = turn * eye.forward;
+            pose.pitch[slot] = looking.y.asin() - eye.forward.y.asin();
+            let (bulge, edge) = self.corneas[slot];
+            pose.clear_radius[slot] = eye.radius + LID_CLEARANCE_MM * per_mm;
+            pose.cornea[slot] = (bulge, edge, looking);
+        }
+        pose
+    }
+
+    /// Where vertex `v`, at `p` after the factors (and the labiodental contact), is carried by
+    /// `pose`: the deformation pass's last step on the CPU, for exports that bake it.
+    pub fn carry(&self, v: usize, p: Vec3, pose: &Pose) -> Vec3 {
+        let c = self.vertices[v];
+        let slot = (c.eye & 0xff) as usize;
+        let mut q = p;
+        if slot == 1 || slot == 2 {
+            let i = slot - 1;
+            if c.eye & LID != 0 {
+                let a = pose.blink[i] * c.lid + pose.pitch[i] * c.follow;
+                let d = q - pose.centres[i];
+                let (s, co) = a.sin_cos();
+                let mut turned = Vec3::new(d.x, d.y * co - d.z * s, d.y * s + d.z * co);
+                // A lid passing over the cornea rides over it.
+                let r = turned.length();
+                let (bulge, edge, looking) = pose.cornea[i];
+                let facing = turned.dot(looking) / r.max(1e-6);
+                let clear = pose.clear_radius[i] + bulge * smoothstep(edge, 1.0, facing);
+                if r < clear && r > 0.0 {
+                    turned *= clear / r;
+                }
+                q = pose.centres[i] + turned;
+            } else {
+                q = pose.eyes[i].transform_point3(q);
+            }
+        }
+        q.lerp(pose.head.transform_point3(q), c.head)
+    }
 }
 
 /// The carriage of `mesh`'s vertices for its `eyes` (at most two are turned; the left first).

@@ -4,16 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::{ArgAction, Args};
+use clap::{ArgAction, Args, ValueEnum};
 use serde_json::json;
 
 use super::paths::{OutDir, OutFile};
 use facefactor::anim::{FactorTrack, Manipulation, Manipulations, Track};
 use facefactor::appearance;
-use facefactor::export::{self, Face, Options, Sampling};
+use facefactor::export::{self, Face, Options, Sampling, Weights};
 use facefactor::fsutil::write_atomically;
 use facefactor::output;
-use facefactor::scene::occlusion_poses;
+use facefactor::scene::{carriage_of, occlusion_poses};
 
 use super::inputs::FaceArgs;
 use super::inputs::{audio_duration, file_source, model_source};
@@ -40,6 +40,22 @@ pub struct ExportArgs {
     /// Morph the normals too: per factor (n(+1σ) − n(−1σ)) / 2, so lighting follows the motion.
     #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
     pub morph_normals: bool,
+    /// How the factors' weights are written: `sigma`, one morph target per factor weighted by
+    /// its value in σ (negative too; three.js, Babylon.js, the web page); `unit`, two targets per
+    /// factor (`f1+3sd`, `f1-3sd`: its + and − direction at --unit-range σ), each weighted 0 … 1,
+    /// for tools that clamp weights to [0, 1] (Blender's importer as shipped, ARKit-style rigs,
+    /// Unity and Unreal by default). Both are the same face.
+    #[arg(long, value_enum, default_value_t = WeightsArg::Sigma)]
+    pub weights: WeightsArg,
+    /// With --weights unit: how many σ a weight of 1 is. Default: 3, or the track's largest
+    /// |value| rounded up where it goes further.
+    #[arg(long, value_name = "SIGMA", requires = "weights")]
+    pub unit_range: Option<f64>,
+    /// Carry the blinks (morph targets `blink_l`, `blink_r`) and the head and the eyes (joints
+    /// `head`, `eye_l`, `eye_r` skinning the mesh) besides the factors, and the track's blink,
+    /// gaze and head channels as their animation. `false`: the factors alone, no skin.
+    #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
+    pub channels: bool,
     /// Store a target that moves few of a part's vertices as a sparse accessor when that is smaller.
     #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
     pub sparse: bool,
@@ -70,6 +86,13 @@ pub struct ExportArgs {
     /// since it did).
     #[arg(long, requires = "html")]
     pub force: bool,
+}
+
+/// `--weights`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum WeightsArg {
+    Sigma,
+    Unit,
 }
 
 pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> {
@@ -106,8 +129,15 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let track = args.track.as_deref().map(Track::read).transpose()?;
     let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
     if let Some(channels) = values_at.as_ref().map(FactorTrack::channel_curves).filter(|c| !c.is_empty()) {
-        let names: Vec<&str> = channels.iter().map(|c| c.factor.as_str()).collect();
-        eprintln!("note: the glTF carries the factors only; the track's {} are not exported", names.join(", "));
+        let left: Vec<&str> = channels
+            .iter()
+            .map(|c| c.factor.as_str())
+            .filter(|name| !args.channels || *name == "labiodental")
+            .collect();
+        if !left.is_empty() {
+            let why = if args.channels { "glTF cannot carry it as drawn" } else { "--channels false" };
+            eprintln!("note: the track's {} not exported ({why})", left.join(", "));
+        }
     }
     if let Some(track) = &track {
         // The animation is checked on the frame grid (and sampled there when it must be).
@@ -120,13 +150,35 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let poses = if args.occlusion { occlusion_poses(&rig, &basis) } else { Vec::new() };
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &poses);
     let contact = basis.lip_contact.as_ref();
-    let animation = values_at
-        .as_ref()
-        .map(|t| export::animation::weights(t, &manipulate, names.len(), args.fps, args.resample, contact));
+    let carriage = args.channels.then(|| carriage_of(&rig, &look));
+    let units = rig.binding.units;
     // The pose shown when nothing plays: the rest pose as manipulated (a frozen factor's value),
     // the lips held at their contact.
     let mut pose = vec![0.0; names.len()];
     manipulate.apply(&mut pose);
+    let weights = match args.weights {
+        WeightsArg::Sigma => Weights::Sigma,
+        WeightsArg::Unit => Weights::Unit {
+            range: unit_range(args.unit_range, values_at.as_ref(), &manipulate, &pose, names.len(), args.fps)?,
+        },
+    };
+    let animation = values_at.as_ref().map(|t| {
+        let blinks = carriage.as_ref().map_or(0, export::lidded_eyes);
+        // One sampler holds every weight: keyed blinks, and pairs of a smooth curve, are sampled.
+        let sampled = args.resample || (blinks > 0 && export::animation::keys_blinks(t));
+        let mut w = export::animation::weights(t, &manipulate, names.len(), args.fps, sampled, contact);
+        if w.sampling == Sampling::CubicSpline && weights != Weights::Sigma {
+            w = export::animation::weights(t, &manipulate, names.len(), args.fps, true, contact);
+        }
+        let present = w.outputs.len() / w.times.len().max(1) / if w.sampling == Sampling::CubicSpline { 3 } else { 1 };
+        let w = w.written(weights, names.len());
+        let present = present * if weights == Weights::Sigma { 1 } else { 2 };
+        let w = w.with_more(present, 2 * blinks, |time| export::blink_weights(t.channels_at(time).blink, blinks));
+        export::Animation {
+            weights: Some(w),
+            joints: carriage.as_ref().and_then(|c| export::animation::joints(t, c, units, args.fps)),
+        }
+    });
 
     let extras = json!({
         "facefactor_version": env!("CARGO_PKG_VERSION"),
@@ -135,7 +187,11 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         "binding": binding_source,
         "track": args.track.as_deref().map(file_source).transpose()?,
         "manipulations": manipulation_list,
-        "weights": "each morph target is one factor; its weight is the factor's value in σ (standard deviations of the speaker's own motion)",
+        "weights": match weights {
+            Weights::Sigma => "each of the first morph targets is one factor; its weight is the factor's value in σ (standard deviations of the speaker's own motion)".to_string(),
+            Weights::Unit { range } => format!("each factor is two morph targets, its + and − direction at {} σ (standard deviations of the speaker's own motion); each weight is 0 … 1", facefactor::numbers::readable(f64::from(range))),
+        },
+        "channels": if args.channels { "blink_l and blink_r are morph targets (0 open … 1 shut), blink_l_arc and blink_r_arc their lids' bulge at half closure (weight 4w(1 − w) for a blink of w); the head and the eyes are joints (head, eye_l, eye_r), the head turning about the neck" } else { "none" },
         "factors": model.report.factors.iter().map(|f| json!({
             "name": f.name,
             "label": f.label,
@@ -148,8 +204,10 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         sparse: args.sparse,
         parts: args.part.clone(),
         pose: basis.held(&pose.iter().map(|&v| v as f32).collect::<Vec<_>>()),
+        weights,
     };
-    let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let face =
+        Face { mesh: &rig.mesh, look: &look, basis: &basis, units, factor_names: &names, carriage: carriage.as_ref() };
     let document = export::build(&face, animation.as_ref(), extras, &options)?;
     let mut written: Vec<PathBuf> = args.output.iter().map(|o| o.to_path_buf()).collect();
     if let Some(folder) = &mut page_folder {
@@ -160,11 +218,14 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     }
     if let Some(folder) = &mut page_folder {
         folder.wrote("face.glb")?;
-        let track_end = animation.as_ref().map(|a| a.times.last().copied().unwrap_or(0.0) as f64);
+        let track_end =
+            animation.as_ref().and_then(|a| a.weights.as_ref()).map(|a| a.times.last().copied().unwrap_or(0.0) as f64);
         web_page(args, folder, track_end, audio_duration)?;
     }
 
     let primitives = document.root.meshes.first().map_or(0, |m| m.primitives.len());
+    let targets = weights.target_names(&names);
+    let blinks = carriage.as_ref().map_or(0, export::lidded_eyes);
     let vertices: u64 = document
         .root
         .meshes
@@ -173,16 +234,24 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         .filter_map(|p| p.attributes.iter().next().map(|(_, &a)| document.root.accessors[a.value()].count.0))
         .sum();
     for path in &written {
+        let more = match carriage.as_ref() {
+            Some(c) => format!(
+                "{}; joints head, {}",
+                export::blink_targets(blinks).iter().map(|n| format!(", {n}")).collect::<String>(),
+                export::EYE_JOINTS[..c.eyes.len().min(2)].join(", ")
+            ),
+            None => String::new(),
+        };
         eprintln!(
-            "{}: {} parts, {vertices} vertices, {} morph targets ({}), {}",
+            "{}: {} parts, {vertices} vertices, {} morph targets ({}{more}), {}",
             path.display(),
             primitives,
-            names.len(),
-            names.join(", "),
+            targets.len() + 2 * blinks,
+            targets.join(", "),
             size_text(path)
         );
     }
-    if let Some(a) = &animation {
+    if let Some(a) = animation.as_ref().and_then(|a| a.weights.as_ref()) {
         let kind = match a.sampling {
             Sampling::Step => "step",
             Sampling::Linear => "linear",
@@ -196,6 +265,36 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         eprintln!("animation: {} keys, {kind} ({how}), {:.3} s", a.times.len(), a.times.last().copied().unwrap_or(0.0));
     }
     Ok(())
+}
+
+/// How many σ a unit weight is: `asked`, which must hold the track and the pose; else 3σ, or the
+/// largest |value| of the track (at its keys and frames) and the pose rounded up.
+fn unit_range(
+    asked: Option<f64>,
+    track: Option<&FactorTrack>,
+    manipulate: &Manipulations,
+    pose: &[f64],
+    factors: usize,
+    fps: f64,
+) -> Result<f32> {
+    let sampled = track.map(|t| export::animation::weights(t, manipulate, factors, fps, true, None));
+    let largest = sampled
+        .iter()
+        .flat_map(|a| a.outputs.iter().map(|v| f64::from(v.abs())))
+        .chain(pose.iter().map(|v| v.abs()))
+        .fold(0.0, f64::max);
+    match asked {
+        Some(range) if !(range.is_finite() && range > 0.0) => {
+            bail!("--unit-range {}: must be a positive number of σ", facefactor::numbers::readable(range))
+        }
+        Some(range) if largest > range + 1e-6 => bail!(
+            "--unit-range {}: the track reaches {:.2} σ, which a weight of at most 1 cannot hold",
+            facefactor::numbers::readable(range),
+            largest
+        ),
+        Some(range) => Ok(range as f32),
+        None => Ok(largest.ceil().max(3.0) as f32),
+    }
 }
 
 /// A location the page can load three.js from: a path or URL ending in `/`, nothing that a

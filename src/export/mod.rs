@@ -8,6 +8,18 @@
 //! no per-vertex occlusion, and without it an open mouth's inside is lit like the lips), UVs where
 //! there is a texture, and one material per mesh material. Targets of a part that a factor leaves still hold no data (one
 //! sparse zero); targets that move few of a part's vertices are sparse when that is smaller.
+//!
+//! Where the face's carriage is given, the rest of what facefactor draws travels too: each eye's
+//! blink is one more morph target (`blink_l`, `blink_r`: the lids at a full blink), and the mesh is
+//! skinned to four joints, so the head's and the eyes' channels are joints' TRS animations. A lid
+//! turns on an arc about its eyeball where a target moves it on a straight line, which at half
+//! closure would cut into the eyeball by a millimetre: each blink has a second target, `_arc`, the
+//! arc's bulge at half closure, weighted 4w(1 − w) by the animation (exact at w = 0, ½ and 1). The
+//! compute shader blends each vertex between staying and following the head by its weight h, and
+//! turns an eyeball rigidly about its centre: that is exactly linear blend skinning with a still
+//! `body` joint (weight 1 − h) and a `head` joint (weight h) turning about the neck's pivot, and
+//! eye joints (`eye_l`, `eye_r`) under the head turning about the eyeballs' centres. glTF applies
+//! morph targets before the skin, as the shader does its factors before the carriage.
 
 pub mod animation;
 mod glb;
@@ -19,11 +31,13 @@ use std::path::{Path, PathBuf};
 use gltf::json::{self, validation::Checked::Valid, validation::USize64};
 use serde_json::json;
 
+use crate::anim::Channels;
 use crate::appearance::Look;
+use crate::appearance::carriage::Carriage;
 use crate::gpu::Blending;
 use crate::rig::{FaceBasis, Mesh, Units, vertex_normals};
 
-pub use animation::{Sampling, WeightsAnimation};
+pub use animation::{Animation, JointsAnimation, Sampling, WeightsAnimation};
 pub use glb::write;
 
 /// Displacements below this (metres per σ) are no displacement: far from the mouth the skinning's
@@ -51,7 +65,73 @@ pub struct Face<'a> {
     pub basis: &'a FaceBasis,
     pub units: Units,
     pub factor_names: &'a [String],
+    /// How the eyes, lids and head are carried (see `appearance::carriage`): with it, the blinks
+    /// are morph targets and the head and eyes joints; without it, the factors alone.
+    pub carriage: Option<&'a Carriage>,
 }
+
+/// How a factor's weights are written.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Weights {
+    /// One target per factor, its weight the factor's value in σ (negative values too): exact in
+    /// three.js, Babylon.js and other engines that take any weight.
+    Sigma,
+    /// Two targets per factor, its + and − direction at `range` σ (named `f1+3sd`, `f1-3sd`), each
+    /// weighted 0 … 1: for tools that clamp weights to [0, 1] (Blender's importer, ARKit-style
+    /// rigs, Unity and Unreal by default). The sum is the same face.
+    Unit { range: f32 },
+}
+
+impl Weights {
+    /// The target names of `factors` written this way.
+    pub fn target_names(self, factors: &[String]) -> Vec<String> {
+        match self {
+            Weights::Sigma => factors.to_vec(),
+            Weights::Unit { range } => factors
+                .iter()
+                .flat_map(|f| [format!("{f}+{}sd", numbers_text(range)), format!("{f}-{}sd", numbers_text(range))])
+                .collect(),
+        }
+    }
+
+    /// The targets' weights for factor values `values` (σ).
+    pub fn of(self, values: &[f32]) -> Vec<f32> {
+        match self {
+            Weights::Sigma => values.to_vec(),
+            Weights::Unit { range } => {
+                values.iter().flat_map(|&v| [v.max(0.0) / range, (-v).max(0.0) / range]).collect()
+            }
+        }
+    }
+}
+
+fn numbers_text(range: f32) -> String {
+    crate::numbers::readable(f64::from(range))
+}
+
+/// The blink targets' names, eye slot 0 (the head's left) first: the lids shut, then their arcs'
+/// bulges at half closure (see the module's notes).
+pub const BLINK_TARGETS: [&str; 4] = ["blink_l", "blink_r", "blink_l_arc", "blink_r_arc"];
+
+/// How many eyes of `carriage` have lids that blink (their slots come first).
+pub fn lidded_eyes(carriage: &Carriage) -> usize {
+    let lidded =
+        |slot: usize| carriage.vertices.iter().any(|c| c.eye == crate::appearance::carriage::LID | (slot as u32 + 1));
+    (0..carriage.eyes.len().min(2)).take_while(|&slot| lidded(slot)).count()
+}
+
+/// The blink targets' names for `eyes` lidded eyes.
+pub fn blink_targets(eyes: usize) -> Vec<&'static str> {
+    [&BLINK_TARGETS[..eyes], &BLINK_TARGETS[2..2 + eyes]].concat()
+}
+
+/// The blink targets' weights for each eye's closure `blink` (0 open … 1 shut), `eyes` of them.
+pub fn blink_weights(blink: [f64; 2], eyes: usize) -> Vec<f32> {
+    let shut = blink.map(|b| b as f32);
+    shut[..eyes].iter().copied().chain(shut[..eyes].iter().map(|w| 4.0 * w * (1.0 - w))).collect()
+}
+/// The eye joints' names, slot 0 first.
+pub const EYE_JOINTS: [&str; 2] = ["eye_l", "eye_r"];
 
 /// What to write.
 #[derive(Clone, Debug)]
@@ -64,12 +144,24 @@ pub struct Options {
     pub parts: Vec<String>,
     /// The pose shown when nothing plays (`mesh.weights`, σ per factor; empty: the rest pose).
     pub pose: Vec<f32>,
+    pub weights: Weights,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { morph_normals: true, sparse: true, parts: Vec::new(), pose: Vec::new() }
+        Options { morph_normals: true, sparse: true, parts: Vec::new(), pose: Vec::new(), weights: Weights::Sigma }
     }
+}
+
+/// What one morph target is.
+#[derive(Clone, Copy)]
+enum Target {
+    /// Factor `f` times `gain` σ.
+    Factor { f: usize, gain: f32 },
+    /// Eye slot's full blink.
+    Blink(usize),
+    /// Eye slot's lids' bulge off the straight line at half closure.
+    BlinkArc(usize),
 }
 
 /// A glTF document and its binary buffer.
@@ -86,10 +178,11 @@ fn metres(units: Units) -> f32 {
     }
 }
 
-/// The document for `face`, with `animation` (if any) driving its weights and `extras` on the asset.
+/// The document for `face`, with `animation` (if any) driving its weights (and its joints, where
+/// it carries them) and `extras` on the asset.
 pub fn build(
     face: &Face,
-    animation: Option<&WeightsAnimation>,
+    animation: Option<&Animation>,
     extras: serde_json::Value,
     options: &Options,
 ) -> Result<Document, ExportError> {
@@ -98,7 +191,22 @@ pub fn build(
     let scale = metres(face.units);
     let chosen = chosen_parts(face, &options.parts)?;
 
-    let rest_normals = vertex_normals(&mesh.positions, &mesh.triangles);
+    let mut targets: Vec<Target> = match options.weights {
+        Weights::Sigma => (0..k).map(|f| Target::Factor { f, gain: 1.0 }).collect(),
+        Weights::Unit { range } => {
+            (0..k).flat_map(|f| [Target::Factor { f, gain: range }, Target::Factor { f, gain: -range }]).collect()
+        }
+    };
+    let mut target_names = options.weights.target_names(face.factor_names);
+    // Per lidded eye, the shut lids' displacement and their arc's bulge.
+    let rest: Vec<[f32; 3]> = face.carriage.map_or_else(|| mesh.positions.clone(), |c| drawn_rest(mesh, c, face.units));
+    let blinks: Vec<[Vec<[f32; 3]>; 2]> =
+        face.carriage.map_or_else(Vec::new, |c| shut_lids(mesh, c, face.units, &rest));
+    targets.extend((0..blinks.len()).map(Target::Blink));
+    targets.extend((0..blinks.len()).map(Target::BlinkArc));
+    target_names.extend(blink_targets(blinks.len()).iter().map(|n| n.to_string()));
+
+    let rest_normals = vertex_normals(&rest, &mesh.triangles);
     // Per factor, the normal's change per σ.
     let normal_deltas: Vec<Vec<glam::Vec3>> = if options.morph_normals {
         (0..k)
@@ -114,6 +222,19 @@ pub fn build(
     } else {
         Vec::new()
     };
+    let blink_normals: Vec<Vec<glam::Vec3>> = if options.morph_normals {
+        blinks
+            .iter()
+            .map(|[shut, _]| {
+                let shut: Vec<[f32; 3]> = shut.iter().zip(&rest).map(|(d, p)| [0, 1, 2].map(|a| p[a] + d[a])).collect();
+                let n = vertex_normals(&shut, &mesh.triangles);
+                n.iter().zip(&rest_normals).map(|(n, r)| *n - *r).collect()
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let skin = face.carriage.map(|c| Skin::of(c, scale));
 
     let mut w = Writer::default();
     let mut materials: BTreeMap<String, json::Index<json::Material>> = BTreeMap::new();
@@ -136,7 +257,7 @@ pub fn build(
             })
             .collect();
         let at = |v: &u32| *v as usize;
-        let positions: Vec<[f32; 3]> = vertices.iter().map(|v| mesh.positions[at(v)].map(|c| c * scale)).collect();
+        let positions: Vec<[f32; 3]> = vertices.iter().map(|v| rest[at(v)].map(|c| c * scale)).collect();
         let normals: Vec<[f32; 3]> = vertices
             .iter()
             .map(|v| {
@@ -174,12 +295,32 @@ pub fn build(
         }
         let index_accessor = w.indices(&indices, vertices.len());
 
-        let targets = (0..k)
-            .map(|f| {
+        if let Some(skin) = &skin {
+            let joints: Vec<[u8; 4]> = vertices.iter().map(|v| skin.joints[at(v)]).collect();
+            let view = w.view(bytemuck::cast_slice(&joints), Some(json::buffer::Target::ArrayBuffer));
+            attributes.insert(
+                Valid(json::mesh::Semantic::Joints(0)),
+                w.accessor(view, joints.len(), json::accessor::Type::Vec4, json::accessor::ComponentType::U8),
+            );
+            let weights: Vec<[f32; 4]> = vertices.iter().map(|v| skin.weights[at(v)]).collect();
+            let view = w.view(bytemuck::cast_slice(&weights), Some(json::buffer::Target::ArrayBuffer));
+            attributes.insert(
+                Valid(json::mesh::Semantic::Weights(0)),
+                w.accessor(view, weights.len(), json::accessor::Type::Vec4, json::accessor::ComponentType::F32),
+            );
+        }
+
+        let morphs = targets
+            .iter()
+            .map(|&target| {
                 let dp: Vec<[f32; 3]> = vertices
                     .iter()
                     .map(|v| {
-                        let d = face.basis.basis[at(v) * k + f].map(|c| c * scale);
+                        let d = match target {
+                            Target::Factor { f, gain } => face.basis.basis[at(v) * k + f].map(|c| c * scale * gain),
+                            Target::Blink(slot) => blinks[slot][0][at(v)].map(|c| c * scale),
+                            Target::BlinkArc(slot) => blinks[slot][1][at(v)].map(|c| c * scale),
+                        };
                         if d.iter().all(|c| c.abs() < STILL_M) { [0.0; 3] } else { d }
                     })
                     .collect();
@@ -187,7 +328,12 @@ pub fn build(
                     let dn: Vec<[f32; 3]> = vertices
                         .iter()
                         .map(|v| {
-                            let d = normal_deltas[f][at(v)];
+                            let d = match target {
+                                Target::Factor { f, gain } => normal_deltas[f][at(v)] * gain,
+                                Target::Blink(slot) => blink_normals[slot][at(v)],
+                                // The bulge turns the normals little: left to the shut target's.
+                                Target::BlinkArc(_) => glam::Vec3::ZERO,
+                            };
                             if d.abs().max_element() < STILL_NORMAL { [0.0; 3] } else { d.to_array() }
                         })
                         .collect();
@@ -213,24 +359,34 @@ pub fn build(
             indices: Some(index_accessor),
             material: Some(material_index),
             mode: Valid(json::mesh::Mode::Triangles),
-            targets: (k > 0).then_some(targets),
+            targets: (!targets.is_empty()).then_some(morphs),
         });
     }
 
-    let target_names = json!({ "targetNames": face.factor_names });
+    let pose: Vec<f32> = (0..k).map(|f| options.pose.get(f).copied().unwrap_or(0.0)).collect();
+    let mut weights = options.weights.of(&pose);
+    weights.resize(targets.len(), 0.0);
     let mesh_index = w.root.push(json::Mesh {
         extensions: None,
-        extras: Some(raw(&target_names)),
+        extras: Some(raw(&json!({ "targetNames": target_names }))),
         name: Some("face".into()),
         primitives,
-        weights: (k > 0).then(|| (0..k).map(|f| options.pose.get(f).copied().unwrap_or(0.0)).collect()),
+        weights: (!targets.is_empty()).then_some(weights),
     });
-    let node = w.root.push(json::Node { mesh: Some(mesh_index), name: Some("face".into()), ..Default::default() });
-    let scene =
-        w.root.push(json::Scene { extensions: None, extras: None, name: Some("facefactor".into()), nodes: vec![node] });
+    let mut node = json::Node { mesh: Some(mesh_index), name: Some("face".into()), ..Default::default() };
+    let joints = skin.as_ref().map(|s| w.skeleton(s));
+    if let Some((skin, _)) = &joints {
+        node.skin = Some(*skin);
+    }
+    let node = w.root.push(node);
+    let mut nodes = vec![node];
+    nodes.extend(joints.as_ref().map(|(_, j)| j.body));
+    let scene = w.root.push(json::Scene { extensions: None, extras: None, name: Some("facefactor".into()), nodes });
     w.root.scene = Some(scene);
-    if let Some(a) = animation.filter(|_| k > 0) {
-        w.animation(a, node);
+    if let Some(a) = animation {
+        let weights = a.weights.as_ref().filter(|_| !targets.is_empty()).map(|weights| (weights, node));
+        let joints = a.joints.as_ref().zip(joints.as_ref().map(|(_, j)| j));
+        w.animation(weights, joints);
     }
     w.root.asset = json::Asset {
         generator: Some(format!("facefactor {}", env!("CARGO_PKG_VERSION"))),
@@ -245,6 +401,79 @@ pub fn build(
         extras: None,
     });
     Ok(Document { root: w.root, bin: w.bin })
+}
+
+/// Where facefactor draws the mesh at rest (mesh units): carried by the rest pose, which pushes
+/// lids modelled into their eyeball out to clear it.
+fn drawn_rest(mesh: &Mesh, carriage: &Carriage, units: Units) -> Vec<[f32; 3]> {
+    let pose = carriage.pose(&Channels::default(), units.per_mm(), None);
+    let carried = |(v, p): (usize, &[f32; 3])| carriage.carry(v, glam::Vec3::from(*p), &pose).to_array();
+    mesh.positions.iter().enumerate().map(carried).collect()
+}
+
+/// Per lidded eye slot, its lids' displacement from the drawn rest at a full blink, and their
+/// path's bulge at half closure off the line to it (mesh units; zero off the slot's lids).
+fn shut_lids(mesh: &Mesh, carriage: &Carriage, units: Units, rest: &[[f32; 3]]) -> Vec<[Vec<[f32; 3]>; 2]> {
+    let moved = |slot: usize, blink: f64| -> Vec<glam::Vec3> {
+        let mut channels = Channels::default();
+        channels.blink[slot] = blink;
+        let pose = carriage.pose(&channels, units.per_mm(), None);
+        let own = crate::appearance::carriage::LID | (slot as u32 + 1);
+        (0..mesh.vertex_count())
+            .map(|v| match carriage.vertices[v].eye == own {
+                true => carriage.carry(v, glam::Vec3::from(mesh.positions[v]), &pose) - glam::Vec3::from(rest[v]),
+                false => glam::Vec3::ZERO,
+            })
+            .collect()
+    };
+    (0..lidded_eyes(carriage))
+        .map(|slot| {
+            let (shut, half) = (moved(slot, 1.0), moved(slot, 0.5));
+            let bulge = half.iter().zip(&shut).map(|(h, s)| (*h - 0.5 * *s).to_array()).collect();
+            [shut.iter().map(|d| d.to_array()).collect(), bulge]
+        })
+        .collect()
+}
+
+/// The skin that carries the head and the eyes: joint 0 the still body, 1 the head, 2 and 3 the
+/// eyes (slot 0, 1); per vertex its joints and their weights.
+struct Skin {
+    joints: Vec<[u8; 4]>,
+    weights: Vec<[f32; 4]>,
+    /// The head's pivot and the eyes' centres (metres).
+    pivot: glam::Vec3,
+    eyes: Vec<glam::Vec3>,
+}
+
+impl Skin {
+    fn of(carriage: &Carriage, scale: f32) -> Skin {
+        let (joints, weights) = carriage
+            .vertices
+            .iter()
+            .map(|c| match c.eye {
+                // An eyeball turns whole with its eye (and so with the head, whose weight is 1
+                // at the eyes).
+                1 | 2 => ([1 + c.eye as u8, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]),
+                // Joints of weight 0 are joint 0 (glTF-Validator asks so).
+                _ if c.head == 0.0 => ([0; 4], [1.0, 0.0, 0.0, 0.0]),
+                _ if c.head == 1.0 => ([1, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]),
+                _ => ([0, 1, 0, 0], [1.0 - c.head, c.head, 0.0, 0.0]),
+            })
+            .unzip();
+        Skin {
+            joints,
+            weights,
+            pivot: carriage.pivot * scale,
+            eyes: carriage.eyes.iter().map(|e| e.centre * scale).collect(),
+        }
+    }
+}
+
+/// The joint nodes of a [`Skin`].
+struct JointNodes {
+    body: json::Index<json::Node>,
+    head: json::Index<json::Node>,
+    eyes: Vec<json::Index<json::Node>>,
 }
 
 /// Indices of the parts to write: drawn ones (not hidden), matching `wanted` if given.
@@ -457,46 +686,129 @@ impl Writer {
         }))
     }
 
-    /// One sampler driving the node's weights.
-    fn animation(&mut self, a: &WeightsAnimation, node: json::Index<json::Node>) {
-        let view = self.view(bytemuck::cast_slice(&a.times), None);
-        let mut input = accessor(a.times.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
-        input.buffer_view = Some(view);
-        let (lo, hi) = a.times.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &t| (lo.min(t), hi.max(t)));
-        (input.min, input.max) = (Some(json!([lo])), Some(json!([hi])));
-        let input = self.root.push(input);
-        let view = self.view(bytemuck::cast_slice(&a.outputs), None);
-        let output =
-            self.accessor(view, a.outputs.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
-        let interpolation = match a.sampling {
-            Sampling::Step => json::animation::Interpolation::Step,
-            Sampling::Linear => json::animation::Interpolation::Linear,
-            Sampling::CubicSpline => json::animation::Interpolation::CubicSpline,
-        };
-        let animation = json::Animation {
+    /// The joints' nodes (body → head → eyes, at rest where the mesh was modelled) and the skin.
+    fn skeleton(&mut self, skin: &Skin) -> (json::Index<json::Skin>, JointNodes) {
+        let eyes: Vec<json::Index<json::Node>> = skin
+            .eyes
+            .iter()
+            .zip(EYE_JOINTS)
+            .map(|(centre, name)| {
+                self.root.push(json::Node {
+                    name: Some(name.into()),
+                    translation: Some((*centre - skin.pivot).to_array()),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let head = self.root.push(json::Node {
+            name: Some("head".into()),
+            translation: Some(skin.pivot.to_array()),
+            children: Some(eyes.clone()),
+            ..Default::default()
+        });
+        let body =
+            self.root.push(json::Node { name: Some("body".into()), children: Some(vec![head]), ..Default::default() });
+        // Each joint's inverse bind matrix undoes its rest placement (column-major).
+        let mut matrices = vec![glam::Mat4::IDENTITY, glam::Mat4::from_translation(-skin.pivot)];
+        matrices.extend(skin.eyes.iter().map(|c| glam::Mat4::from_translation(-*c)));
+        let floats: Vec<f32> = matrices.iter().flat_map(|m| m.to_cols_array()).collect();
+        let view = self.view(bytemuck::cast_slice(&floats), None);
+        let inverse_bind =
+            self.accessor(view, matrices.len(), json::accessor::Type::Mat4, json::accessor::ComponentType::F32);
+        let mut joints = vec![body, head];
+        joints.extend(&eyes);
+        let skin = self.root.push(json::Skin {
             extensions: None,
             extras: None,
-            channels: vec![json::animation::Channel {
-                sampler: json::Index::new(0),
-                target: json::animation::Target {
-                    extensions: None,
-                    extras: None,
-                    node,
-                    path: Valid(json::animation::Property::MorphTargetWeights),
-                },
+            inverse_bind_matrices: Some(inverse_bind),
+            joints,
+            name: Some("head and eyes".into()),
+            skeleton: Some(body),
+        });
+        (skin, JointNodes { body, head, eyes })
+    }
+
+    /// A sampler's input: the key times, with their bounds.
+    fn times(&mut self, times: &[f32]) -> json::Index<json::Accessor> {
+        let view = self.view(bytemuck::cast_slice(times), None);
+        let mut input = accessor(times.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
+        input.buffer_view = Some(view);
+        let (lo, hi) = times.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &t| (lo.min(t), hi.max(t)));
+        (input.min, input.max) = (Some(json!([lo])), Some(json!([hi])));
+        self.root.push(input)
+    }
+
+    /// One animation, `track`: a sampler driving the face node's weights, and samplers driving the
+    /// joints' translations and rotations (linear: frames of a sampled track).
+    fn animation(
+        &mut self,
+        weights: Option<(&WeightsAnimation, json::Index<json::Node>)>,
+        joints: Option<(&JointsAnimation, &JointNodes)>,
+    ) {
+        let mut samplers = Vec::new();
+        let mut channels = Vec::new();
+        let mut drive = |samplers: &mut Vec<json::animation::Sampler>,
+                         input,
+                         output,
+                         interpolation,
+                         node,
+                         path: json::animation::Property| {
+            channels.push(json::animation::Channel {
+                sampler: json::Index::new(samplers.len() as u32),
+                target: json::animation::Target { extensions: None, extras: None, node, path: Valid(path) },
                 extensions: None,
                 extras: None,
-            }],
-            name: Some("track".into()),
-            samplers: vec![json::animation::Sampler {
+            });
+            samplers.push(json::animation::Sampler {
                 extensions: None,
                 extras: None,
                 input,
                 interpolation: Valid(interpolation),
                 output,
-            }],
+            });
         };
-        self.root.push(animation);
+        if let Some((a, node)) = weights {
+            let input = self.times(&a.times);
+            let view = self.view(bytemuck::cast_slice(&a.outputs), None);
+            let output =
+                self.accessor(view, a.outputs.len(), json::accessor::Type::Scalar, json::accessor::ComponentType::F32);
+            let interpolation = match a.sampling {
+                Sampling::Step => json::animation::Interpolation::Step,
+                Sampling::Linear => json::animation::Interpolation::Linear,
+                Sampling::CubicSpline => json::animation::Interpolation::CubicSpline,
+            };
+            drive(&mut samplers, input, output, interpolation, node, json::animation::Property::MorphTargetWeights);
+        }
+        if let Some((a, nodes)) = joints {
+            let input = self.times(&a.times);
+            let linear = json::animation::Interpolation::Linear;
+            let view = self.view(bytemuck::cast_slice(&a.head_translation), None);
+            let output = self.accessor(
+                view,
+                a.head_translation.len(),
+                json::accessor::Type::Vec3,
+                json::accessor::ComponentType::F32,
+            );
+            drive(&mut samplers, input, output, linear, nodes.head, json::animation::Property::Translation);
+            let rotations = std::iter::once((&a.head_rotation, nodes.head))
+                .chain(a.eye_rotations.iter().zip(nodes.eyes.iter().copied()));
+            for (rotation, node) in rotations {
+                let view = self.view(bytemuck::cast_slice(rotation), None);
+                let output =
+                    self.accessor(view, rotation.len(), json::accessor::Type::Vec4, json::accessor::ComponentType::F32);
+                drive(&mut samplers, input, output, linear, node, json::animation::Property::Rotation);
+            }
+        }
+        if samplers.is_empty() {
+            return;
+        }
+        self.root.push(json::Animation {
+            extensions: None,
+            extras: None,
+            channels,
+            name: Some("track".into()),
+            samplers,
+        });
     }
 }
 

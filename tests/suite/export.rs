@@ -35,7 +35,8 @@ fn positions_match_the_gpu(rig: Rig, sparse: bool) {
     let renderer =
         FaceRenderer::new(&gpu, &scene::face_buffers(mesh, &look, &basis.basis, &[], basis.factors, &[], &[]), 1);
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
-    let face = Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let face =
+        Face { mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names, carriage: None };
     let options = Options { sparse, ..Options::default() };
     let document = export::build(&face, None, serde_json::json!({}), &options).unwrap();
     let dir = tempdir();
@@ -173,9 +174,22 @@ fn animation_matches_the_track(
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(&model).unwrap();
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
-    let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
+    let face = Face {
+        mesh: &rig.mesh,
+        look: &look,
+        basis: &basis,
+        units: rig.binding.units,
+        factor_names: &names,
+        carriage: None,
+    };
     let options = Options { morph_normals: false, parts: vec!["skin".into()], ..Options::default() };
-    let document = export::build(&face, Some(&animation), serde_json::json!({}), &options).unwrap();
+    let document = export::build(
+        &face,
+        Some(&export::Animation { weights: Some(animation.clone()), joints: None }),
+        serde_json::json!({}),
+        &options,
+    )
+    .unwrap();
     let dir = tempdir();
     let path = dir.path().join("face.gltf");
     export::write(&document, &path).unwrap();
@@ -302,8 +316,17 @@ fn the_khronos_validator_passes_every_export() {
         r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0}},{"time":0.5,"values":{"f1":-2.5,"f4":1.5}},
             {"time":1,"values":{"f1":0,"f4":0}}]}"#,
     );
-    let mut files = vec![d("default.glb"), d("default.gltf")];
+    let channels = write_keys(
+        dir.path(),
+        "channels.json",
+        r#"{"keys":[{"time":0,"values":{"f1":0,"blink":0,"head_yaw":0,"gaze_yaw":0}},
+            {"time":0.5,"values":{"f1":-2.5,"blink":1,"head_yaw":20,"gaze_yaw":10}},
+            {"time":1,"values":{"f1":0.5,"blink":0,"head_yaw":0,"gaze_yaw":0}}]}"#,
+    );
+    let mut files = vec![d("default.glb"), d("default.gltf"), d("unit.glb"), d("still.glb")];
     ok(&["export", "--track", &text(&keys), "-o", &text(&files[0])]);
+    ok(&["export", "--track", &text(&channels), "--weights", "unit", "-o", &text(&files[2])]);
+    ok(&["export", "--track", &text(&channels), "--channels", "false", "-o", &text(&files[3])]);
     ok(&["export", "--track", &text(&keys), "--sparse", "false", "--part", "skin", "-o", &text(&files[1])]);
     if let Some(ict) = ict_dir() {
         let binding = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
@@ -356,15 +379,20 @@ fn three_js_plays_the_exported_clip() {
     let keys = write_keys(
         dir.path(),
         "keys.json",
-        r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0}},{"time":0.5,"values":{"f1":-2.5,"f4":1.5}},
-            {"time":1,"values":{"f1":0.5,"f4":-1}, "interpolation":"linear"},{"time":1.4,"values":{"f1":0,"f4":0}}]}"#,
+        r#"{"keys":[{"time":0,"values":{"f1":0,"f4":0,"blink":0,"head_yaw":0,"gaze_pitch":0}},
+            {"time":0.5,"values":{"f1":-2.5,"f4":1.5,"blink":1,"head_yaw":20,"gaze_pitch":10}},
+            {"time":1,"values":{"f1":0.5,"f4":-1,"blink":0.3,"head_yaw":-10,"gaze_pitch":0}, "interpolation":"linear"},
+            {"time":1.4,"values":{"f1":0,"f4":0,"blink":0,"head_yaw":0,"gaze_pitch":0}}]}"#,
     );
     let glb = dir.path().join("face.glb");
     let text = |p: &Path| p.to_str().unwrap().to_string();
     ok(&["export", "--track", &text(&keys), "--scale", "f4=1.5", "--offset", "f5=0.5", "-o", &text(&glb)]);
     let times = [0.3, 0.8, 1.2];
     let report = node("three.mjs", &[&text(&glb), "0.3", "0.8", "1.2"]);
-    assert_eq!(report["targetNames"], serde_json::json!(["f1", "f2", "f3", "f4", "f5"]));
+    assert_eq!(
+        report["targetNames"],
+        serde_json::json!(["f1", "f2", "f3", "f4", "f5", "blink_l", "blink_r", "blink_l_arc", "blink_r_arc"])
+    );
     assert_eq!(
         report["errors"].as_array().map(|e| e.iter().filter(|m| !m.to_string().contains("404")).count()),
         Some(0)
@@ -383,10 +411,28 @@ fn three_js_plays_the_exported_clip() {
     for (frame, &t) in frames.iter().zip(&times) {
         let mut expected = track.values_at(t);
         manipulate.apply(&mut expected);
+        let channels = track.channels_at(t);
+        expected.extend(export::blink_weights(channels.blink, 2).iter().map(|&w| f64::from(w)));
+        // The head joint turns as the channels say; the eyes (under it) turn further, up.
+        let quat = |q: &serde_json::Value| {
+            let q: Vec<f32> = q.as_array().unwrap().iter().map(|c| c.as_f64().unwrap() as f32).collect();
+            glam::Quat::from_xyzw(q[0], q[1], q[2], q[3])
+        };
+        let head = quat(&frame["joints"][0]);
+        let want = glam::Quat::from_mat3(&channels.head_matrix().as_mat3());
+        assert!(head.angle_between(want) < 1e-4, "three.js's head at {t} s: {head:?}, the channels {want:?}");
+        let eye = quat(&frame["joints"][1]);
+        let up = (head.inverse() * eye) * glam::Vec3::Z;
+        let pitch = channels.gaze.unwrap()[1];
+        assert!(
+            (up.y.asin().to_degrees() as f64 - pitch).abs() < 1.5,
+            "three.js's left eye at {t} s looks {up:?}, the channels {pitch}° up"
+        );
         let meshes = frame["influences"].as_array().unwrap();
         assert!(meshes.len() >= 3, "every part is a morphed mesh in three.js");
         for influences in meshes {
             let got: Vec<f64> = influences.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            assert_eq!(got.len(), expected.len());
             for (g, e) in got.iter().zip(&expected) {
                 assert!((g - e).abs() < 1e-4, "three.js at {t} s: {got:?}, the track {expected:?}");
             }
@@ -418,8 +464,21 @@ fn blenders_importer_plays_the_factors_as_facefactor_does() {
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
     let basis = rig.drive(&model).unwrap();
     let look = appearance::look(&rig.mesh, Some(&rig.binding), &[]);
-    let face = Face { mesh: &rig.mesh, look: &look, basis: &basis, units: rig.binding.units, factor_names: &names };
-    let document = export::build(&face, Some(&animation), serde_json::json!({}), &Options::default()).unwrap();
+    let face = Face {
+        mesh: &rig.mesh,
+        look: &look,
+        basis: &basis,
+        units: rig.binding.units,
+        factor_names: &names,
+        carriage: None,
+    };
+    let document = export::build(
+        &face,
+        Some(&export::Animation { weights: Some(animation.clone()), joints: None }),
+        serde_json::json!({}),
+        &Options::default(),
+    )
+    .unwrap();
     let glb = dir.path().join("face.glb");
     export::write(&document, &glb).unwrap();
 
@@ -549,7 +608,7 @@ fn a_texture_travels_with_its_uvs() {
         },
         lip_contact: None,
     };
-    let face = Face { mesh: &mesh, look: &look, basis: &still, units: Units::M, factor_names: &[] };
+    let face = Face { mesh: &mesh, look: &look, basis: &still, units: Units::M, factor_names: &[], carriage: None };
     let document = export::build(&face, None, serde_json::json!({}), &Options::default()).unwrap();
     let out = dir.path().join("out.glb");
     export::write(&document, &out).unwrap();

@@ -8,6 +8,7 @@ mod channels;
 mod cli;
 mod docs;
 mod export;
+mod export_channels;
 mod face;
 mod figures;
 mod fuzz;

@@ -1,7 +1,8 @@
 // Loads a GLB in three.js (GLTFLoader) inside headless Chromium, plays its animation clip with an
 // AnimationMixer and renders it at the given times. Prints one JSON line: the target names three.js
 // read, the morph influences of every morphed mesh at each time, and the share of pixels that
-// differ between the first two renders. With OUT_DIR set, saves each render as a PNG there.
+// differ between the first two renders, and the world rotation of the joints `head`, `eye_l` and
+// `eye_r` (x, y, z, w; null where absent) at each time. With OUT_DIR set, saves each render as a PNG there.
 //   node three.mjs face.glb T1 T2 [...]
 import { writeFile } from 'node:fs/promises';
 import path from 'node:path';
@@ -45,7 +46,11 @@ window.run = async (times) => {
     renderer.render(scene, camera);
     const pixels = new Uint8Array(400 * 400 * 4);
     gl.readPixels(0, 0, 400, 400, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
-    frames.push({ t, influences: morphed.map((m) => Array.from(m.morphTargetInfluences)), pixels, png: renderer.domElement.toDataURL('image/png') });
+    const joints = ['head', 'eye_l', 'eye_r'].map((name) => {
+      const joint = gltf.scene.getObjectByName(name);
+      return joint ? joint.getWorldQuaternion(new THREE.Quaternion()).toArray() : null;
+    });
+    frames.push({ t, influences: morphed.map((m) => Array.from(m.morphTargetInfluences)), joints, pixels, png: renderer.domElement.toDataURL('image/png') });
   }
   let differ = 0;
   if (frames.length >= 2) {
@@ -58,7 +63,7 @@ window.run = async (times) => {
     clip: { name: gltf.animations[0].name, duration: gltf.animations[0].duration },
     meshes: morphed.length,
     targetNames: Object.keys(morphed[0].morphTargetDictionary),
-    frames: frames.map(({ t, influences, png }) => ({ t, influences, png })),
+    frames: frames.map(({ t, influences, joints, png }) => ({ t, influences, joints, png })),
     differ: differ / (400 * 400),
   };
 };
