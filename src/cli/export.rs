@@ -15,7 +15,7 @@ use facefactor::fsutil::write_atomically;
 use facefactor::output;
 use facefactor::scene::{carriage_of, occlusion_poses};
 
-use super::inputs::FaceArgs;
+use super::inputs::{BehaviourArgs, FaceArgs, GazeMotion, HeadMotion};
 use super::inputs::{audio_duration, file_source, model_source};
 use super::sequence::ManipulationArgs;
 
@@ -51,6 +51,18 @@ pub struct ExportArgs {
     /// |value| rounded up where it goes further.
     #[arg(long, value_name = "SIGMA", requires = "weights")]
     pub unit_range: Option<f64>,
+    /// Blinks to add to the track: `off` (its own only), `natural` (about 26 a minute, drawn from
+    /// --seed, as `sequence` draws them over the track's length), or a CSV of blinks (a `start`
+    /// column in s; `closing`, `shut`, `opening` optional). A track that keys its blinks keeps
+    /// them. Added blinks are sampled at --fps with the factors.
+    #[arg(long, value_name = "off|natural|FILE.csv", default_value = "off", requires = "track")]
+    pub blinks: String,
+    /// Keep natural blinks out of START..END (s); repeatable.
+    #[arg(long, value_name = "START..END", value_parser = super::inputs::parse_window, requires = "track")]
+    pub blink_free: Vec<(f64, f64)>,
+    /// The seed natural blinks are drawn from: the same seed, the same blinks as `sequence`'s.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Carry the blinks (morph targets `blink_l`, `blink_r`) and the head and the eyes (joints
     /// `head`, `eye_l`, `eye_r` skinning the mesh) besides the factors, and the track's blink,
     /// gaze and head channels as their animation. `false`: the factors alone, no skin.
@@ -127,7 +139,21 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let manipulate = Manipulations::resolve(manipulation_list, &model)?;
     let track = args.track.as_deref().map(Track::read).transpose()?;
-    let values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
+    let mut values_at = track.as_ref().map(|t| t.for_factors(&names)).transpose()?;
+    let blinks = match (&mut values_at, &track) {
+        (Some(values), Some(track)) if args.channels => {
+            let behaviour = BehaviourArgs {
+                blinks: args.blinks.clone(),
+                blink_free: args.blink_free.clone(),
+                gaze_motion: GazeMotion::Off,
+                seed: args.seed,
+                head_motion: HeadMotion::Recorded,
+                still_eyes: false,
+            };
+            super::sequence::behave(&behaviour, values, track.end_s(), None)?.0
+        }
+        _ => Vec::new(),
+    };
     if let Some(channels) = values_at.as_ref().map(FactorTrack::channel_curves).filter(|c| !c.is_empty()) {
         let left: Vec<&str> = channels
             .iter()
@@ -187,6 +213,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         "binding": binding_source,
         "track": args.track.as_deref().map(file_source).transpose()?,
         "manipulations": manipulation_list,
+        "blinks": blinks,
         "weights": match weights {
             Weights::Sigma => "each of the first morph targets is one factor; its weight is the factor's value in σ (standard deviations of the speaker's own motion)".to_string(),
             Weights::Unit { range } => format!("each factor is two morph targets, its + and − direction at {} σ (standard deviations of the speaker's own motion); each weight is 0 … 1", facefactor::numbers::readable(f64::from(range))),

@@ -166,7 +166,7 @@ pub struct BehaviourArgs {
 pub use facefactor::output::{GazeMotion, HeadMotion};
 
 /// `START..END` in seconds.
-fn parse_window(text: &str) -> Result<(f64, f64), String> {
+pub fn parse_window(text: &str) -> Result<(f64, f64), String> {
     let bad = || format!("`{text}` is not START..END in seconds (e.g. 1.2..1.8)");
     let (a, b) = text.split_once("..").ok_or_else(bad)?;
     let (a, b): (f64, f64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);

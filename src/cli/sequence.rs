@@ -350,7 +350,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
 /// Adds what the face does besides the track's factors to `track` (lasting `duration_s`): the
 /// blinks drawn (none where the track keys its own), and the head's channels kept only where the
 /// head moves.
-fn behave(
+pub(super) fn behave(
     args: &BehaviourArgs,
     track: &mut FactorTrack,
     duration_s: f64,
@@ -398,7 +398,10 @@ fn behave(
             behaviour::read_blinks(path, &text)?
         }
     };
-    track.set_channel("blink", &behaviour::blink_keys(&blinks));
+    // A track's own blinks stay (setting the channel to no blinks would drop a keyed `blink`).
+    if !keyed {
+        track.set_channel("blink", &behaviour::blink_keys(&blinks));
+    }
     Ok((blinks, head_motion))
 }
 

@@ -253,6 +253,29 @@ fn sequences_blink_naturally_reproducibly_and_out_of_the_window() {
     assert!(!bad.status.success() && stderr.contains("3..1"), "{stderr}");
 }
 
+/// A track that keys `blink` blinks in a sequence as it says (natural blinks or not).
+#[test]
+fn a_blink_keyed_in_the_track_is_drawn() {
+    let dir = tempdir();
+    let shut = dir.path().join("shut.json");
+    std::fs::write(&shut, r#"{"keys": [{"time": 0.0, "values": {"f1": 0.0, "blink": 1.0}}]}"#).unwrap();
+    let frame = |name: &str, track: &str, blinks: &str| {
+        let out = dir.path().join(name);
+        let out_s = out.display().to_string();
+        let args =
+            ["sequence", "--track", track, "--duration", "0", "--size", "96x96", "--blinks", blinks, "-o", &out_s];
+        ok(&args);
+        image::open(out.join("frame_000000.png")).unwrap().to_rgba8()
+    };
+    let (shut_s, open_s) = (shut.display().to_string(), rest_track(dir.path()));
+    let open = frame("open", &open_s, "off");
+    for blinks in ["natural", "off"] {
+        let shut = frame(&format!("shut-{blinks}"), &shut_s, blinks);
+        let changed = shut.pixels().zip(open.pixels()).filter(|(a, b)| a != b).count();
+        assert!(changed > 10, "--blinks {blinks}: the keyed blink shuts the eyes ({changed} pixels changed)");
+    }
+}
+
 /// A blink from a file shuts the eyes in the frames it spans and nowhere else.
 #[test]
 fn a_blink_from_a_file_is_drawn_where_it_says() {

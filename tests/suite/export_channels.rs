@@ -427,3 +427,39 @@ fn blenders_own_importer_plays_unit_pairs_and_the_head() {
         assert!(worst_lid < 4e-3, "Blender's lids at {t} s are {worst_lid} m from facefactor's");
     }
 }
+
+/// `export --blinks natural` adds the blinks `sequence` draws from the same seed, listed in the
+/// asset's extras and shut in the clip where they are listed.
+#[test]
+fn exported_natural_blinks_are_the_sequences() {
+    let dir = tempdir();
+    let track = dir.path().join("rest.json");
+    std::fs::write(
+        &track,
+        r#"{"keys": [{"time": 0.0, "values": {"f1": 0.0}}, {"time": 10.0, "values": {"f1": 0.0}}]}"#,
+    )
+    .unwrap();
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    let (glb, frames) = (dir.path().join("face.glb"), dir.path().join("frames"));
+    let t = text(&track);
+    crate::util::ok(&["export", "--track", &t, "--blinks", "natural", "--seed", "3", "-o", &text(&glb)]);
+    let seq = ["sequence", "--track", &t, "--fps", "10", "--size", "48x32", "--frames", "0..1", "--seed", "3"];
+    crate::util::ok(&[&seq[..], &["-o", &text(&frames)]].concat());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frames.join("manifest.json")).unwrap()).unwrap();
+    let read = Read::new(&glb);
+    let extras: serde_json::Value =
+        serde_json::from_str(read.gltf.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
+    assert_eq!(extras["blinks"], manifest["blinks"], "the same seed, the same blinks as the sequence's");
+    let blinks = extras["blinks"].as_array().unwrap();
+    assert!(blinks.len() >= 2, "about 26 a minute: {blinks:?}");
+    let k = speaker().factors.len();
+    for b in blinks {
+        let shut =
+            b["start_s"].as_f64().unwrap() + b["closing_s"].as_f64().unwrap() + 0.5 * b["shut_s"].as_f64().unwrap();
+        let w = read.weights(shut as f32);
+        assert!(w[k] > 0.8 && w[k + 1] > 0.8, "both eyes shut at {shut} s: {:?}", &w[k..]);
+    }
+    let open = read.weights(0.0);
+    assert!(open[k] < 1e-6, "open at the start unless a blink starts there: {open:?}");
+}
