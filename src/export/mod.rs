@@ -34,7 +34,7 @@ use serde_json::json;
 use crate::anim::Channels;
 use crate::appearance::Look;
 use crate::appearance::carriage::Carriage;
-use crate::gpu::Blending;
+use crate::gpu::{Blending, Pattern};
 use crate::rig::{FaceBasis, Mesh, Units, vertex_normals};
 
 pub use animation::{Animation, JointsAnimation, Sampling, WeightsAnimation};
@@ -265,11 +265,16 @@ pub fn build(
                 if n == glam::Vec3::ZERO { [0.0, 0.0, 1.0] } else { n.to_array() }
             })
             .collect();
+        let material = &face.look.materials[draw.material];
         let colors: Vec<[f32; 3]> = vertices
             .iter()
             .map(|v| {
                 let s = &face.look.surface[at(v)];
-                s.albedo.map(|c| c * s.occlusion)
+                match material.pattern {
+                    // An iris's colour is its texture's (see `radial_texture`).
+                    Pattern::Radial(_) => [s.occlusion; 3],
+                    _ => s.albedo.map(|c| c * s.occlusion),
+                }
             })
             .collect();
 
@@ -280,13 +285,32 @@ pub fn build(
             Valid(json::mesh::Semantic::Normals),
             w.vec3(&normals, false, Some(json::buffer::Target::ArrayBuffer)),
         );
-        attributes.insert(
-            Valid(json::mesh::Semantic::Colors(0)),
-            w.vec3(&colors, false, Some(json::buffer::Target::ArrayBuffer)),
-        );
-        let material = &face.look.materials[draw.material];
-        if material.texture.is_some() && !mesh.uvs.is_empty() {
-            let uvs: Vec<[f32; 2]> = vertices.iter().map(|v| mesh.uvs[at(v)]).collect();
+        let color = match material.pattern {
+            // Lash cards fade from the root (uv.y 0) to the tip (1) as the shader thins their
+            // strands, (1 − tip)²: as solid cards they ring the eyes in black.
+            Pattern::Strands => {
+                let rgba: Vec<[f32; 4]> = vertices
+                    .iter()
+                    .zip(&colors)
+                    .map(|(v, c)| {
+                        let tip = face.look.surface[at(v)].uv[1].clamp(0.0, 1.0);
+                        [c[0], c[1], c[2], (1.0 - tip) * (1.0 - tip)]
+                    })
+                    .collect();
+                let view = w.view(bytemuck::cast_slice(&rgba), Some(json::buffer::Target::ArrayBuffer));
+                w.accessor(view, rgba.len(), json::accessor::Type::Vec4, json::accessor::ComponentType::F32)
+            }
+            _ => w.vec3(&colors, false, Some(json::buffer::Target::ArrayBuffer)),
+        };
+        attributes.insert(Valid(json::mesh::Semantic::Colors(0)), color);
+        let uvs: Option<Vec<[f32; 2]>> = match material.pattern {
+            Pattern::Radial(_) => Some(vertices.iter().map(|v| radial_uv(face.look.surface[at(v)].uv)).collect()),
+            _ if material.texture.is_some() && !mesh.uvs.is_empty() => {
+                Some(vertices.iter().map(|v| mesh.uvs[at(v)]).collect())
+            }
+            _ => None,
+        };
+        if let Some(uvs) = uvs {
             let view = w.view(bytemuck::cast_slice(&uvs), Some(json::buffer::Target::ArrayBuffer));
             attributes.insert(
                 Valid(json::mesh::Semantic::TexCoords(0)),
@@ -636,7 +660,11 @@ impl Writer {
         let vertices = triangles.len() * 3;
         let roughness =
             triangles.iter().flatten().map(|&v| look.surface[v as usize].roughness).sum::<f32>() / vertices as f32;
-        let base_color_texture = match &material.texture {
+        let radial = match &material.pattern {
+            Pattern::Radial(ramp) => Some(radial_texture(ramp)),
+            _ => None,
+        };
+        let base_color_texture = match radial.as_ref().or(material.texture.as_ref()) {
             Some(image) => {
                 let mut png = Vec::new();
                 image.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
@@ -838,6 +866,30 @@ fn bounds_of(data: &[[f32; 3]]) -> (Option<serde_json::Value>, Option<serde_json
         (lo, hi)
     });
     (Some(json!(lo)), Some(json!(hi)))
+}
+
+/// The side of an iris's baked texture (texels).
+const RADIAL_TEXELS: u32 = 256;
+/// The iris plane's half-width the texture spans (iris radii): the shader's ramp covers 0 … 2.
+const RADIAL_REACH: f32 = 2.0;
+
+/// An iris drawn per fragment from its ramp by radius (`Pattern::Radial`) as a plain texture:
+/// each texel the ramp's colour at its distance from the centre (held past 1.9 radii, as the
+/// shader does). Its uv is the iris plane's position mapped onto it by [`radial_uv`].
+fn radial_texture(ramp: &image::RgbaImage) -> image::RgbaImage {
+    let n = RADIAL_TEXELS;
+    image::RgbaImage::from_fn(n, n, |x, y| {
+        let at = |i: u32| (2.0 * (i as f32 + 0.5) / n as f32 - 1.0) * RADIAL_REACH;
+        let r = at(x).hypot(at(y)).min(1.9);
+        let column = ((0.5 * r * ramp.width() as f32) as u32).min(ramp.width() - 1);
+        *ramp.get_pixel(column, 0)
+    })
+}
+
+/// An iris vertex's place in its plane (iris radii) as a uv of [`radial_texture`].
+fn radial_uv([u, v]: [f32; 2]) -> [f32; 2] {
+    let f = |c: f32| (c / RADIAL_REACH * 0.5 + 0.5).clamp(0.0, 1.0);
+    [f(u), f(v)]
 }
 
 /// Where `write` puts the buffer of a `.gltf`: beside it, with the same stem.

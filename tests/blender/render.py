@@ -36,17 +36,25 @@ scene.collection.objects.link(camera)
 scene.camera = camera
 key = bpy.data.objects.new("key", bpy.data.lights.new("key", "SUN"))
 key.data.energy = 3.0
+key.data.angle = math.radians(25)  # a soft key, as facefactor's shadows are
 key.rotation_euler = (math.radians(60), math.radians(-20), math.radians(-25))
 scene.collection.objects.link(key)
+fill = bpy.data.objects.new("fill", bpy.data.lights.new("fill", "SUN"))
+fill.data.energy = 1.2
+fill.data.angle = math.radians(40)
+fill.rotation_euler = (math.radians(75), math.radians(15), math.radians(35))
+scene.collection.objects.link(fill)
 world = bpy.data.worlds.new("world")
 world.color = (0.024, 0.028, 0.035)
 scene.world = world
 
-scene.render.engine = "BLENDER_WORKBENCH"
-scene.display.shading.light = "STUDIO"
-scene.display.shading.color_type = "VERTEX"
-scene.display.shading.background_type = "VIEWPORT"
-scene.display.shading.background_color = (0.024, 0.028, 0.035)
+# Cycles on the CPU: it draws the importer's materials whole (vertex colours times textures, so
+# the irises show), where Workbench shows one or the other.
+scene.render.engine = "CYCLES"
+scene.cycles.device = "CPU"
+scene.cycles.samples = 32
+scene.cycles.use_denoising = False  # Debian's Blender is built without OpenImageDenoise
+
 scene.render.resolution_x = scene.render.resolution_y = size
 scene.render.filepath = out
 bpy.ops.render.render(write_still=True)

@@ -675,3 +675,50 @@ fn a_track_that_presses_the_lips_together_is_exported_held_at_their_contact() {
     let exact = export::animation::weights(&pressed, &manipulate, k, 30.0, false, None);
     assert!(!exact.resampled && exact.times.len() == 3);
 }
+
+/// What facefactor draws per fragment travels as glTF can carry it: ICT's lash cards fade from
+/// root to tip in COLOR_0's alpha (as solid cards they ringed the eyes in black), and its irises
+/// are a texture of the shader's ramp by radius, their vertex colours the occlusion alone.
+#[test]
+fn lashes_fade_and_irises_are_textures_in_the_glb() {
+    let Some(ict) = ict_dir() else { return };
+    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
+    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let model = speaker();
+    let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
+    let basis = rig.drive(&model).unwrap();
+    let look = appearance::look(&rig.mesh, Some(&rig.binding), &scene::occlusion_poses(&rig, &basis));
+    let face = Face {
+        mesh: &rig.mesh,
+        look: &look,
+        basis: &basis,
+        units: rig.binding.units,
+        factor_names: &names,
+        carriage: None,
+    };
+    let document = export::build(&face, None, serde_json::json!({}), &Options::default()).unwrap();
+    let dir = tempdir();
+    let path = dir.path().join("ict.glb");
+    export::write(&document, &path).unwrap();
+    let (gltf, buffers, _) = gltf::import(&path).unwrap();
+    let (mut lashes, mut irises) = (0, 0);
+    for p in gltf.meshes().next().unwrap().primitives() {
+        let name = p.material().name().unwrap_or_default().to_lowercase();
+        let reader = p.reader(|b| Some(&buffers[b.index()]));
+        let colors: Vec<[f32; 4]> = reader.read_colors(0).unwrap().into_rgba_f32().collect();
+        if name.contains("lash") {
+            lashes += 1;
+            let (lo, hi) = colors.iter().fold((1.0f32, 0.0f32), |(lo, hi), c| (lo.min(c[3]), hi.max(c[3])));
+            assert!(lo < 0.05 && hi > 0.95, "{name}: alpha from the root (1) to the tip (0): {lo} … {hi}");
+        } else if name.contains("iris") {
+            irises += 1;
+            assert!(p.material().pbr_metallic_roughness().base_color_texture().is_some(), "{name}: a texture");
+            assert!(reader.read_tex_coords(0).is_some(), "{name}: its uvs");
+            assert!(colors.iter().all(|c| c[0] == c[1] && c[1] == c[2] && c[3] == 1.0), "{name}: occlusion only");
+        } else {
+            assert!(colors.iter().all(|c| c[3] == 1.0), "{name}: opaque vertex colours");
+        }
+    }
+    assert_eq!((lashes, irises), (1, 2), "ICT's lashes and two irises");
+}
