@@ -34,18 +34,30 @@ camera.location = centre + Vector((0, -2.2 * extent, 0))
 camera.rotation_euler = (math.radians(90), 0, 0)
 scene.collection.objects.link(camera)
 scene.camera = camera
-key = bpy.data.objects.new("key", bpy.data.lights.new("key", "SUN"))
-key.data.energy = 3.0
-key.data.angle = math.radians(25)  # a soft key, as facefactor's shadows are
-key.rotation_euler = (math.radians(60), math.radians(-20), math.radians(-25))
-scene.collection.objects.link(key)
-fill = bpy.data.objects.new("fill", bpy.data.lights.new("fill", "SUN"))
-fill.data.energy = 1.2
-fill.data.angle = math.radians(40)
-fill.rotation_euler = (math.radians(75), math.radians(15), math.radians(35))
-scene.collection.objects.link(fill)
+# facefactor's lights (shaders/face.wgsl). A Cycles sun of strength S lights a white diffuse
+# surface facing it to S/π, and a uniform world of colour c lights one to c: so the key and fill
+# are π times facefactor's, and the world is its sky (seen only as light; the camera sees the
+# backdrop). glTF's +x, +y, +z are Blender's +x, +z, -y.
+def sun(name, colour, strength, towards, angle):
+    light = bpy.data.objects.new(name, bpy.data.lights.new(name, "SUN"))
+    light.data.color, light.data.energy, light.data.angle = colour, strength, math.radians(angle)
+    x, y, z = towards
+    # A sun shines along its local -z: turn -z to point from the light toward the head.
+    light.rotation_euler = Vector((-x, z, -y)).to_track_quat("-Z", "Y").to_euler()
+    scene.collection.objects.link(light)
+sun("key", (1.0, 0.94, 0.86), 1.05 * math.pi, (-0.45, 0.55, 0.70), 10)
+sun("fill", (0.50, 0.58, 0.72), 0.35 * math.pi, (0.70, 0.05, 0.55), 30)
 world = bpy.data.worlds.new("world")
-world.color = (0.024, 0.028, 0.035)
+world.use_nodes = True
+nodes, links = world.node_tree.nodes, world.node_tree.links
+sky, backdrop = nodes.new("ShaderNodeBackground"), nodes.new("ShaderNodeBackground")
+sky.inputs["Color"].default_value = (0.23, 0.22, 0.245, 1.0)  # the sky and the bounce, averaged
+backdrop.inputs["Color"].default_value = (0.024, 0.028, 0.035, 1.0)
+path, mix = nodes.new("ShaderNodeLightPath"), nodes.new("ShaderNodeMixShader")
+links.new(path.outputs["Is Camera Ray"], mix.inputs["Fac"])
+links.new(sky.outputs["Background"], mix.inputs[1])
+links.new(backdrop.outputs["Background"], mix.inputs[2])
+links.new(mix.outputs["Shader"], nodes["World Output"].inputs["Surface"])
 scene.world = world
 
 # Cycles on the CPU: it draws the importer's materials whole (vertex colours times textures, so
@@ -54,6 +66,7 @@ scene.render.engine = "CYCLES"
 scene.cycles.device = "CPU"
 scene.cycles.samples = 32
 scene.cycles.use_denoising = False  # Debian's Blender is built without OpenImageDenoise
+scene.view_settings.view_transform = "Standard"  # plain sRGB, as facefactor writes (not Filmic)
 
 scene.render.resolution_x = scene.render.resolution_y = size
 scene.render.filepath = out

@@ -722,3 +722,71 @@ fn lashes_fade_and_irises_are_textures_in_the_glb() {
     }
     assert_eq!((lashes, irises), (1, 2), "ICT's lashes and two irises");
 }
+
+/// A frame of the GLB in three.js and in Blender (Cycles), lit as facefactor lights the face,
+/// shows the skin's colour within ΔE 10 (CIE76) of facefactor's own frame of the same pose, on
+/// both heads (measured by `scripts/skin-delta-e` on the forehead and cheeks).
+#[test]
+fn three_js_and_blender_show_facefactors_skin_colour() {
+    assert!(Path::new("/usr/bin/blender").exists(), "Blender is missing (.ci/run installs it)");
+    let dir = tempdir();
+    let text = |p: &Path| p.to_str().unwrap().to_string();
+    let hold = write_keys(
+        dir.path(),
+        "hold.json",
+        r#"{"keys":[{"time":0,"values":{"f1":-2.5,"f4":1.5}},{"time":1,"values":{"f1":-2.5,"f4":1.5}}]}"#,
+    );
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut heads = vec![("default", Vec::new())];
+    if let Some(ict) = ict_dir() {
+        let binding = text(&root.join("assets/bindings/ict-facekit.json"));
+        heads.push((
+            "ict",
+            vec!["--mesh".to_string(), text(&ict.join("generic_neutral_mesh.obj")), "--binding".into(), binding],
+        ));
+    }
+    for (head, mesh) in heads {
+        let mesh: Vec<&str> = mesh.iter().map(String::as_str).collect();
+        let d = |name: &str| text(&dir.path().join(format!("{head}-{name}")));
+        ok(&[
+            &["render"][..],
+            &mesh,
+            &["--set", "f1=-2.5,f4=1.5", "--gaze", "ahead", "--size", "400x400", "-o", &d("ff.png")],
+        ]
+        .concat());
+        ok(&[&["export"][..], &mesh, &["--track", &text(&hold), "-o", &d("face.glb")]].concat());
+        let three = dir.path().join(format!("{head}-three"));
+        std::fs::create_dir_all(&three).unwrap();
+        let out = std::process::Command::new("node")
+            .env("OUT_DIR", &three)
+            .arg(root.join("tests/web/three.mjs"))
+            .args([&d("face.glb"), "0.5"])
+            .output()
+            .expect("node runs");
+        assert!(out.status.success(), "three.js: {}", String::from_utf8_lossy(&out.stderr));
+        let blender = std::process::Command::new("/usr/bin/blender")
+            .env_clear()
+            .env("HOME", std::env::var_os("HOME").unwrap_or_default())
+            .env("PATH", "/usr/bin:/bin")
+            .args(["-b", "--factory-startup", "--python"])
+            .arg(root.join("tests/blender/render.py"))
+            .args(["--", &d("face.glb"), &d("blender.png"), "30", "0.5", "400"])
+            .output()
+            .expect("blender runs");
+        assert!(
+            Path::new(&d("blender.png")).exists(),
+            "Blender rendered nothing:\n{}",
+            String::from_utf8_lossy(&blender.stdout)
+        );
+        let report = std::process::Command::new(root.join("scripts/skin-delta-e"))
+            .args([&d("ff.png"), &text(&three.join("three-0.500.png")), &d("blender.png")])
+            .output()
+            .expect("python3 runs");
+        let report = String::from_utf8_lossy(&report.stdout).to_string();
+        let deltas: Vec<f64> =
+            report.lines().filter_map(|l| l.rsplit_once("ΔE76 ").and_then(|(_, v)| v.trim().parse().ok())).collect();
+        eprintln!("{head}:\n{report}");
+        assert_eq!(deltas.len(), 3, "{report}");
+        assert!(deltas[1] < 10.0 && deltas[2] < 10.0, "{head}: three.js ΔE {} and Blender ΔE {}", deltas[1], deltas[2]);
+    }
+}

@@ -22,10 +22,17 @@ window.run = async (times) => {
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0x202428);
   scene.add(gltf.scene);
-  scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 1.2));
-  const key = new THREE.DirectionalLight(0xffffff, 2.0);
-  key.position.set(0.5, 0.6, 1.0);
+  // facefactor's lights (shaders/face.wgsl), in three.js's units (a light of intensity π lights a
+  // white Lambertian surface facing it to 1): its sky over a warm bounce, its warm key from the
+  // upper left (the head's +x), its cool fill from the right.
+  const linear = (r, g, b) => new THREE.Color().setRGB(r, g, b, THREE.LinearSRGBColorSpace);
+  scene.add(new THREE.HemisphereLight(linear(0.30, 0.32, 0.38), linear(0.16, 0.12, 0.11), Math.PI));
+  const key = new THREE.DirectionalLight(linear(1.0, 0.94, 0.86), 1.05 * Math.PI);
+  key.position.set(-0.45, 0.55, 0.70);
   scene.add(key);
+  const fill = new THREE.DirectionalLight(linear(0.50, 0.58, 0.72), 0.35 * Math.PI);
+  fill.position.set(0.70, 0.05, 0.55);
+  scene.add(fill);
   const box = new THREE.Box3().setFromObject(gltf.scene);
   const centre = box.getCenter(new THREE.Vector3());
   const size = box.getSize(new THREE.Vector3());
