@@ -191,7 +191,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     let animation = values_at.as_ref().map(|t| {
         let blinks = carriage.as_ref().map_or(0, export::lidded_eyes);
         // One sampler holds every weight: keyed blinks, and pairs of a smooth curve, are sampled.
-        let sampled = args.resample || (blinks > 0 && export::animation::keys_blinks(t));
+        let sampled = args.resample || (blinks > 0 && export::animation::keys_lids(t));
         let mut w = export::animation::weights(t, &manipulate, names.len(), args.fps, sampled, contact);
         if w.sampling == Sampling::CubicSpline && weights != Weights::Sigma {
             w = export::animation::weights(t, &manipulate, names.len(), args.fps, true, contact);
@@ -199,7 +199,10 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         let present = w.outputs.len() / w.times.len().max(1) / if w.sampling == Sampling::CubicSpline { 3 } else { 1 };
         let w = w.written(weights, names.len());
         let present = present * if weights == Weights::Sigma { 1 } else { 2 };
-        let w = w.with_more(present, 2 * blinks, |time| export::blink_weights(t.channels_at(time).blink, blinks));
+        let w = match carriage.as_ref() {
+            Some(c) => w.with_more(present, 4 * blinks, |time| export::lid_weights(c, &t.channels_at(time), units)),
+            None => w,
+        };
         export::Animation {
             weights: Some(w),
             joints: carriage.as_ref().and_then(|c| export::animation::joints(t, c, units, args.fps)),
@@ -218,7 +221,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
             Weights::Sigma => "each of the first morph targets is one factor; its weight is the factor's value in σ (standard deviations of the speaker's own motion)".to_string(),
             Weights::Unit { range } => format!("each factor is two morph targets, its + and − direction at {} σ (standard deviations of the speaker's own motion); each weight is 0 … 1", facefactor::numbers::readable(f64::from(range))),
         },
-        "channels": if args.channels { "blink_l and blink_r are morph targets (0 open … 1 shut), blink_l_arc and blink_r_arc their lids' bulge at half closure (weight 4w(1 − w) for a blink of w); the head and the eyes are joints (head, eye_l, eye_r), the head turning about the neck" } else { "none" },
+        "channels": if args.channels { "blink_l and blink_r are morph targets (0 open … 1 shut), blink_l_arc and blink_r_arc their lids' bulge at half closure (weight 4w(1 − w) for a blink of w), lids_up_l … lids_down_r the lids following the eyes' pitch (weight the pitch as a share of the eyes' largest turn); the head and the eyes are joints (head, eye_l, eye_r), the head turning about the neck" } else { "none" },
         "factors": model.report.factors.iter().map(|f| json!({
             "name": f.name,
             "label": f.label,
@@ -264,7 +267,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         let more = match carriage.as_ref() {
             Some(c) => format!(
                 "{}; joints head, {}",
-                export::blink_targets(blinks).iter().map(|n| format!(", {n}")).collect::<String>(),
+                export::lid_targets(blinks).iter().map(|n| format!(", {n}")).collect::<String>(),
                 export::EYE_JOINTS[..c.eyes.len().min(2)].join(", ")
             ),
             None => String::new(),
@@ -273,7 +276,7 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
             "{}: {} parts, {vertices} vertices, {} morph targets ({}{more}), {}",
             path.display(),
             primitives,
-            targets.len() + 2 * blinks,
+            targets.len() + 4 * blinks,
             targets.join(", "),
             size_text(path)
         );

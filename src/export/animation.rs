@@ -51,9 +51,9 @@ fn frame_times(end: f64, fps: f64) -> Vec<f64> {
     frames
 }
 
-/// Whether `track` keys a blink.
-pub fn keys_blinks(track: &FactorTrack) -> bool {
-    track.channel_curves().iter().any(|c| c.factor.starts_with("blink"))
+/// Whether `track` keys what moves the lids: a blink, or the gaze (which they follow).
+pub fn keys_lids(track: &FactorTrack) -> bool {
+    track.channel_curves().iter().any(|c| c.factor.starts_with("blink") || c.factor.starts_with("gaze_"))
 }
 
 /// The joints' motion for `track`'s head and gaze channels at `fps` (with the track's end), or

@@ -34,6 +34,7 @@ use serde_json::json;
 use crate::anim::Channels;
 use crate::appearance::Look;
 use crate::appearance::carriage::Carriage;
+use crate::appearance::eyes;
 use crate::gpu::{Blending, Pattern};
 use crate::rig::{FaceBasis, Mesh, Units, vertex_normals};
 
@@ -109,10 +110,6 @@ fn numbers_text(range: f32) -> String {
     crate::numbers::readable(f64::from(range))
 }
 
-/// The blink targets' names, eye slot 0 (the head's left) first: the lids shut, then their arcs'
-/// bulges at half closure (see the module's notes).
-pub const BLINK_TARGETS: [&str; 4] = ["blink_l", "blink_r", "blink_l_arc", "blink_r_arc"];
-
 /// How many eyes of `carriage` have lids that blink (their slots come first).
 pub fn lidded_eyes(carriage: &Carriage) -> usize {
     let lidded =
@@ -120,16 +117,48 @@ pub fn lidded_eyes(carriage: &Carriage) -> usize {
     (0..carriage.eyes.len().min(2)).take_while(|&slot| lidded(slot)).count()
 }
 
-/// The blink targets' names for `eyes` lidded eyes.
-pub fn blink_targets(eyes: usize) -> Vec<&'static str> {
-    [&BLINK_TARGETS[..eyes], &BLINK_TARGETS[2..2 + eyes]].concat()
+/// The lid targets' names for `eyes` lidded eyes, each kind for every eye (slot 0, the head's
+/// left, first): the lids shut (`blink_l`); their arc's bulge at half closure (`blink_l_arc`, see
+/// the module's notes); the lids following the eye looking up and down as far as it turns
+/// (`lids_up_l`, `lids_down_l`).
+pub fn lid_targets(eyes: usize) -> Vec<String> {
+    let sides = &["l", "r"][..eyes];
+    let kinds: [fn(&str) -> String; 4] = [
+        |s| format!("blink_{s}"),
+        |s| format!("blink_{s}_arc"),
+        |s| format!("lids_up_{s}"),
+        |s| format!("lids_down_{s}"),
+    ];
+    kinds.iter().flat_map(|name| sides.iter().map(|s| name(s))).collect()
 }
 
-/// The blink targets' weights for each eye's closure `blink` (0 open … 1 shut), `eyes` of them.
-pub fn blink_weights(blink: [f64; 2], eyes: usize) -> Vec<f32> {
-    let shut = blink.map(|b| b as f32);
-    shut[..eyes].iter().copied().chain(shut[..eyes].iter().map(|w| 4.0 * w * (1.0 - w))).collect()
+/// The lid targets' weights for `channels` (in [`lid_targets`]' order): each eye's closure w and
+/// its arc's 4w(1 − w), and how far up or down the eye looks as a share of the targets' pitch.
+pub fn lid_weights(carriage: &Carriage, channels: &Channels, units: Units) -> Vec<f32> {
+    let eyes = lidded_eyes(carriage);
+    let pitch = carriage.pose(channels, units.per_mm(), None).pitch;
+    let reference = reference_pitches(carriage, units);
+    let shut = channels.blink.map(|b| b as f32);
+    let mut weights: Vec<f32> = shut[..eyes].to_vec();
+    weights.extend(shut[..eyes].iter().map(|w| 4.0 * w * (1.0 - w)));
+    weights.extend((0..eyes).map(|e| (pitch[e] / reference[e][0]).clamp(0.0, 1.0)));
+    weights.extend((0..eyes).map(|e| (pitch[e] / reference[e][1]).clamp(0.0, 1.0)));
+    weights
 }
+
+/// The channels that look up (`sign` 1) or down (−1) as far as the eyes turn.
+fn looking(sign: f64) -> Channels {
+    Channels { gaze: Some([0.0, sign * f64::from(eyes::MAX_TURN).to_degrees()]), ..Channels::default() }
+}
+
+/// Per eye slot, its pitch (radians) when the eyes look up and when they look down as far as they
+/// turn: the lid-follow targets' weight 1.
+fn reference_pitches(carriage: &Carriage, units: Units) -> [[f32; 2]; 2] {
+    let (up, down) =
+        (carriage.pose(&looking(1.0), units.per_mm(), None), carriage.pose(&looking(-1.0), units.per_mm(), None));
+    [0, 1].map(|e| [up.pitch[e], down.pitch[e]])
+}
+
 /// The eye joints' names, slot 0 first.
 pub const EYE_JOINTS: [&str; 2] = ["eye_l", "eye_r"];
 
@@ -157,11 +186,17 @@ impl Default for Options {
 #[derive(Clone, Copy)]
 enum Target {
     /// Factor `f` times `gain` σ.
-    Factor { f: usize, gain: f32 },
+    Factor {
+        f: usize,
+        gain: f32,
+    },
     /// Eye slot's full blink.
     Blink(usize),
     /// Eye slot's lids' bulge off the straight line at half closure.
     BlinkArc(usize),
+    /// Eye slot's lids as they follow the eye looking up, and down.
+    LidsUp(usize),
+    LidsDown(usize),
 }
 
 /// A glTF document and its binary buffer.
@@ -200,11 +235,13 @@ pub fn build(
     let mut target_names = options.weights.target_names(face.factor_names);
     // Per lidded eye, the shut lids' displacement and their arc's bulge.
     let rest: Vec<[f32; 3]> = face.carriage.map_or_else(|| mesh.positions.clone(), |c| drawn_rest(mesh, c, face.units));
-    let blinks: Vec<[Vec<[f32; 3]>; 2]> =
-        face.carriage.map_or_else(Vec::new, |c| shut_lids(mesh, c, face.units, &rest));
+    let blinks: Vec<[Vec<[f32; 3]>; 4]> =
+        face.carriage.map_or_else(Vec::new, |c| lid_shapes(mesh, c, face.units, &rest));
     targets.extend((0..blinks.len()).map(Target::Blink));
     targets.extend((0..blinks.len()).map(Target::BlinkArc));
-    target_names.extend(blink_targets(blinks.len()).iter().map(|n| n.to_string()));
+    targets.extend((0..blinks.len()).map(Target::LidsUp));
+    targets.extend((0..blinks.len()).map(Target::LidsDown));
+    target_names.extend(lid_targets(blinks.len()));
 
     let rest_normals = vertex_normals(&rest, &mesh.triangles);
     // Per factor, the normal's change per σ.
@@ -225,7 +262,7 @@ pub fn build(
     let blink_normals: Vec<Vec<glam::Vec3>> = if options.morph_normals {
         blinks
             .iter()
-            .map(|[shut, _]| {
+            .map(|[shut, ..]| {
                 let shut: Vec<[f32; 3]> = shut.iter().zip(&rest).map(|(d, p)| [0, 1, 2].map(|a| p[a] + d[a])).collect();
                 let n = vertex_normals(&shut, &mesh.triangles);
                 n.iter().zip(&rest_normals).map(|(n, r)| *n - *r).collect()
@@ -344,6 +381,8 @@ pub fn build(
                             Target::Factor { f, gain } => face.basis.basis[at(v) * k + f].map(|c| c * scale * gain),
                             Target::Blink(slot) => blinks[slot][0][at(v)].map(|c| c * scale),
                             Target::BlinkArc(slot) => blinks[slot][1][at(v)].map(|c| c * scale),
+                            Target::LidsUp(slot) => blinks[slot][2][at(v)].map(|c| c * scale),
+                            Target::LidsDown(slot) => blinks[slot][3][at(v)].map(|c| c * scale),
                         };
                         if d.iter().all(|c| c.abs() < STILL_M) { [0.0; 3] } else { d }
                     })
@@ -355,8 +394,8 @@ pub fn build(
                             let d = match target {
                                 Target::Factor { f, gain } => normal_deltas[f][at(v)] * gain,
                                 Target::Blink(slot) => blink_normals[slot][at(v)],
-                                // The bulge turns the normals little: left to the shut target's.
-                                Target::BlinkArc(_) => glam::Vec3::ZERO,
+                                // The bulge and the lids' follow turn the normals little.
+                                Target::BlinkArc(_) | Target::LidsUp(_) | Target::LidsDown(_) => glam::Vec3::ZERO,
                             };
                             if d.abs().max_element() < STILL_NORMAL { [0.0; 3] } else { d.to_array() }
                         })
@@ -435,13 +474,12 @@ fn drawn_rest(mesh: &Mesh, carriage: &Carriage, units: Units) -> Vec<[f32; 3]> {
     mesh.positions.iter().enumerate().map(carried).collect()
 }
 
-/// Per lidded eye slot, its lids' displacement from the drawn rest at a full blink, and their
-/// path's bulge at half closure off the line to it (mesh units; zero off the slot's lids).
-fn shut_lids(mesh: &Mesh, carriage: &Carriage, units: Units, rest: &[[f32; 3]]) -> Vec<[Vec<[f32; 3]>; 2]> {
-    let moved = |slot: usize, blink: f64| -> Vec<glam::Vec3> {
-        let mut channels = Channels::default();
-        channels.blink[slot] = blink;
-        let pose = carriage.pose(&channels, units.per_mm(), None);
+/// Per lidded eye slot, its lids' displacement from the drawn rest at a full blink, their path's
+/// bulge at half closure off the line to it, and their displacement as they follow the eyes
+/// looking up and down as far as they turn (mesh units; zero off the slot's lids).
+fn lid_shapes(mesh: &Mesh, carriage: &Carriage, units: Units, rest: &[[f32; 3]]) -> Vec<[Vec<[f32; 3]>; 4]> {
+    let moved = |slot: usize, channels: &Channels| -> Vec<glam::Vec3> {
+        let pose = carriage.pose(channels, units.per_mm(), None);
         let own = crate::appearance::carriage::LID | (slot as u32 + 1);
         (0..mesh.vertex_count())
             .map(|v| match carriage.vertices[v].eye == own {
@@ -450,11 +488,18 @@ fn shut_lids(mesh: &Mesh, carriage: &Carriage, units: Units, rest: &[[f32; 3]]) 
             })
             .collect()
     };
+    let closed = |slot: usize, blink: f64| {
+        let mut channels = Channels::default();
+        channels.blink[slot] = blink;
+        channels
+    };
+    let arrays = |d: Vec<glam::Vec3>| d.iter().map(|d| d.to_array()).collect::<Vec<_>>();
     (0..lidded_eyes(carriage))
         .map(|slot| {
-            let (shut, half) = (moved(slot, 1.0), moved(slot, 0.5));
-            let bulge = half.iter().zip(&shut).map(|(h, s)| (*h - 0.5 * *s).to_array()).collect();
-            [shut.iter().map(|d| d.to_array()).collect(), bulge]
+            let (shut, half) = (moved(slot, &closed(slot, 1.0)), moved(slot, &closed(slot, 0.5)));
+            let bulge = half.iter().zip(&shut).map(|(h, s)| *h - 0.5 * *s).collect();
+            let (up, down) = (moved(slot, &looking(1.0)), moved(slot, &looking(-1.0)));
+            [arrays(shut), arrays(bulge), arrays(up), arrays(down)]
         })
         .collect()
 }

@@ -391,7 +391,21 @@ fn three_js_plays_the_exported_clip() {
     let report = node("three.mjs", &[&text(&glb), "0.3", "0.8", "1.2"]);
     assert_eq!(
         report["targetNames"],
-        serde_json::json!(["f1", "f2", "f3", "f4", "f5", "blink_l", "blink_r", "blink_l_arc", "blink_r_arc"])
+        serde_json::json!([
+            "f1",
+            "f2",
+            "f3",
+            "f4",
+            "f5",
+            "blink_l",
+            "blink_r",
+            "blink_l_arc",
+            "blink_r_arc",
+            "lids_up_l",
+            "lids_up_r",
+            "lids_down_l",
+            "lids_down_r"
+        ])
     );
     assert_eq!(
         report["errors"].as_array().map(|e| e.iter().filter(|m| !m.to_string().contains("404")).count()),
@@ -408,11 +422,15 @@ fn three_js_plays_the_exported_clip() {
     .unwrap();
     let frames = report["frames"].as_array().unwrap();
     assert_eq!(frames.len(), times.len());
+    let (mesh, binding) = synth::default_face_with_binding();
+    let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();
+    let carriage = scene::carriage_of(&rig, &appearance::look(&rig.mesh, Some(&rig.binding), &[]));
+    let units = rig.binding.units;
     for (frame, &t) in frames.iter().zip(&times) {
         let mut expected = track.values_at(t);
         manipulate.apply(&mut expected);
         let channels = track.channels_at(t);
-        expected.extend(export::blink_weights(channels.blink, 2).iter().map(|&w| f64::from(w)));
+        expected.extend(export::lid_weights(&carriage, &channels, units).iter().map(|&w| f64::from(w)));
         // The head joint turns as the channels say; the eyes (under it) turn further, up.
         let quat = |q: &serde_json::Value| {
             let q: Vec<f32> = q.as_array().unwrap().iter().map(|c| c.as_f64().unwrap() as f32).collect();

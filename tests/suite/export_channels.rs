@@ -179,7 +179,8 @@ fn channels_match_the_gpu(rig: Rig, head: &str) {
         std::fs::write(&path, keys).unwrap();
         let track = Track::read(&path).unwrap().for_factors(&names).unwrap();
         let weights = export::animation::weights(&track, &Manipulations::default(), names.len(), FPS, true, None);
-        let weights = weights.with_more(names.len(), 4, |t| export::blink_weights(track.channels_at(t).blink, 2));
+        let weights =
+            weights.with_more(names.len(), 8, |t| export::lid_weights(&carriage, &track.channels_at(t), units));
         let animation = export::Animation {
             weights: Some(weights),
             joints: export::animation::joints(&track, &carriage, units, FPS),
@@ -201,7 +202,16 @@ fn channels_match_the_gpu(rig: Rig, head: &str) {
         let extras: serde_json::Value = serde_json::from_str(&extras).unwrap();
         assert_eq!(
             extras["targetNames"].as_array().unwrap()[names.len()..],
-            ["blink_l", "blink_r", "blink_l_arc", "blink_r_arc"],
+            [
+                "blink_l",
+                "blink_r",
+                "blink_l_arc",
+                "blink_r_arc",
+                "lids_up_l",
+                "lids_up_r",
+                "lids_down_l",
+                "lids_down_r"
+            ],
             "{head}: the blinks after the factors"
         );
 
@@ -239,7 +249,7 @@ fn channels_match_the_gpu(rig: Rig, head: &str) {
             if keys == GAZE_KEYS {
                 // In facefactor the lids follow the eyes' pitch and ride over the cornea where it
                 // has turned; the GLB's stay as they are with the eyes as modelled.
-                assert!(worst_lid < 4e-3, "{head}: the lids with the eyes turned are {worst_lid} m off");
+                assert!(worst_lid < 2e-3, "{head}: the lids with the eyes turned are {worst_lid} m off");
             } else if t == 0.5 {
                 assert!(worst_lid < 2e-6, "{head}: a shut lid is {worst_lid} m off");
             } else if t == 1.0 {
@@ -348,7 +358,7 @@ fn blenders_own_importer_plays_unit_pairs_and_the_head() {
     let weights = export::animation::weights(&track, &Manipulations::default(), k, FPS, false, contact);
     assert_eq!(weights.sampling, export::Sampling::Linear);
     let weights =
-        weights.written(unit, k).with_more(2 * k, 4, |t| export::blink_weights(track.channels_at(t).blink, 2));
+        weights.written(unit, k).with_more(2 * k, 8, |t| export::lid_weights(&carriage, &track.channels_at(t), units));
     let animation =
         export::Animation { weights: Some(weights), joints: export::animation::joints(&track, &carriage, units, FPS) };
     let face =
