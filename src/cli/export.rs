@@ -63,9 +63,10 @@ pub struct ExportArgs {
     /// The seed natural blinks are drawn from: the same seed, the same blinks as `sequence`'s.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Carry the blinks (morph targets `blink_l`, `blink_r`) and the head and the eyes (joints
-    /// `head`, `eye_l`, `eye_r` skinning the mesh) besides the factors, and the track's blink,
-    /// gaze and head channels as their animation. `false`: the factors alone, no skin.
+    /// Carry the lids (morph targets `blink_l`, `blink_r`, their `_arc`s, and `lids_up_*`,
+    /// `lids_down_*` as they follow the eyes' pitch) and the head and the eyes (joints `head`,
+    /// `eye_l`, `eye_r` skinning the mesh) besides the factors, and the track's blink, gaze and
+    /// head channels as their animation. `false`: the factors alone, no skin.
     #[arg(long, default_value_t = true, action = ArgAction::Set, value_name = "BOOL")]
     pub channels: bool,
     /// Store a target that moves few of a part's vertices as a sparse accessor when that is smaller.
@@ -113,6 +114,9 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         if !matches!(ext.as_deref(), Some("glb" | "gltf")) {
             bail!("{}: the output must end in .glb or .gltf", output.display());
         }
+    }
+    if !args.channels && args.blinks != "off" {
+        bail!("--blinks {} with --channels false: the blinks are channels; leave one of them out", args.blinks);
     }
     let audio_duration = args.audio.as_deref().map(audio_duration).transpose()?;
     if !(args.fps.is_finite() && args.fps > 0.0) {

@@ -472,4 +472,19 @@ fn exported_natural_blinks_are_the_sequences() {
     }
     let open = read.weights(0.0);
     assert!(open[k] < 1e-6, "open at the start unless a blink starts there: {open:?}");
+    let refused = dir.path().join("refused.glb");
+    let out = crate::util::facefactor(&[
+        "export",
+        "--track",
+        &t,
+        "--blinks",
+        "natural",
+        "--channels",
+        "false",
+        "-o",
+        &text(&refused),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("--channels false"), "{stderr}");
+    assert!(!refused.exists(), "a refused export writes nothing");
 }
