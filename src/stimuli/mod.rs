@@ -77,9 +77,11 @@ pub fn prepare(dir: &Path, design: &Design, force: bool) -> Result<(), SetError>
             .map_err(io(dir))?
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| !n.starts_with('.'))
+            .filter(|n| !n.starts_with('.') && n != SET_FILE)
             .collect();
-        if !names.is_empty() {
+        // Shares of one set start together (a job array): another may have made the folder a set
+        // between the first look and the listing, which then shows its files.
+        if !names.is_empty() && !set_path.exists() {
             names.sort();
             names.truncate(3);
             return Err(SetError::Foreign { dir: dir.into(), names });
