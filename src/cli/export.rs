@@ -200,9 +200,8 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
         if w.sampling == Sampling::CubicSpline && weights != Weights::Sigma {
             w = export::animation::weights(t, &manipulate, names.len(), args.fps, true, contact);
         }
-        let present = w.outputs.len() / w.times.len().max(1) / if w.sampling == Sampling::CubicSpline { 3 } else { 1 };
         let w = w.written(weights, names.len());
-        let present = present * if weights == Weights::Sigma { 1 } else { 2 };
+        let present = weights.target_names(&names).len();
         let w = match carriage.as_ref() {
             Some(c) => w.with_more(present, 4 * blinks, |time| export::lid_weights(c, &t.channels_at(time), units)),
             None => w,

@@ -9,12 +9,12 @@ use facefactor::anim::{Manipulation, Manipulations, Track};
 use facefactor::appearance;
 use facefactor::export::{self, Face, Options};
 use facefactor::gpu::FaceRenderer;
-use facefactor::rig::{self, Binding, Rig, Units};
+use facefactor::rig::{self, Rig, Units};
 use facefactor::scene;
 use facefactor::synth;
 
 use crate::gpu::{gpu, speaker};
-use crate::util::{HPRC_FIT, Lcg, hprc_dir, ict_dir, ok, tempdir, write_wav};
+use crate::util::{HPRC_FIT, Lcg, blender, hprc_dir, ict_dir, ict_rig, ok, tempdir, write_wav};
 
 fn metres(units: Units) -> f32 {
     match units {
@@ -113,10 +113,7 @@ fn the_default_heads_morph_targets_equal_the_compute_shader() {
 
 #[test]
 fn the_ict_heads_morph_targets_equal_the_compute_shader() {
-    let Some(ict) = ict_dir() else { return };
-    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
-    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
-    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let Some(rig) = ict_rig() else { return };
     positions_match_the_gpu(rig, false);
 }
 
@@ -502,19 +499,10 @@ fn blenders_importer_plays_the_factors_as_facefactor_does() {
 
     let out = dir.path().join("blender.json");
     let times = [0.5, 0.8, 1.0];
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/blender/check.py");
-    // A clean environment, so that Blender's Python finds Debian's numpy and no pip one.
-    let run = std::process::Command::new("/usr/bin/blender")
-        .env_clear()
-        .env("HOME", std::env::var_os("HOME").unwrap_or_default())
-        .env("PATH", "/usr/bin:/bin")
-        .args(["-b", "--factory-startup", "--python"])
-        .arg(&script)
-        .arg("--")
-        .args([&glb, &out])
-        .args(["30", "0.5", "0.8", "1.0"])
-        .output()
-        .expect("blender runs");
+    let run = blender(
+        "check.py",
+        &[glb.as_os_str(), out.as_os_str(), "30".as_ref(), "0.5".as_ref(), "0.8".as_ref(), "1.0".as_ref()],
+    );
     assert!(out.exists(), "Blender wrote no report:\n{}", String::from_utf8_lossy(&run.stdout));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let objects = report["objects"].as_array().unwrap();
@@ -699,10 +687,7 @@ fn a_track_that_presses_the_lips_together_is_exported_held_at_their_contact() {
 /// are a texture of the shader's ramp by radius, their vertex colours the occlusion alone.
 #[test]
 fn lashes_fade_and_irises_are_textures_in_the_glb() {
-    let Some(ict) = ict_dir() else { return };
-    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
-    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
-    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let Some(rig) = ict_rig() else { return };
     let model = speaker();
     let names: Vec<String> = model.factors.iter().map(|f| f.name.clone()).collect();
     let basis = rig.drive(&model).unwrap();
@@ -782,15 +767,7 @@ fn three_js_and_blender_show_facefactors_skin_colour() {
             .output()
             .expect("node runs");
         assert!(out.status.success(), "three.js: {}", String::from_utf8_lossy(&out.stderr));
-        let blender = std::process::Command::new("/usr/bin/blender")
-            .env_clear()
-            .env("HOME", std::env::var_os("HOME").unwrap_or_default())
-            .env("PATH", "/usr/bin:/bin")
-            .args(["-b", "--factory-startup", "--python"])
-            .arg(root.join("tests/blender/render.py"))
-            .args(["--", &d("face.glb"), &d("blender.png"), "30", "0.5", "400"])
-            .output()
-            .expect("blender runs");
+        let blender = blender("render.py", &[d("face.glb"), d("blender.png"), "30".into(), "0.5".into(), "400".into()]);
         assert!(
             Path::new(&d("blender.png")).exists(),
             "Blender rendered nothing:\n{}",

@@ -4,17 +4,17 @@
 //! Blender's own importer, as shipped, as facefactor draws it.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use facefactor::anim::{Manipulations, Track};
 use facefactor::export::{self, Face, Options, Weights};
-use facefactor::rig::{self, Binding, Rig, Units};
+use facefactor::rig::{Rig, Units};
 use facefactor::scene::Scene;
 use facefactor::synth;
 use glam::{Mat4, Quat, Vec3};
 
 use crate::gpu::{gpu, speaker};
-use crate::util::{ict_dir, tempdir};
+use crate::util::tempdir;
 
 const FPS: f64 = 30.0;
 
@@ -274,10 +274,7 @@ fn the_default_heads_blinks_head_and_eyes_equal_the_compute_shader() {
 
 #[test]
 fn the_ict_heads_blinks_head_and_eyes_equal_the_compute_shader() {
-    let Some(ict) = ict_dir() else { return };
-    let binding_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
-    let mesh = rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
-    let rig = Rig::new(mesh, &Binding::read(&binding_path).unwrap(), &binding_path).unwrap();
+    let Some(rig) = crate::util::ict_rig() else { return };
     channels_match_the_gpu(rig, "ICT");
 }
 
@@ -370,18 +367,18 @@ fn blenders_own_importer_plays_unit_pairs_and_the_head() {
 
     let out = dir.path().join("blender.json");
     let times = [0.5, 0.8, 1.0];
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/blender/check.py");
-    let run = std::process::Command::new("/usr/bin/blender")
-        .env_clear()
-        .env("HOME", std::env::var_os("HOME").unwrap_or_default())
-        .env("PATH", "/usr/bin:/bin")
-        .args(["-b", "--factory-startup", "--python"])
-        .arg(&script)
-        .args(["--", "--plain"])
-        .args([&glb, &out])
-        .args(["30", "0.5", "0.8", "1.0"])
-        .output()
-        .expect("blender runs");
+    let run = crate::util::blender(
+        "check.py",
+        &[
+            "--plain".as_ref(),
+            glb.as_os_str(),
+            out.as_os_str(),
+            "30".as_ref(),
+            "0.5".as_ref(),
+            "0.8".as_ref(),
+            "1.0".as_ref(),
+        ],
+    );
     assert!(out.exists(), "Blender wrote no report:\n{}", String::from_utf8_lossy(&run.stdout));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let object = &report["objects"][0];

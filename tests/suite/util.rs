@@ -139,3 +139,30 @@ pub fn start<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Child {
         .spawn()
         .unwrap()
 }
+
+/// Runs Debian's Blender headless on a script of `tests/blender` with `args` after `--`, in a clean
+/// environment so that its Python finds Debian's numpy and no pip one.
+pub fn blender<S: AsRef<std::ffi::OsStr>>(script: &str, args: &[S]) -> Output {
+    assert!(
+        Path::new("/usr/bin/blender").exists(),
+        "Blender is missing: install Debian's blender and python3-numpy (.ci/run does)"
+    );
+    Command::new("/usr/bin/blender")
+        .env_clear()
+        .env("HOME", std::env::var_os("HOME").unwrap_or_default())
+        .env("PATH", "/usr/bin:/bin")
+        .args(["-b", "--factory-startup", "--python"])
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/blender").join(script))
+        .arg("--")
+        .args(args)
+        .output()
+        .expect("blender runs")
+}
+
+/// ICT's neutral head rigged with the committed binding, where `../shared/data` has it.
+pub fn ict_rig() -> Option<facefactor::rig::Rig> {
+    let ict = ict_dir()?;
+    let binding = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/bindings/ict-facekit.json");
+    let mesh = facefactor::rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
+    Some(facefactor::rig::Rig::new(mesh, &facefactor::rig::Binding::read(&binding).unwrap(), &binding).unwrap())
+}
