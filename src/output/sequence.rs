@@ -174,6 +174,31 @@ pub fn prepare_dir(dir: &Path, manifest: &Manifest, force: bool) -> Result<(), S
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let path = dir.join(MANIFEST);
+    if !path.exists() {
+        // Without a manifest nothing here is ours (temporary files of a share starting beside
+        // this one are hidden): a stray frame_000000.png would become frame 0.
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+            let name = entry.map_err(io(dir))?.file_name().to_string_lossy().into_owned();
+            if !name.starts_with('.') {
+                names.push(name);
+            }
+        }
+        // A share starting beside this one may have written the manifest since it was looked
+        // for: then the folder is that share's, and its manifest is compared below.
+        if !names.is_empty() && !path.exists() {
+            if !force {
+                names.sort();
+                if names.len() > 3 {
+                    let more = format!("and {} more", names.len() - 3);
+                    names.truncate(3);
+                    names.push(more);
+                }
+                return Err(SequenceError::Foreign { dir: dir.into(), names });
+            }
+            remove_frames(dir)?;
+        }
+    }
     if path.exists() {
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;
         let old: serde_json::Value = serde_json::from_str(&text)
@@ -187,28 +212,6 @@ pub fn prepare_dir(dir: &Path, manifest: &Manifest, force: bool) -> Result<(), S
             return Err(SequenceError::Mismatch { dir: dir.into(), fields });
         }
         remove_frames(dir)?;
-    } else {
-        // Without a manifest nothing here is ours (temporary files of a share starting beside
-        // this one are hidden): a stray frame_000000.png would become frame 0.
-        let mut names = Vec::new();
-        for entry in std::fs::read_dir(dir).map_err(io(dir))? {
-            let name = entry.map_err(io(dir))?.file_name().to_string_lossy().into_owned();
-            if !name.starts_with('.') {
-                names.push(name);
-            }
-        }
-        if !names.is_empty() {
-            if !force {
-                names.sort();
-                if names.len() > 3 {
-                    let more = format!("and {} more", names.len() - 3);
-                    names.truncate(3);
-                    names.push(more);
-                }
-                return Err(SequenceError::Foreign { dir: dir.into(), names });
-            }
-            remove_frames(dir)?;
-        }
     }
     let text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
     write_atomically(&path, |w| w.write_all(text.as_bytes())).map_err(io(&path))
