@@ -138,7 +138,7 @@ def main():
             entry = {"aperture_by_f1": {}, "signed_aperture_by_f1": {}}
             for f1 in F1_VALUES:
                 still = os.path.join(tmp, f"{name}_{f1}.png")
-                run(args.bin, "render", *layout_rig, *light, "--set", f"f1={f1}", "--size", "640x640", "-o", still)
+                run(args.bin, "render", *layout_rig, *light, "--set", f"f1={f1}", "--shot", "face", "--size", "640x640", "-o", still)
                 m = measures(landmarks(mesh, still))
                 entry["aperture_by_f1"][f"{f1:+g}"] = None if m is None else round(m[0], 4)
                 entry["signed_aperture_by_f1"][f"{f1:+g}"] = None if m is None else round(m[2], 4)
@@ -148,7 +148,7 @@ def main():
             if have_take:
                 frames = os.path.join(tmp, f"{name}_frames")
                 run(args.bin, "sequence", model, "--track", scores, *hprc_rig, *light, "--audio", take + ".wav",
-                    "--size", "640x480", "--msaa", "1", "-o", frames)
+                    "--shot", "face", "--size", "640x480", "--msaa", "1", "-o", frames)
                 manifest = json.load(open(os.path.join(frames, "manifest.json")))
                 paths = [os.path.join(frames, f"frame_{i:06d}.png") for i in range(manifest["frame_count"])]
                 found = [landmarks(mesh, p) for p in paths]

@@ -10,8 +10,8 @@ use crate::appearance::eyes::{self, Gaze};
 use crate::appearance::labiodental::{self, Labiodental};
 use crate::appearance::{self, Look};
 use crate::gpu::{
-    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, Tuck,
-    View,
+    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, Shot,
+    Tuck, View,
 };
 use crate::rig::{FaceBasis, Mesh, Rig};
 
@@ -64,6 +64,7 @@ pub fn face_buffers<'a>(
     FaceBuffers {
         positions: &mesh.positions,
         triangles: &mesh.triangles,
+        copied_from: &mesh.copied_from,
         surface: &look.surface,
         materials: &look.materials,
         parts: &look.parts,
@@ -144,6 +145,8 @@ pub struct Scene {
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
+    /// How much of the person the preset cameras frame (the face unless set).
+    pub shot: Shot,
     /// Where the eyes look (straight ahead unless set), unless the channels say.
     pub gaze: Gaze,
     /// Blinks, gaze and head pose for the next frame (rest unless set).
@@ -166,7 +169,7 @@ impl Scene {
         let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices, tucks);
         let renderer = FaceRenderer::new(gpu, &buffers, samples);
         let channels = Channels::default();
-        Scene { rig, basis, renderer, look, center, radius, gaze: Gaze::Ahead, channels, carriage, labiodental }
+        Scene { rig, basis, renderer, look, center, radius, shot: Shot::Face, gaze: Gaze::Ahead, channels, carriage, labiodental }
     }
 
     /// The head's rigid motion for the channels (mesh coordinates; see [`Carriage::head_motion`]).
@@ -187,7 +190,7 @@ impl Scene {
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
-        Camera::framing(view, self.center, self.radius, width as f32 / height as f32)
+        Camera::framing(view, self.shot, self.center, self.radius, width as f32 / height as f32)
     }
 
     /// The overlay for factor values `values`: the markers where the model puts them, or one

@@ -26,6 +26,8 @@ pub enum Tissue {
     Gums,
     /// The mouth's walls and floor.
     Mouth,
+    /// Clothes (the default bust's shirt).
+    Cloth,
     /// Helper shells a renderer of the mesh's authors blends with textures we do not have (ICT's
     /// eye occlusion, eye blend and lacrimal fluid): left out.
     Hidden,
@@ -50,6 +52,8 @@ impl Tissue {
             Tissue::Gums
         } else if has(&["mouth", "socket", "cavity"]) {
             Tissue::Mouth
+        } else if has(&["shirt", "cloth", "garment"]) {
+            Tissue::Cloth
         } else if has(&["lip"]) {
             Tissue::Lips
         } else if has(&["skin", "face", "head", "neck", "body"]) {
@@ -70,6 +74,7 @@ impl Tissue {
             Tissue::Teeth => ([0.80, 0.75, 0.63], 0.3, 0.04),
             Tissue::Gums => ([0.55, 0.17, 0.17], 0.35, 0.03),
             Tissue::Mouth => ([0.32, 0.07, 0.07], 0.4, 0.02),
+            Tissue::Cloth => ([0.055, 0.065, 0.085], 0.85, 0.02),
             Tissue::Hidden => ([0.0; 3], 1.0, 0.0),
         }
     }

@@ -170,6 +170,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     scene.renderer.set_fxaa(&gpu, fxaa);
     scene.renderer.set_key_shadow(&gpu, args.look.shadows);
     scene.gaze = args.look.gaze;
+    scene.shot = args.frame.shot;
     scene.channels = channels;
     let image =
         scene.render(&gpu, &values, args.frame.view, args.size, args.look.background.color, overlay.as_ref())?;

@@ -170,6 +170,11 @@ pub struct FrameArgs {
     /// Camera: front, profile, three-quarter, back, or yaw=DEG,pitch=DEG (yaw 90 = from the face's left).
     #[arg(long, default_value = "front")]
     pub view: facefactor::gpu::View,
+    /// How much of the person the camera frames: `portrait` (head and shoulders, the head about
+    /// a third of the frame's height, as interview-style stimuli are shot) or `face` (the head
+    /// filling the frame).
+    #[arg(long, value_enum, default_value_t = facefactor::gpu::Shot::Portrait)]
+    pub shot: facefactor::gpu::Shot,
     /// Draw over the face: `markers`, or `vectors:f4` (one factor's ±kσ displacement vectors).
     #[arg(long)]
     pub overlay: Option<String>,

@@ -323,6 +323,7 @@ pub fn plan<'a>(args: &'a SequenceArgs, manipulation_list: &[Manipulation]) -> R
         frame_pattern: output::FRAME_PATTERN.into(),
         size: [args.size.0, args.size.1],
         view: args.frame.view,
+        shot: args.frame.shot,
         gaze: args.look.gaze,
         background: args.look.background.text.clone(),
         msaa,
@@ -475,6 +476,7 @@ impl Plan<'_> {
         scene.renderer.set_fxaa(gpu, m.fxaa);
         scene.renderer.set_key_shadow(gpu, m.shadows);
         scene.gaze = m.gaze;
+        scene.shot = m.shot;
         let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
         let mut source = Frames {
             gpu,

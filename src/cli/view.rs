@@ -25,6 +25,10 @@ pub struct ViewArgs {
     /// The camera the window opens with: a preset (front, profile, three-quarter, back) or yaw=DEG,pitch=DEG.
     #[arg(long, default_value = "three-quarter")]
     pub view: facefactor::gpu::View,
+    /// How much of the person the presets frame: `face` (the head filling the face's pane) or
+    /// `portrait` (head and shoulders, as `render` and `sequence` frame them by default).
+    #[arg(long, value_enum, default_value_t = facefactor::gpu::Shot::Face)]
+    pub shot: facefactor::gpu::Shot,
     #[command(flatten)]
     pub look: super::inputs::LookArgs,
     /// Run the steps of a script (JSON: set sliders, move the time, add keys, save the track,
@@ -72,6 +76,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         msaa: args.look.msaa,
         background: args.look.background.color,
         view: args.view,
+        shot: args.shot,
         gaze: args.look.gaze,
         shadows: args.look.shadows,
         fps: args.fps,

@@ -36,7 +36,7 @@ use crate::appearance::Look;
 use crate::appearance::carriage::Carriage;
 use crate::appearance::eyes;
 use crate::gpu::{Blending, Pattern};
-use crate::rig::{FaceBasis, Mesh, Units, vertex_normals};
+use crate::rig::{FaceBasis, Mesh, Units, welded_normals};
 
 pub use animation::{Animation, JointsAnimation, Sampling, WeightsAnimation};
 pub use glb::write;
@@ -243,16 +243,16 @@ pub fn build(
     targets.extend((0..blinks.len()).map(Target::LidsDown));
     target_names.extend(lid_targets(blinks.len()));
 
-    let rest_normals = vertex_normals(&rest, &mesh.triangles);
+    let rest_normals = welded_normals(&rest, &mesh.triangles, &mesh.copied_from);
     // Per factor, the normal's change per σ.
     let normal_deltas: Vec<Vec<glam::Vec3>> = if options.morph_normals {
         (0..k)
             .map(|f| {
                 let mut unit = vec![0.0; k];
                 unit[f] = 1.0;
-                let plus = vertex_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles);
+                let plus = welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
                 unit[f] = -1.0;
-                let minus = vertex_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles);
+                let minus = welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
                 plus.iter().zip(&minus).map(|(p, m)| (*p - *m) / 2.0).collect()
             })
             .collect()
@@ -264,7 +264,7 @@ pub fn build(
             .iter()
             .map(|[shut, ..]| {
                 let shut: Vec<[f32; 3]> = shut.iter().zip(&rest).map(|(d, p)| [0, 1, 2].map(|a| p[a] + d[a])).collect();
-                let n = vertex_normals(&shut, &mesh.triangles);
+                let n = welded_normals(&shut, &mesh.triangles, &mesh.copied_from);
                 n.iter().zip(&rest_normals).map(|(n, r)| *n - *r).collect()
             })
             .collect()

@@ -93,6 +93,18 @@ impl From<View> for String {
     }
 }
 
+/// How much of the person a preset camera frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Shot {
+    /// The head fills the frame: a close-up of the face.
+    #[default]
+    Face,
+    /// Head and shoulders, as interview-style stimuli are shot: the head about a third of the
+    /// frame's height, its centre on the upper third line.
+    Portrait,
+}
+
 /// Looks at `target` from `distance`, rotated `yaw` about +y (0 = from +z) and `pitch` up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -105,13 +117,23 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// A preset view that fits a sphere (`center`, `radius`) into an image of `aspect` = w / h.
-    pub fn framing(view: View, center: Vec3, radius: f32, aspect: f32) -> Camera {
+    /// A preset view of the head's sphere (`center`, `radius`) in an image of `aspect` = w / h:
+    /// the sphere fits the image ([`Shot::Face`]) or a third of it ([`Shot::Portrait`]).
+    pub fn framing(view: View, shot: Shot, center: Vec3, radius: f32, aspect: f32) -> Camera {
         let (yaw, pitch) = view.angles();
         let (yaw, pitch) = (yaw.to_radians(), pitch.to_radians());
         let fov_y = 25f32.to_radians();
         let half = (fov_y / 2.0).tan().min((fov_y / 2.0).tan() * aspect).atan();
-        Camera { target: center, distance: radius / half.sin(), yaw, pitch, fov_y }
+        let close = radius / half.sin();
+        match shot {
+            Shot::Face => Camera { target: center, distance: close, yaw, pitch, fov_y },
+            Shot::Portrait => {
+                let distance = 2.0 * close;
+                // The image's half-height at the head: the head's centre a third of it down from the top.
+                let half_height = distance * (fov_y / 2.0).tan();
+                Camera { target: center - Vec3::Y * (half_height / 3.0), distance, yaw, pitch, fov_y }
+            }
+        }
     }
 
     pub fn eye(&self) -> Vec3 {

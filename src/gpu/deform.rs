@@ -114,24 +114,25 @@ impl From<&Pose> for PoseUniform {
     }
 }
 
-/// For each vertex, the triangles that use it: `incident[offsets[v]..offsets[v + 1]]`.
-pub fn incident_triangles(vertices: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
-    let mut offsets = vec![0u32; vertices + 1];
-    for t in triangles {
-        for &v in t {
-            offsets[v as usize + 1] += 1;
-        }
-    }
-    for v in 0..vertices {
-        offsets[v + 1] += offsets[v];
-    }
-    let mut fill = offsets.clone();
-    let mut incident = vec![0u32; offsets[vertices] as usize];
+/// For each vertex, the triangles around it: `incident[offsets[v]..offsets[v + 1]]`. The last
+/// `copied_from.len()` vertices copy the vertices it names at a texture seam (see
+/// [`crate::rig::Mesh::copied_from`]): a vertex and its copies share all their triangles, so the
+/// seam has one normal and does not show in the shading.
+pub fn incident_triangles(vertices: usize, triangles: &[[u32; 3]], copied_from: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let first_copy = vertices - copied_from.len();
+    let welded = |v: u32| if (v as usize) < first_copy { v } else { copied_from[v as usize - first_copy] };
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); first_copy];
     for (i, t) in triangles.iter().enumerate() {
         for &v in t {
-            incident[fill[v as usize] as usize] = i as u32;
-            fill[v as usize] += 1;
+            around[welded(v) as usize].push(i as u32);
         }
+    }
+    let mut offsets = Vec::with_capacity(vertices + 1);
+    let mut incident = Vec::new();
+    offsets.push(0);
+    for v in 0..vertices as u32 {
+        incident.extend_from_slice(&around[welded(v) as usize]);
+        offsets.push(incident.len() as u32);
     }
     (offsets, incident)
 }
@@ -185,7 +186,7 @@ impl Deformation {
         let both = wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
         let deformed = storage(gpu, "deformed", bytemuck::cast_slice(&rest_data), both);
         let normals = storage(gpu, "normals", &vec![0u8; n * 16], both);
-        let (offsets, incident) = incident_triangles(n, face.triangles);
+        let (offsets, incident) = incident_triangles(n, face.triangles, face.copied_from);
         let offsets = storage(gpu, "offsets", bytemuck::cast_slice(&offsets), wgpu::BufferUsages::empty());
         let incident_data = if incident.is_empty() { vec![0] } else { incident };
         let incident = storage(gpu, "incident", bytemuck::cast_slice(&incident_data), wgpu::BufferUsages::empty());

@@ -13,7 +13,7 @@ mod resources;
 mod shadow;
 
 pub use blit::Blit;
-pub use camera::{Camera, View};
+pub use camera::{Camera, Shot, View};
 pub use deform::{Carry, Pose, Tuck, incident_triangles};
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{

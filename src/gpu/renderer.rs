@@ -29,6 +29,8 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub struct FaceBuffers<'a> {
     pub positions: &'a [[f32; 3]],
     pub triangles: &'a [[u32; 3]],
+    /// The vertices that the last ones copy at texture seams (see `rig::Mesh::copied_from`).
+    pub copied_from: &'a [u32],
     pub surface: &'a [SurfaceVertex],
     pub materials: &'a [MaterialDesc],
     /// Runs of triangles and their materials; triangles in no part are not drawn.

@@ -66,6 +66,10 @@ pub struct Manifest {
     /// Width, height in pixels.
     pub size: [u32; 2],
     pub view: View,
+    /// How much of the person the camera framed (the face in manifests written before there was
+    /// a choice).
+    #[serde(default)]
+    pub shot: crate::gpu::Shot,
     /// Where the eyes look (ahead in manifests written before there was a choice).
     #[serde(default)]
     pub gaze: crate::appearance::eyes::Gaze,

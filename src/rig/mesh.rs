@@ -68,6 +68,19 @@ pub struct Mesh {
     pub notes: Vec<String>,
 }
 
+/// As [`vertex_normals`], a vertex and its seam copies (the last `copied_from.len()` vertices,
+/// see [`Mesh::copied_from`]) sharing one normal.
+pub fn welded_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], copied_from: &[u32]) -> Vec<glam::Vec3> {
+    let mut normals = vertex_normals(positions, triangles);
+    let first_copy = positions.len() - copied_from.len();
+    for (k, &v) in copied_from.iter().enumerate() {
+        let n = (normals[v as usize] + normals[first_copy + k]).normalize_or_zero();
+        normals[v as usize] = n;
+        normals[first_copy + k] = n;
+    }
+    normals
+}
+
 /// Area-weighted vertex normals (unit; zero where a vertex is in no triangle of non-zero area).
 pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<glam::Vec3> {
     let mut normals = vec![glam::Vec3::ZERO; positions.len()];

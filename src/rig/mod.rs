@@ -20,7 +20,7 @@ pub use contact::LipContact;
 pub use gltf_file::read_gltf;
 pub use jaw::RigidMotion;
 pub use material::{AlphaMode, Material, read_mtl};
-pub use mesh::{Mesh, Part, Units, vertex_normals};
+pub use mesh::{Mesh, Part, Units, vertex_normals, welded_normals};
 pub use obj::{read_obj, read_obj_positions};
 pub use prior::ShapePrior;
 pub use register::{Similarity, umeyama};

@@ -8,6 +8,7 @@
 
 use crate::rig::{Binding, BoundMarker, JawBinding, Mesh, Part, Still, Units};
 
+use super::hair;
 use super::head::{self, AXIS_Z, smoothstep};
 use super::layout::{self, JAW_HALF_WIDTH, JAW_RISE, MOUTH_HALF_WIDTH, MOUTH_Z, surface_depth};
 
@@ -216,12 +217,26 @@ struct Built {
 fn row_spacing(y: f64) -> f64 {
     if (MOUTH_Z - FINE_BAND[1]..=MOUTH_Z + FINE_BAND[1] + NOSE_BAND).contains(&y) {
         FINE[0]
+    } else if y < BUST_ROWS_Y[1] {
+        BUST_SPACING[1]
+    } else if y < BUST_ROWS_Y[0] {
+        BUST_SPACING[0]
     } else if !(-86.0..=98.0).contains(&y) {
         COARSEST
     } else {
         COARSE[0]
     }
 }
+
+/// The shirt's neckline (a crew neck, round the neck's base) and how far its cloth stands off
+/// the skin (mm).
+const NECKLINE_Y: f64 = -126.0;
+const CLOTH: f64 = 1.5;
+
+/// Below these heights the bust's rows and columns are this far apart (mm): round the shoulders,
+/// and below them, where its chest and arms are broad and gently curved.
+const BUST_ROWS_Y: [f64; 2] = [-150.0, -240.0];
+const BUST_SPACING: [f64; 2] = [4.0, 8.0];
 
 /// Azimuths beyond which the back of the head is held still (behind the ears).
 const BACK_STILL: f64 = 1.9;
@@ -233,13 +248,20 @@ fn build() -> Built {
     let mut mesh = Mesh::new(Vec::new(), Vec::new(), Vec::new(), Some(Units::Mm));
     // Rows from the crown down, so the still forehead comes first. The slit's row is split into an
     // upper and a lower copy so the lips part.
-    let (y_top, y_neck, y_bottom) = (98.0, -90.0, -150.0);
+    let (y_top, y_neck, y_bottom) = (98.0, -90.0, -480.0);
     let mut ys = head::crown_rows(y_top, COARSEST);
     let mut face_rows =
         grid_lines(y_top, y_neck, (MOUTH_Z + FINE_BAND[1] + NOSE_BAND, MOUTH_Z - FINE_BAND[1]), FINE[1], COARSE[1]);
-    // The neck's rows are as far apart as its columns: nothing there needs finer rows.
-    let neck_rows = ((y_neck - y_bottom) / COARSEST).ceil() as usize;
-    face_rows.extend((1..=neck_rows).map(|k| y_neck + (y_bottom - y_neck) * k as f64 / neck_rows as f64));
+    // The neck's and the shoulders' rows are as far apart as their columns, the bust's farther:
+    // nothing there needs finer rows.
+    for (from, to, spacing) in [
+        (y_neck, BUST_ROWS_Y[0], COARSEST),
+        (BUST_ROWS_Y[0], BUST_ROWS_Y[1], BUST_SPACING[0]),
+        (BUST_ROWS_Y[1], y_bottom, BUST_SPACING[1]),
+    ] {
+        let n = ((from - to) / spacing).ceil() as usize;
+        face_rows.extend((1..=n).map(|k| from + (to - from) * k as f64 / n as f64));
+    }
     let slit_row = ys.len()
         + (0..face_rows.len())
             .min_by(|&a, &b| (face_rows[a] - MOUTH_Z).abs().total_cmp(&(face_rows[b] - MOUTH_Z).abs()))
@@ -253,8 +275,14 @@ fn build() -> Built {
     let mut upper: Vec<Vec<(usize, u32)>> = Vec::with_capacity(ys.len());
     let mut lower_slit: Vec<(usize, u32)> = Vec::new();
     let mut still_skin = Vec::new();
+    // Each skin vertex's texture coordinate (the hair's map), and the vertex of each row at the
+    // map's seam (straight back), which the triangles closing the row meet again at its far side.
+    let mut uvs: Vec<[f32; 2]> = Vec::new();
+    let mut seam: Vec<u32> = Vec::new();
     let apex = mesh.positions.len() as u32;
-    mesh.positions.push(head::apex().map(|c| c as f32));
+    let top = head::apex();
+    mesh.positions.push(hair::over_scalp(top, 0.0, top[1]).map(|c| c as f32));
+    uvs.push(hair::uv(0.0, top[1]));
     still_skin.push(apex);
     let mut framed_end = None;
     for j in 0..ys.len() {
@@ -277,7 +305,13 @@ fn build() -> Built {
             let lift = if slit { -seal } else { 0.0 };
             let at = |y: f64| head::point(u, y, head::radius(u, y, &skin_depth)).map(|c| c as f32);
             let v = mesh.positions.len() as u32;
-            mesh.positions.push(if slit { at(y + lift) } else { head::point(u, y, r).map(|c| c as f32) });
+            let clothed = if y < NECKLINE_Y { CLOTH } else { 0.0 };
+            let skin = hair::over_scalp(head::point(u, y, r + clothed), u, y).map(|c| c as f32);
+            mesh.positions.push(if slit { at(y + lift) } else { skin });
+            uvs.push(hair::uv(u, y));
+            if c == 0 {
+                seam.push(v);
+            }
             if !(NECK_STILL_Y..=FOREHEAD_Y).contains(&y) || u.abs() > BACK_STILL {
                 still_skin.push(v);
             }
@@ -285,6 +319,7 @@ fn build() -> Built {
             if slit {
                 let w = mesh.positions.len() as u32;
                 mesh.positions.push(at(y - lift));
+                uvs.push(hair::uv(u, y));
                 lower_slit.push((c, w));
             } else if j == slit_row {
                 lower_slit.push((c, v));
@@ -295,6 +330,7 @@ fn build() -> Built {
     let bottom = mesh.positions.len() as u32;
     let neck_end = y_at(ys.len() - 1);
     mesh.positions.push([0.0, neck_end as f32, head::neck_centre(neck_end) as f32]);
+    uvs.push(hair::uv(0.0, neck_end));
     still_skin.push(bottom);
     let skin_end = mesh.positions.len();
 
@@ -307,6 +343,9 @@ fn build() -> Built {
         head::stitch(top, &upper[j + 1], n, &mut all);
     }
     head::fan(&upper[ys.len() - 1], bottom, false, &mut all);
+    // The shirt: every triangle reaching below the neckline, so its collar's edge turns in to the neck.
+    let (shirt, all): (Vec<[u32; 3]>, Vec<[u32; 3]>) =
+        all.into_iter().partition(|t| t.iter().any(|&v| (mesh.positions[v as usize][1] as f64) < NECKLINE_Y));
     let (lips, skin): (Vec<[u32; 3]>, Vec<[u32; 3]>) = all.into_iter().partition(|t| {
         let centre = t.map(|v| mesh.positions[v as usize]);
         let (x, y, z) = (0..3).fold((0.0, 0.0, 0.0), |(x, y, z), k| {
@@ -314,16 +353,12 @@ fn build() -> Built {
         });
         z > AXIS_Z && (y - MOUTH_Z).abs() < 9.0 * lip_taper(x).sqrt() && x.abs() < MOUTH_HALF_WIDTH
     });
-    for (name, tris) in [("lips", lips), ("skin", skin)] {
+    for (name, material, tris) in [("lips", "skin", lips), ("skin", "skin", skin), ("shirt", "shirt", shirt)] {
         let first = mesh.triangles.len();
         mesh.triangles.extend(tris);
-        mesh.parts.push(Part {
-            name: name.into(),
-            material: "skin".into(),
-            first,
-            count: mesh.triangles.len() - first,
-        });
+        mesh.parts.push(Part { name: name.into(), material: material.into(), first, count: mesh.triangles.len() - first });
     }
+    let skin_triangles = mesh.triangles.len();
 
     let still_start = mesh.positions.len();
     for side in [-1.0, 1.0] {
@@ -397,6 +432,35 @@ fn build() -> Built {
         [x, MOUTH_Z - 6.0 + y + 3.0 * dome, skin_depth(x, MOUTH_Z) - 14.0 + 5.0 * dome - 0.01 * x * x]
     });
     let jaw = still_end..mesh.positions.len();
+    // The other parts' coordinates on the map (the ears are skin).
+    for p in &mesh.positions[uvs.len()..] {
+        let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+        uvs.push(hair::uv(x.atan2(z - AXIS_Z), y));
+    }
+    // The seam: each row's vertex straight back is copied at the map's far side, and the triangles
+    // that close the rows there take the copy, so no triangle spans the whole map.
+    let first_copy = mesh.positions.len() as u32;
+    for (k, &v) in seam.iter().enumerate() {
+        mesh.positions.push(mesh.positions[v as usize]);
+        uvs.push([1.0, uvs[v as usize][1]]);
+        still_skin.push(first_copy + k as u32);
+    }
+    for t in &mut mesh.triangles[..skin_triangles] {
+        if t.iter().any(|&v| uvs[v as usize][0] > 0.5) {
+            for v in t.iter_mut() {
+                if let Ok(k) = seam.binary_search(v) {
+                    *v = first_copy + k as u32;
+                }
+            }
+        }
+    }
+    mesh.copied_from = seam;
+    mesh.uvs = uvs;
+    let (skin_albedo, ..) = crate::appearance::Tissue::Skin.look();
+    mesh.materials.push(crate::rig::Material {
+        texture: Some(hair::texture(skin_albedo)),
+        ..crate::rig::Material::named("skin")
+    });
     mesh.materials.push(crate::rig::Material {
         name: "brows".into(),
         base_color: Some([0.09, 0.06, 0.045, BROW_OPACITY]),

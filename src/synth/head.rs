@@ -28,9 +28,29 @@ const NECK: [f64; 3] = [-30.0, 55.0, 50.0];
 const NECK_LEAN: f64 = 0.2;
 /// How much narrower the skull is below the ears, where it gives way to the jaw.
 const SKULL_NARROWING: f64 = 0.15;
-/// Blend widths (mm) of the face into the skull and of the head into the neck.
+/// The shoulders and upper chest, a bust cut below the frame. Each height's section is an ellipse
+/// between the chest's front and the back: its half-width follows the shoulders' line, which
+/// leaves the neck's axis at `SHOULDER_Y` and falls outward at `TRAPEZIUS_SLOPE` until it rounds
+/// (over `DELTOID_ROUND`) into the arms' side at the bideltoid half-width, the arms hanging a
+/// little inward below; front and back grow from the neck's to the chest's and the upper back's
+/// by the armpits. From adult anthropometry (ANSUR II, means of men and women): bideltoid
+/// breadth ~ 430 mm, the acromion ~ 310 mm below the vertex, chest depth ~ 240 mm, the
+/// trapezius' upper border some 20° below the horizontal.
+const SHOULDER_Y: f64 = -102.0;
+const TRAPEZIUS_SLOPE: f64 = 0.36;
+const DELTOID_ROUND: f64 = 90.0;
+const BIDELTOID_HALF: f64 = 215.0;
+/// How far the arms' outline comes inward per mm down below the shoulders.
+const ARM_INWARD: f64 = 0.08;
+/// The chest's front and the upper back (z) at the neck's base and by the armpits.
+const CHEST_FRONT: [f64; 2] = [15.0, 82.0];
+const UPPER_BACK: [f64; 2] = [-80.0, -150.0];
+const ARMPIT_Y: f64 = -250.0;
+/// Blend widths (mm) of the face into the skull, of the head into the neck, of the neck into the
+/// shoulders (the trapezius' sweep).
 const FACE_BLEND: f64 = 14.0;
 const NECK_BLEND: f64 = 18.0;
+const TORSO_BLEND: f64 = 45.0;
 
 /// Cubic smooth maximum: exactly the larger where they differ by more than `k`, and continuous in
 /// curvature where the blend begins (the quadratic one's curvature jumps there, which shading
@@ -92,6 +112,19 @@ fn neck_radius(u: f64, y: f64) -> f64 {
     ellipse_radius(u, NECK[1], NECK[2], neck_centre(y)) * smootherstep(50.0, 5.0, y)
 }
 
+/// The shoulders and chest below the neck (see [`SHOULDER_Y`]); 0 above the shoulders.
+fn torso_radius(u: f64, y: f64) -> f64 {
+    if y >= SHOULDER_Y {
+        return 0.0;
+    }
+    let side = BIDELTOID_HALF - ARM_INWARD * (-150.0 - y).max(0.0);
+    let half_width = smin((SHOULDER_Y - y) / TRAPEZIUS_SLOPE, side, DELTOID_ROUND);
+    let t = smootherstep(SHOULDER_Y - 20.0, ARMPIT_Y, y);
+    let front = CHEST_FRONT[0] + (CHEST_FRONT[1] - CHEST_FRONT[0]) * t;
+    let back = UPPER_BACK[0] + (UPPER_BACK[1] - UPPER_BACK[0]) * t.sqrt();
+    ellipse_radius(u, half_width, (front - back) / 2.0, (front + back) / 2.0)
+}
+
 /// The neck's centre (z) at height `y`.
 pub fn neck_centre(y: f64) -> f64 {
     // The lean eases in over 40 mm (a kink drew a line round the neck).
@@ -137,7 +170,7 @@ pub fn radius(u: f64, y: f64, depth: &impl Fn(f64, f64) -> f64) -> f64 {
     // lowest sections, never meets it (a hard clamp there showed as a crease round the chin).
     let face = skull + weight * (smin(face_radius(u, y, depth), skull + 110.0, 20.0) - skull);
     let head = smax(skull, face, FACE_BLEND);
-    smax(head, neck_radius(u, y), NECK_BLEND)
+    smax(smax(head, neck_radius(u, y), NECK_BLEND), torso_radius(u, y), TORSO_BLEND)
 }
 
 pub fn point(u: f64, y: f64, r: f64) -> [f64; 3] {
@@ -220,6 +253,11 @@ pub fn crown_rows(from: f64, step: f64) -> Vec<f64> {
     let n = (arc / step).ceil().max(2.0) as usize;
     // Evenly spaced in angle on the vault's superellipse (t = cos^(0.8) of the angle).
     (1..n).map(|k| SKULL_CENTRE[0] + SKULL_AXES[1] * (theta0 * k as f64 / n as f64).cos().powf(0.8)).collect()
+}
+
+/// The skull's centre.
+pub fn skull_centre() -> [f64; 3] {
+    [0.0, SKULL_CENTRE[0], SKULL_CENTRE[1]]
 }
 
 /// The crown's top: the skull's apex.

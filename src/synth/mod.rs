@@ -5,6 +5,7 @@
 //! and dropouts. It shares no code with the analysis, which must recover what is put in here.
 
 mod face;
+mod hair;
 mod head;
 mod layout;
 mod motion;

@@ -51,6 +51,8 @@ pub struct Options {
     pub background: Background,
     /// The camera preset the window opens with.
     pub view: View,
+    /// How much of the person the presets frame.
+    pub shot: crate::gpu::Shot,
     /// Where the eyes look; at the camera, they follow the orbit.
     pub gaze: crate::appearance::eyes::Gaze,
     /// Shadows from the key light.

@@ -241,7 +241,7 @@ fn the_lower_teeth_ride_rigidly_on_the_jaw() {
 #[test]
 fn the_default_face_is_a_face_sized_mesh_bound_to_the_layout() {
     let (mesh, binding) = synth::default_face_with_binding();
-    assert!((10_000..=60_000).contains(&mesh.vertex_count()), "{} vertices", mesh.vertex_count());
+    assert!((10_000..=70_000).contains(&mesh.vertex_count()), "{} vertices", mesh.vertex_count());
     assert_eq!(binding.markers.len(), synth::layout().len());
     let (model, _) = crate::util::speaker_model(1200, 4);
     let rig = Rig::new(mesh, &binding, Path::new("default")).unwrap();

@@ -69,16 +69,20 @@ fn every_shader_validates_with_naga() {
 }
 
 /// Area-weighted vertex normals, computed here independently of the shader.
-fn cpu_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+/// Area-weighted vertex normals, a seam copy (the last `copied_from.len()` vertices) summing its
+/// triangles with its original's.
+fn cpu_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], copied_from: &[u32]) -> Vec<[f32; 3]> {
+    let first_copy = positions.len() - copied_from.len();
+    let original = |v: u32| if (v as usize) < first_copy { v as usize } else { copied_from[v as usize - first_copy] as usize };
     let mut n = vec![glam::Vec3::ZERO; positions.len()];
     for t in triangles {
         let [a, b, c] = t.map(|v| glam::Vec3::from(positions[v as usize]));
         let face = (b - a).cross(c - a);
         for &v in t {
-            n[v as usize] += face;
+            n[original(v)] += face;
         }
     }
-    n.iter().map(|v| v.normalize_or(glam::Vec3::Z).to_array()).collect()
+    (0..positions.len() as u32).map(|v| n[original(v)].normalize_or(glam::Vec3::Z).to_array()).collect()
 }
 
 #[test]
@@ -98,7 +102,7 @@ fn the_compute_pass_equals_the_cpu_formula() {
         .map(|(g, c)| (0..3).map(|a| (g[a] - c[a]).abs()).fold(0.0, f32::max))
         .fold(0.0, f32::max);
     assert!(worst < 1e-4, "GPU vs CPU deformation: {worst} mm");
-    let cpu = cpu_normals(&expected, &scene.rig.mesh.triangles);
+    let cpu = cpu_normals(&expected, &scene.rig.mesh.triangles, &scene.rig.mesh.copied_from);
     let worst_normal =
         normals.iter().zip(&cpu).map(|(g, c)| glam::Vec3::from(*g).dot(glam::Vec3::from(*c))).fold(1.0, f32::min);
     assert!(worst_normal > 0.9999, "normals agree to cos = {worst_normal}");

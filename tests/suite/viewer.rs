@@ -14,7 +14,7 @@ use crate::util::{ok, speaker_model, tempdir};
 
 fn state() -> ViewerState {
     let (model, _) = speaker_model(400, 3);
-    let camera = Camera::framing(View::Front, glam::Vec3::ZERO, 1.0, 1.0);
+    let camera = Camera::framing(View::Front, facefactor::gpu::Shot::Face, glam::Vec3::ZERO, 1.0, 1.0);
     ViewerState::new(&model, 10.0, camera)
 }
 
@@ -242,7 +242,7 @@ fn a_scripted_slider_change_changes_the_face_within_the_frame() {
     let face_changed = differ(320..w, 0..h - 180);
     assert!(face_changed > 1500, "{face_changed} face pixels changed");
     // The headless renderer at a chosen size draws the same face: the slider reached the GPU.
-    ok(&["render", "--set", "f1=3", "--view", "front", "--size", "200x150", "--msaa", "1", "-o"]
+    ok(&["render", "--set", "f1=3", "--view", "front", "--shot", "face", "--size", "200x150", "--msaa", "1", "-o"]
         .iter()
         .copied()
         .chain([dir.path().join("render.png").to_str().unwrap()])
@@ -275,7 +275,7 @@ fn keys_saved_in_the_viewer_render_as_a_sequence() {
 
     let d = dir.path();
     let path = |name: &str| d.join(name).to_str().unwrap().to_string();
-    let common = ["--view", "front", "--size", "96x72", "--msaa", "1"];
+    let common = ["--view", "front", "--shot", "face", "--size", "96x72", "--msaa", "1"];
     // The eyes held still, as a still's are.
     let mut args = vec![
         "sequence".to_string(),
