@@ -145,6 +145,8 @@ pub struct Scene {
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
+    /// The mesh's lowest height, below which a portrait shows nothing.
+    pub floor: f32,
     /// How much of the person the preset cameras frame (the face unless set).
     pub shot: Shot,
     /// Where the eyes look (straight ahead unless set), unless the channels say.
@@ -169,7 +171,8 @@ impl Scene {
         let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices, tucks);
         let renderer = FaceRenderer::new(gpu, &buffers, samples);
         let channels = Channels::default();
-        Scene { rig, basis, renderer, look, center, radius, shot: Shot::Face, gaze: Gaze::Ahead, channels, carriage, labiodental }
+        let floor = mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
+        Scene { rig, basis, renderer, look, center, radius, floor, shot: Shot::Face, gaze: Gaze::Ahead, channels, carriage, labiodental }
     }
 
     /// The head's rigid motion for the channels (mesh coordinates; see [`Carriage::head_motion`]).
@@ -190,7 +193,7 @@ impl Scene {
     }
 
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
-        Camera::framing(view, self.shot, self.center, self.radius, width as f32 / height as f32)
+        Camera::framing(view, self.shot, self.center, self.radius, self.floor, width as f32 / height as f32)
     }
 
     /// The overlay for factor values `values`: the markers where the model puts them, or one

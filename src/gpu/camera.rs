@@ -101,7 +101,8 @@ pub enum Shot {
     #[default]
     Face,
     /// Head and shoulders, as interview-style stimuli are shot: the head about a third of the
-    /// frame's height, its centre on the upper third line.
+    /// frame's height, its centre on the upper third line; closer where the mesh ends higher up
+    /// (a bust cut at the chest), so that its cut stays below the frame.
     Portrait,
 }
 
@@ -118,8 +119,9 @@ pub struct Camera {
 
 impl Camera {
     /// A preset view of the head's sphere (`center`, `radius`) in an image of `aspect` = w / h:
-    /// the sphere fits the image ([`Shot::Face`]) or a third of it ([`Shot::Portrait`]).
-    pub fn framing(view: View, shot: Shot, center: Vec3, radius: f32, aspect: f32) -> Camera {
+    /// the sphere fits the image ([`Shot::Face`]) or a third of it ([`Shot::Portrait`]), a
+    /// portrait showing nothing below `floor` (the mesh's lowest height; −∞ for none).
+    pub fn framing(view: View, shot: Shot, center: Vec3, radius: f32, floor: f32, aspect: f32) -> Camera {
         let (yaw, pitch) = view.angles();
         let (yaw, pitch) = (yaw.to_radians(), pitch.to_radians());
         let fov_y = 25f32.to_radians();
@@ -128,10 +130,16 @@ impl Camera {
         match shot {
             Shot::Face => Camera { target: center, distance: close, yaw, pitch, fov_y },
             Shot::Portrait => {
-                let distance = 2.0 * close;
-                // The image's half-height at the head: the head's centre a third of it down from the top.
-                let half_height = distance * (fov_y / 2.0).tan();
-                Camera { target: center - Vec3::Y * (half_height / 3.0), distance, yaw, pitch, fov_y }
+                // The image's half-height at the head, the head's centre a third of it down from
+                // the top, so the image's bottom is 4/3 of it below that centre (and kept a tenth
+                // of the way above the floor, which a camera from above sees past).
+                // A short mesh is framed closer, and shifted less, down to the face's framing.
+                let tan = (fov_y / 2.0).tan();
+                let above_floor = 0.9 * (center.y - floor).max(0.0);
+                let distance = (2.0 * close).min(0.75 * above_floor / tan).max(close);
+                let half_height = distance * tan;
+                let shift = (half_height / 3.0).min(above_floor - half_height).max(0.0);
+                Camera { target: center - Vec3::Y * shift, distance, yaw, pitch, fov_y }
             }
         }
     }
