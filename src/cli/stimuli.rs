@@ -69,6 +69,7 @@ const RESERVED: &[&str] = &[
     "track",
     "text",
     "transcript",
+    "voice",
     "labels_out",
     "speech",
     "model",
@@ -205,6 +206,27 @@ fn sequence_args(argv: &[OsString], id: &str) -> Result<(SequenceArgs, Vec<facef
     Ok((args, manipulations))
 }
 
+/// Has the voice of each item with one say its words, and makes the item one of labels with
+/// their audio (temporary files, kept as long as the returned value, by item): its sound is the
+/// voice's, mixed and levelled as a recording is.
+fn voice_items(design: &mut Design) -> Result<HashMap<usize, super::align::LabelsToSay>> {
+    let mut said = HashMap::new();
+    for (i, item) in design.items.iter_mut().enumerate().filter(|(_, item)| item.voice.is_some()) {
+        let words = super::align::WordsArgs {
+            text: item.text.take(),
+            transcript: item.transcript.take(),
+            voice: item.voice.clone(),
+            pitch: 50,
+            ..super::align::WordsArgs::default()
+        };
+        let labels = super::align::labels_to_say(None, &words, None, 1.0).with_context(|| format!("item `{}`", item.name))?;
+        item.labels = Some(labels.path.clone());
+        item.audio = labels.voiced.as_ref().map(|(wav, _)| wav.clone());
+        said.insert(i, labels);
+    }
+    Ok(said)
+}
+
 /// A seed for the noise of `item` at `snr` in a set seeded `seed`.
 fn noise_seed(seed: u64, item: &str, snr: &str) -> u64 {
     let hash = sha256_hex(format!("{seed}/{item}/{snr}").as_bytes());
@@ -308,7 +330,7 @@ fn groups(design: &Design) -> Vec<Group> {
 }
 
 pub fn run(args: &StimuliArgs) -> Result<()> {
-    let design = Design::read(&args.design)?;
+    let mut design = Design::read(&args.design)?;
     let chosen: Vec<usize> = match args.shard {
         Some((k, n)) => stimuli::shard_of(&design, k, n),
         None => (0..design.stimuli.len()).collect(),
@@ -333,6 +355,7 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
             }
         }
     }
+    let voiced = voice_items(&mut design)?;
     let noise_sha = design.audio.noise.as_deref().map(file_source).transpose()?.map(|p| p.sha256);
     let audio_sha: Vec<Option<String>> = design
         .items
@@ -367,6 +390,15 @@ pub fn run(args: &StimuliArgs) -> Result<()> {
         let mut plan = sequence::plan(seq, manipulations).with_context(|| format!("stimulus `{}`", first.id))?;
         if let Some(recording) = &design.items[first.item].recording {
             plan.manifest.track.path = Some(recording.display().to_string());
+        }
+        // A voice's labels and sound are temporary files: the manifest names the words and the
+        // voice instead of their paths, so that a rerun finds the frames it made.
+        if let (Some(said), Some(speech)) = (voiced.get(&first.item), plan.manifest.speech.as_mut()) {
+            speech.labels.path = None;
+            speech.aligned = said.aligned.clone();
+            if let Some(audio) = plan.manifest.audio.as_mut() {
+                audio.path = None;
+            }
         }
         plans.push(plan);
     }

@@ -14,8 +14,9 @@ pub struct DesignError {
     pub message: String,
 }
 
-/// What an item says and how: phone labels with their audio, audio with its words, a track, or
-/// a recording scored with its model. Paths are relative to the design file.
+/// What an item says and how: phone labels with their audio, audio with its words, words alone
+/// said by a voice, a track, or a recording scored with its model. Paths are relative to the
+/// design file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Item {
@@ -28,6 +29,9 @@ pub struct Item {
     pub text: Option<String>,
     /// A file holding the words said in `audio` (`sequence --transcript`).
     pub transcript: Option<PathBuf>,
+    /// Words alone: the voice that says `text` or `transcript` and makes the item's sound,
+    /// `espeak` or `espeak:VOICE` (`sequence --voice`); no `audio` then.
+    pub voice: Option<String>,
     /// The speech model saying the labels or words [default: the built-in speaker's].
     pub speech: Option<PathBuf>,
     /// The face model (from `fit`): what a track or recording drives; for labels, the face
@@ -285,8 +289,18 @@ impl Design {
             if item.text.is_some() && item.transcript.is_some() {
                 return Err(item_fail("give text or transcript, not both".into()));
             }
-            if (item.text.is_some() || item.transcript.is_some()) && item.audio.is_none() {
-                return Err(item_fail("its words are aligned to its audio: give audio".into()));
+            match (&item.voice, item.text.is_some() || item.transcript.is_some(), &item.audio) {
+                (Some(_), false, _) => return Err(item_fail("a voice says words: give text or transcript".into())),
+                (Some(_), true, Some(_)) => {
+                    return Err(item_fail("the voice makes its sound: give audio or voice, not both".into()));
+                }
+                (None, true, None) => {
+                    return Err(item_fail(
+                        "its words are aligned to its audio: give audio, or a voice to say them (voice = \"espeak\")"
+                            .into(),
+                    ));
+                }
+                _ => {}
             }
             if item.recording.is_some() && item.model.is_none() {
                 return Err(item_fail("a recording is scored with its face model: give model".into()));
@@ -484,10 +498,10 @@ fn stimulus(index: usize, item: &Item, levels: Vec<(String, Level)>) -> Result<S
             snr_db = snr.is_finite().then_some(snr);
         }
     }
-    if modality.has_sound() && item.audio.is_none() {
+    if modality.has_sound() && item.audio.is_none() && item.voice.is_none() {
         return Err((
             MODALITY,
-            format!("item `{}` has no audio: its stimuli can only be silent video (modality v)", item.name),
+            format!("item `{}` has no audio (nor a voice): its stimuli can only be silent video (modality v)", item.name),
         ));
     }
     if snr_db.is_some() && item.audio.is_none() {

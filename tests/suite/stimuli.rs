@@ -325,3 +325,51 @@ fn a_slurm_job_array_makes_the_set_that_one_process_makes() {
     assert!(set.join("trials.csv").is_file(), "the last task wrote the trial list");
     assert!(tree(&set) == tree(&reference), "the job array's set differs from one process's");
 }
+
+#[test]
+fn an_item_of_words_alone_is_said_by_its_voice() {
+    let dir = tempdir();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let words = "Five fine vans fly over the valley";
+    std::fs::write(
+        p("design.toml"),
+        format!(
+            "[[items]]\nname = \"vans\"\ntext = \"{words}\"\nvoice = \"espeak\"\n\n[conditions]\nmodality = [\"av\", \"a\"]\n\n[render]\nsize = \"48x36\"\nfps = 12\n"
+        ),
+    )
+    .unwrap();
+    stderr(&["stimuli", &p("design.toml"), "-o", &p("set")]);
+    // The voice on its own, said by `speak`: the stimuli's sound is it, levelled.
+    ok(&["speak", "--text", words, "--voice", "espeak", "--audio-out", &p("alone.wav"), "-o", &p("alone.csv")]);
+    let alone = samples(Path::new(&p("alone.wav")));
+    let csv = std::fs::read_to_string(dir.path().join("set/trials.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "id,item,modality,file,frames,frame_count,duration_s,sha256");
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    let rate = hound::WavReader::open(p("alone.wav")).unwrap().spec().sample_rate as f64;
+    for row in &rows {
+        let duration: f64 = row[6].parse().unwrap();
+        assert!((duration - alone.len() as f64 / rate).abs() < 1e-3, "{}: lasts {duration} s", row[0]);
+    }
+    let heard = samples(&dir.path().join("set").join(rows[1][3]));
+    assert_eq!(heard.len(), alone.len(), "the sound is the voice's, sample for sample");
+    let gain = heard.iter().zip(&alone).map(|(h, a)| h * a).sum::<f64>() / alone.iter().map(|a| a * a).sum::<f64>();
+    let rest: f64 = heard.iter().zip(&alone).map(|(h, a)| (h - gain * a).powi(2)).sum();
+    let voice: f64 = alone.iter().map(|a| (gain * a).powi(2)).sum();
+    assert!(10.0 * (voice / rest).log10() > 40.0, "the stimulus's sound is not the voice levelled");
+    assert!((rms_db(&heard) + 23.0).abs() < 0.5, "levelled to the set's −23 dBFS: {:.2}", rms_db(&heard));
+    // The voice says the same again: a rerun makes nothing.
+    assert!(stderr(&["stimuli", &p("design.toml"), "-o", &p("set")]).contains("(0 of them to make, 0 frames"));
+    // A voice makes the sound: it goes with words and without audio.
+    write_voice(&dir.path().join("voice.wav"));
+    for (extra, says) in [
+        ("text = \"hello\"\nvoice = \"espeak\"\naudio = \"voice.wav\"\n", "give audio or voice, not both"),
+        ("labels = \"voice.csv\"\naudio = \"voice.wav\"\nvoice = \"espeak\"\n", "a voice says words"),
+    ] {
+        std::fs::write(dir.path().join("voice.csv"), LABELS).unwrap();
+        std::fs::write(p("bad.toml"), format!("[[items]]\nname = \"x\"\n{extra}")).unwrap();
+        let out = facefactor(&["stimuli", &p("bad.toml"), "-o", &p("bad")]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains("bad.toml:1: item `x`") && err.contains(says), "{err}");
+    }
+}
