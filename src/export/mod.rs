@@ -174,11 +174,21 @@ pub struct Options {
     /// The pose shown when nothing plays (`mesh.weights`, σ per factor; empty: the rest pose).
     pub pose: Vec<f32>,
     pub weights: Weights,
+    /// Cameras to write, each a node named as given (mesh units): facefactor's framings, so a
+    /// viewer can open on the shot facefactor renders.
+    pub cameras: Vec<(String, crate::gpu::Camera)>,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { morph_normals: true, sparse: true, parts: Vec::new(), pose: Vec::new(), weights: Weights::Sigma }
+        Options {
+            morph_normals: true,
+            sparse: true,
+            parts: Vec::new(),
+            pose: Vec::new(),
+            weights: Weights::Sigma,
+            cameras: Vec::new(),
+        }
     }
 }
 
@@ -444,6 +454,9 @@ pub fn build(
     let node = w.root.push(node);
     let mut nodes = vec![node];
     nodes.extend(joints.as_ref().map(|(_, j)| j.body));
+    for (name, camera) in &options.cameras {
+        nodes.push(w.camera(name, camera, scale));
+    }
     let scene = w.root.push(json::Scene { extensions: None, extras: None, name: Some("facefactor".into()), nodes });
     w.root.scene = Some(scene);
     if let Some(a) = animation {
@@ -757,6 +770,37 @@ impl Writer {
             },
             ..Default::default()
         }))
+    }
+
+    /// A perspective camera's node: at the camera's eye, looking down its −z at the target with +y
+    /// up, as glTF's cameras look.
+    fn camera(&mut self, name: &str, camera: &crate::gpu::Camera, scale: f32) -> json::Index<json::Node> {
+        let distance = camera.distance * scale;
+        let index = self.root.push(json::Camera {
+            name: Some(name.into()),
+            type_: Valid(json::camera::Type::Perspective),
+            perspective: Some(json::camera::Perspective {
+                aspect_ratio: None,
+                yfov: camera.fov_y,
+                zfar: Some(4.0 * distance),
+                znear: 0.05 * distance,
+                extensions: None,
+                extras: Default::default(),
+            }),
+            orthographic: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let eye = camera.eye();
+        let to_world = glam::camera::rh::view::look_at_mat4(eye, camera.target, glam::Vec3::Y).inverse();
+        let rotation = glam::Quat::from_mat4(&to_world).normalize();
+        self.root.push(json::Node {
+            name: Some(name.into()),
+            camera: Some(index),
+            translation: Some((eye * scale).to_array()),
+            rotation: Some(json::scene::UnitQuaternion(rotation.to_array())),
+            ..Default::default()
+        })
     }
 
     /// The joints' nodes (body → head → eyes, at rest where the mesh was modelled) and the skin.

@@ -22,16 +22,23 @@ scene = bpy.context.scene
 frame = time * scene.render.fps
 scene.frame_set(int(frame), subframe=frame - int(frame))
 
-# Frame the face: its bounding box seen from the front (Blender's -y is glTF's +z).
-corners = [obj.matrix_world @ Vector(c) for obj in faces for c in obj.bound_box]
-lo = Vector([min(c[i] for c in corners) for i in range(3)])
-hi = Vector([max(c[i] for c in corners) for i in range(3)])
-centre, extent = (lo + hi) / 2, max(hi.x - lo.x, hi.z - lo.z)
+# facefactor's close-up, as the GLB carries it; a GLB without one is framed by its bounding box
+# seen from the front (Blender's -y is glTF's +z).
+carried = next((o for o in bpy.data.objects if o.type == "CAMERA" and o.name.startswith("camera_face")), None)
 camera = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
 camera.data.lens_unit = "FOV"
-camera.data.angle = math.radians(30)
-camera.location = centre + Vector((0, -2.2 * extent, 0))
-camera.rotation_euler = (math.radians(90), 0, 0)
+camera.data.sensor_fit = "VERTICAL"
+if carried is not None:
+    camera.data.angle = carried.data.angle_y
+    camera.matrix_world = carried.matrix_world.copy()
+else:
+    corners = [obj.matrix_world @ Vector(c) for obj in faces for c in obj.bound_box]
+    lo = Vector([min(c[i] for c in corners) for i in range(3)])
+    hi = Vector([max(c[i] for c in corners) for i in range(3)])
+    centre, extent = (lo + hi) / 2, max(hi.x - lo.x, hi.z - lo.z)
+    camera.data.angle = math.radians(30)
+    camera.location = centre + Vector((0, -2.2 * extent, 0))
+    camera.rotation_euler = (math.radians(90), 0, 0)
 scene.collection.objects.link(camera)
 scene.camera = camera
 # facefactor's lights (shaders/face.wgsl). A Cycles sun of strength S lights a white diffuse

@@ -754,7 +754,7 @@ fn three_js_and_blender_show_facefactors_skin_colour() {
         ok(&[
             &["render"][..],
             &mesh,
-            &["--set", "f1=-2.5,f4=1.5", "--gaze", "ahead", "--size", "400x400", "-o", &d("ff.png")],
+            &["--set", "f1=-2.5,f4=1.5", "--gaze", "ahead", "--shot", "face", "--size", "400x400", "-o", &d("ff.png")],
         ]
         .concat());
         ok(&[&["export"][..], &mesh, &["--track", &text(&hold), "-o", &d("face.glb")]].concat());

@@ -33,12 +33,20 @@ window.run = async (times) => {
   const fill = new THREE.DirectionalLight(linear(0.50, 0.58, 0.72), 0.35 * Math.PI);
   fill.position.set(0.70, 0.05, 0.55);
   scene.add(fill);
-  const box = new THREE.Box3().setFromObject(gltf.scene);
-  const centre = box.getCenter(new THREE.Vector3());
-  const size = box.getSize(new THREE.Vector3());
-  const camera = new THREE.PerspectiveCamera(30, 1, size.length() / 100, size.length() * 10);
-  camera.position.set(centre.x, centre.y, centre.z + 2.2 * Math.max(size.x, size.y));
-  camera.lookAt(centre);
+  // facefactor's close-up, as the GLB carries it; a GLB without one is framed by its box.
+  let camera = gltf.cameras.find((c) => c.name === 'camera_face');
+  if (camera) {
+    gltf.scene.updateMatrixWorld(true);
+    camera.aspect = 1;
+    camera.updateProjectionMatrix();
+  } else {
+    const box = new THREE.Box3().setFromObject(gltf.scene);
+    const centre = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3());
+    camera = new THREE.PerspectiveCamera(30, 1, size.length() / 100, size.length() * 10);
+    camera.position.set(centre.x, centre.y, centre.z + 2.2 * Math.max(size.x, size.y));
+    camera.lookAt(centre);
+  }
   const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
   renderer.setSize(400, 400);
   document.body.appendChild(renderer.domElement);
