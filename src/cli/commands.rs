@@ -481,13 +481,16 @@ fn demo_sequence(
     let mut args = super::sequence::SequenceArgs::playing(track, frames)?;
     args.face.model = Some(model.to_path_buf());
     args.size = (640, 360);
+    // A close-up: at 640 × 360 the head-and-shoulders shot leaves the mouth, which the demo
+    // shows moving, some 30 pixels wide.
+    args.frame.shot = facefactor::gpu::Shot::Face;
     args.duration = duration_s;
     args.video = video.map(|v| v.to_path_buf().into());
     let mut line = format!("facefactor sequence {} --track {}", model.display(), track.display());
     if let Some(d) = duration_s {
         line.push_str(&format!(" --duration {d}"));
     }
-    line.push_str(&format!(" --size 640x360 -o {}", frames.display()));
+    line.push_str(&format!(" --shot face --size 640x360 -o {}", frames.display()));
     if let Some(v) = video {
         line.push_str(&format!(" --video {}", v.display()));
     }
