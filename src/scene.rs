@@ -172,7 +172,20 @@ impl Scene {
         let renderer = FaceRenderer::new(gpu, &buffers, samples);
         let channels = Channels::default();
         let floor = mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
-        Scene { rig, basis, renderer, look, center, radius, floor, shot: Shot::Face, gaze: Gaze::Ahead, channels, carriage, labiodental }
+        Scene {
+            rig,
+            basis,
+            renderer,
+            look,
+            center,
+            radius,
+            floor,
+            shot: Shot::Face,
+            gaze: Gaze::Ahead,
+            channels,
+            carriage,
+            labiodental,
+        }
     }
 
     /// The head's rigid motion for the channels (mesh coordinates; see [`Carriage::head_motion`]).

@@ -311,7 +311,9 @@ fn cameras(rig: &facefactor::rig::Rig) -> Vec<(String, facefactor::gpu::Camera)>
     let floor = rig.mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
     [("camera_portrait", Shot::Portrait, 16.0 / 9.0), ("camera_face", Shot::Face, 1.0)]
         .into_iter()
-        .map(|(name, shot, aspect)| (name.to_string(), Camera::framing(View::Front, shot, centre, radius, floor, aspect)))
+        .map(|(name, shot, aspect)| {
+            (name.to_string(), Camera::framing(View::Front, shot, centre, radius, floor, aspect))
+        })
         .collect()
 }
 

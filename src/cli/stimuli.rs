@@ -219,7 +219,8 @@ fn voice_items(design: &mut Design) -> Result<HashMap<usize, super::align::Label
             pitch: 50,
             ..super::align::WordsArgs::default()
         };
-        let labels = super::align::labels_to_say(None, &words, None, 1.0).with_context(|| format!("item `{}`", item.name))?;
+        let labels =
+            super::align::labels_to_say(None, &words, None, 1.0).with_context(|| format!("item `{}`", item.name))?;
         item.labels = Some(labels.path.clone());
         item.audio = labels.voiced.as_ref().map(|(wav, _)| wav.clone());
         said.insert(i, labels);

@@ -260,9 +260,11 @@ pub fn build(
             .map(|f| {
                 let mut unit = vec![0.0; k];
                 unit[f] = 1.0;
-                let plus = welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
+                let plus =
+                    welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
                 unit[f] = -1.0;
-                let minus = welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
+                let minus =
+                    welded_normals(&face.basis.deform(&mesh.positions, &unit), &mesh.triangles, &mesh.copied_from);
                 plus.iter().zip(&minus).map(|(p, m)| (*p - *m) / 2.0).collect()
             })
             .collect()

@@ -501,7 +501,10 @@ fn stimulus(index: usize, item: &Item, levels: Vec<(String, Level)>) -> Result<S
     if modality.has_sound() && item.audio.is_none() && item.voice.is_none() {
         return Err((
             MODALITY,
-            format!("item `{}` has no audio (nor a voice): its stimuli can only be silent video (modality v)", item.name),
+            format!(
+                "item `{}` has no audio (nor a voice): its stimuli can only be silent video (modality v)",
+                item.name
+            ),
         ));
     }
     if snr_db.is_some() && item.audio.is_none() {

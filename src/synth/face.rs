@@ -356,7 +356,12 @@ fn build() -> Built {
     for (name, material, tris) in [("lips", "skin", lips), ("skin", "skin", skin), ("shirt", "shirt", shirt)] {
         let first = mesh.triangles.len();
         mesh.triangles.extend(tris);
-        mesh.parts.push(Part { name: name.into(), material: material.into(), first, count: mesh.triangles.len() - first });
+        mesh.parts.push(Part {
+            name: name.into(),
+            material: material.into(),
+            first,
+            count: mesh.triangles.len() - first,
+        });
     }
     let skin_triangles = mesh.triangles.len();
 

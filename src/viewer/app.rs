@@ -27,7 +27,8 @@ const WARM_UP_FRAMES: usize = 5;
 
 pub fn run(model: &FactorModel, rig: Rig, basis: FaceBasis, options: Options) -> Result<(), ViewerError> {
     // The camera is the preset's: framed to the face when the window opens.
-    let placeholder = crate::gpu::Camera::framing(options.view, options.shot, glam::Vec3::ZERO, 1.0, f32::NEG_INFINITY, 1.0);
+    let placeholder =
+        crate::gpu::Camera::framing(options.view, options.shot, glam::Vec3::ZERO, 1.0, f32::NEG_INFINITY, 1.0);
     let mut state = ViewerState::new(model, options.fps, placeholder);
     state.preset = Some(options.view);
     if let Some(track) = &options.track {

@@ -73,7 +73,8 @@ fn every_shader_validates_with_naga() {
 /// triangles with its original's.
 fn cpu_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], copied_from: &[u32]) -> Vec<[f32; 3]> {
     let first_copy = positions.len() - copied_from.len();
-    let original = |v: u32| if (v as usize) < first_copy { v as usize } else { copied_from[v as usize - first_copy] as usize };
+    let original =
+        |v: u32| if (v as usize) < first_copy { v as usize } else { copied_from[v as usize - first_copy] as usize };
     let mut n = vec![glam::Vec3::ZERO; positions.len()];
     for t in triangles {
         let [a, b, c] = t.map(|v| glam::Vec3::from(positions[v as usize]));

@@ -33,7 +33,14 @@ fn render_lit(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32), shadow
     let look = appearance::look(mesh, None, std::slice::from_ref(&mesh.positions));
     let mut renderer = FaceRenderer::new(gpu, &scene::face_buffers(mesh, &look, &[], &[], 0, &[], &[]), 1);
     renderer.set_key_shadow(gpu, shadows);
-    let camera = Camera::framing(View::Front, facefactor::gpu::Shot::Face, glam::Vec3::ZERO, radius, f32::NEG_INFINITY, size.0 as f32 / size.1 as f32);
+    let camera = Camera::framing(
+        View::Front,
+        facefactor::gpu::Shot::Face,
+        glam::Vec3::ZERO,
+        radius,
+        f32::NEG_INFINITY,
+        size.0 as f32 / size.1 as f32,
+    );
     (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)
 }
 

@@ -172,7 +172,12 @@ fn commands_on_a_full_or_read_only_folder_fail_cleanly_naming_the_path() {
             8,
             &any,
         ),
-        ("render", strings(&["render", &p("model.json"), "--shot", "face", "--size", "640x480", "-o", "OUT/face.png"]), 64, &any),
+        (
+            "render",
+            strings(&["render", &p("model.json"), "--shot", "face", "--size", "640x480", "-o", "OUT/face.png"]),
+            64,
+            &any,
+        ),
         ("export", strings(&["export", &p("model.json"), "-o", "OUT/face.glb"]), 512, &any),
         (
             "sequence",

@@ -14,7 +14,8 @@ use crate::util::{ok, speaker_model, tempdir};
 
 fn state() -> ViewerState {
     let (model, _) = speaker_model(400, 3);
-    let camera = Camera::framing(View::Front, facefactor::gpu::Shot::Face, glam::Vec3::ZERO, 1.0, f32::NEG_INFINITY, 1.0);
+    let camera =
+        Camera::framing(View::Front, facefactor::gpu::Shot::Face, glam::Vec3::ZERO, 1.0, f32::NEG_INFINITY, 1.0);
     ViewerState::new(&model, 10.0, camera)
 }
 
