@@ -130,6 +130,11 @@ pub fn face_sphere(rig: &Rig) -> (Vec3, f32) {
     ((lo + hi) / 2.0, (hi - lo).length() / 2.0 * 0.92)
 }
 
+/// The mesh's lowest height, below which a portrait shows nothing.
+pub fn floor(mesh: &Mesh) -> f32 {
+    mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min)
+}
+
 /// How `rig`'s vertices are carried besides the factors, for its `look`.
 pub fn carriage_of(rig: &Rig, look: &Look) -> Carriage {
     let (center, radius) = face_sphere(rig);
@@ -145,7 +150,7 @@ pub struct Scene {
     /// Sphere around the face region: what the preset cameras frame.
     pub center: Vec3,
     pub radius: f32,
-    /// The mesh's lowest height, below which a portrait shows nothing.
+    /// The mesh's lowest height (see [`floor`]).
     pub floor: f32,
     /// How much of the person the preset cameras frame (the face unless set).
     pub shot: Shot,
@@ -171,7 +176,7 @@ impl Scene {
         let buffers = face_buffers(mesh, &look, &basis.basis, &motion, basis.factors, &carriage.vertices, tucks);
         let renderer = FaceRenderer::new(gpu, &buffers, samples);
         let channels = Channels::default();
-        let floor = mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
+        let floor = floor(mesh);
         Scene {
             rig,
             basis,

@@ -301,14 +301,12 @@ pub fn run(args: &ExportArgs, manipulation_list: &[Manipulation]) -> Result<()> 
     Ok(())
 }
 
-/// How many σ a unit weight is: `asked`, which must hold the track and the pose; else 3σ, or the
-/// largest |value| of the track (at its keys and frames) and the pose rounded up.
 /// facefactor's front views of the head as cameras: `camera_portrait` (head and shoulders at 16:9, as
 /// `render` frames it by default) first, then `camera_face` (the close-up, square).
 fn cameras(rig: &facefactor::rig::Rig) -> Vec<(String, facefactor::gpu::Camera)> {
     use facefactor::gpu::{Camera, Shot, View};
     let (centre, radius) = facefactor::scene::face_sphere(rig);
-    let floor = rig.mesh.positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
+    let floor = facefactor::scene::floor(&rig.mesh);
     [("camera_portrait", Shot::Portrait, 16.0 / 9.0), ("camera_face", Shot::Face, 1.0)]
         .into_iter()
         .map(|(name, shot, aspect)| {
@@ -317,6 +315,8 @@ fn cameras(rig: &facefactor::rig::Rig) -> Vec<(String, facefactor::gpu::Camera)>
         .collect()
 }
 
+/// How many σ a unit weight is: `asked`, which must hold the track and the pose; else 3σ, or the
+/// largest |value| of the track (at its keys and frames) and the pose rounded up.
 fn unit_range(
     asked: Option<f64>,
     track: Option<&FactorTrack>,

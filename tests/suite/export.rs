@@ -388,21 +388,7 @@ fn three_js_plays_the_exported_clip() {
     let report = node("three.mjs", &[&text(&glb), "0.3", "0.8", "1.2"]);
     assert_eq!(
         report["targetNames"],
-        serde_json::json!([
-            "f1",
-            "f2",
-            "f3",
-            "f4",
-            "f5",
-            "blink_l",
-            "blink_r",
-            "blink_l_arc",
-            "blink_r_arc",
-            "lids_up_l",
-            "lids_up_r",
-            "lids_down_l",
-            "lids_down_r"
-        ])
+        serde_json::json!(["f1", "f2", "f3", "f4", "f5"].iter().chain(&crate::util::LID_TARGETS).collect::<Vec<_>>())
     );
     assert_eq!(
         report["errors"].as_array().map(|e| e.iter().filter(|m| !m.to_string().contains("404")).count()),

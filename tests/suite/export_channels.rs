@@ -202,16 +202,7 @@ fn channels_match_the_gpu(rig: Rig, head: &str) {
         let extras: serde_json::Value = serde_json::from_str(&extras).unwrap();
         assert_eq!(
             extras["targetNames"].as_array().unwrap()[names.len()..],
-            [
-                "blink_l",
-                "blink_r",
-                "blink_l_arc",
-                "blink_r_arc",
-                "lids_up_l",
-                "lids_up_r",
-                "lids_down_l",
-                "lids_down_r"
-            ],
+            crate::util::LID_TARGETS,
             "{head}: the blinks after the factors"
         );
 

@@ -166,3 +166,7 @@ pub fn ict_rig() -> Option<facefactor::rig::Rig> {
     let mesh = facefactor::rig::read_mesh(&ict.join("generic_neutral_mesh.obj")).unwrap();
     Some(facefactor::rig::Rig::new(mesh, &facefactor::rig::Binding::read(&binding).unwrap(), &binding).unwrap())
 }
+
+/// The lid targets an export with the channels writes after the factors, both eyes.
+pub const LID_TARGETS: [&str; 8] =
+    ["blink_l", "blink_r", "blink_l_arc", "blink_r_arc", "lids_up_l", "lids_up_r", "lids_down_l", "lids_down_r"];
