@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use facefactor::gpu::{Background, Gpu, View};
+use facefactor::gpu::{Background, Canvas, Gpu, View};
 use facefactor::rig::{self, Binding, Rig};
 use facefactor::scene::Scene;
 use facefactor::{builtin, model, synth};
@@ -44,7 +44,7 @@ fn bench(gpu: &Gpu, name: &str, rig: Rig, model: &model::FactorModel) {
     let mut row = vec![format!("{name} ({vertices} vertices)"), format!("{deform:.2}")];
     for size in [(1280, 720), (1920, 1080)] {
         let ms = per_frame(10, |i| {
-            scene.render(gpu, &values(i), View::ThreeQuarter, size, bg, None).unwrap();
+            scene.render(gpu, &values(i), View::ThreeQuarter, Canvas { size, background: bg }, None).unwrap();
         });
         row.push(format!("{ms:.1}"));
     }

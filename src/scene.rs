@@ -10,7 +10,7 @@ use crate::appearance::eyes::{self, Gaze};
 use crate::appearance::labiodental::{self, Labiodental};
 use crate::appearance::{self, Look};
 use crate::gpu::{
-    Background, Camera, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, Shot,
+    Camera, Canvas, Carry, DrawnFace, FaceBuffers, FaceRenderer, Gpu, GpuError, Overlay, PendingFrame, Pose, Shot,
     Tuck, View,
 };
 use crate::rig::{FaceBasis, Mesh, Rig};
@@ -254,11 +254,10 @@ impl Scene {
         gpu: &Gpu,
         values: &[f32],
         view: View,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: Option<&OverlayKind>,
     ) -> Result<image::RgbaImage, GpuError> {
-        let pending = self.submit(gpu, values, view, size, background, overlay)?;
+        let pending = self.submit(gpu, values, view, canvas, overlay)?;
         self.renderer.finish(gpu, pending)
     }
 
@@ -268,12 +267,11 @@ impl Scene {
         gpu: &Gpu,
         values: &[f32],
         view: View,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
-        let camera = self.camera(view, size);
-        self.submit_from(gpu, values, &camera, size, background, overlay)
+        let camera = self.camera(view, canvas.size);
+        self.submit_from(gpu, values, &camera, canvas, overlay)
     }
 
     /// As [`Scene::submit`], seen by any camera (the viewer's orbit).
@@ -282,13 +280,11 @@ impl Scene {
         gpu: &Gpu,
         values: &[f32],
         camera: &Camera,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: Option<&OverlayKind>,
     ) -> Result<PendingFrame, GpuError> {
-        self.renderer.set_pose(gpu, &self.pose(camera));
-        let overlay = self.set_factors(gpu, values, size, overlay);
-        self.renderer.submit(gpu, camera, size, background, &overlay)
+        let overlay = self.set_frame(gpu, values, camera, canvas, overlay);
+        self.renderer.submit(gpu, camera, canvas, &overlay)
     }
 
     /// Sets the factors and draws the face into a GPU texture, for a window to show.
@@ -297,20 +293,26 @@ impl Scene {
         gpu: &Gpu,
         values: &[f32],
         camera: &Camera,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: Option<&OverlayKind>,
     ) -> Result<DrawnFace<'_>, GpuError> {
-        self.renderer.set_pose(gpu, &self.pose(camera));
-        let overlay = self.set_factors(gpu, values, size, overlay);
-        self.renderer.draw(gpu, camera, size, background, &overlay)
+        let overlay = self.set_frame(gpu, values, camera, canvas, overlay);
+        self.renderer.draw(gpu, camera, canvas, &overlay)
     }
 
-    /// Hands the factor values as drawn (the lips held at their contact, [`FaceBasis::held`]) to
-    /// the renderer and builds the overlay drawn at them.
-    fn set_factors(&self, gpu: &Gpu, values: &[f32], size: (u32, u32), overlay: Option<&OverlayKind>) -> Overlay {
+    /// Hands the pose for `camera` and the factor values as drawn (the lips held at their
+    /// contact, [`FaceBasis::held`]) to the renderer and builds the overlay drawn at them.
+    fn set_frame(
+        &self,
+        gpu: &Gpu,
+        values: &[f32],
+        camera: &Camera,
+        canvas: Canvas,
+        overlay: Option<&OverlayKind>,
+    ) -> Overlay {
+        self.renderer.set_pose(gpu, &self.pose(camera));
         let values = self.basis.held(values);
         self.renderer.set_factors(gpu, &values);
-        overlay.map(|k| self.overlay(k, &values, size.1)).unwrap_or_default()
+        overlay.map(|k| self.overlay(k, &values, canvas.size.1)).unwrap_or_default()
     }
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 
 use facefactor::anim::{Channels, channels};
 use facefactor::fsutil::write_atomically;
-use facefactor::gpu::{Gpu, View};
+use facefactor::gpu::{Canvas, Gpu, View};
 use facefactor::model::FactorModel;
 use facefactor::rig::{self, Rig, eval};
 use facefactor::scene::{OverlayKind, Scene};
@@ -172,8 +172,13 @@ pub fn render(args: &RenderArgs) -> Result<()> {
     scene.gaze = args.look.gaze;
     scene.shot = args.frame.shot;
     scene.channels = channels;
-    let image =
-        scene.render(&gpu, &values, args.frame.view, args.size, args.look.background.color, overlay.as_ref())?;
+    let image = scene.render(
+        &gpu,
+        &values,
+        args.frame.view,
+        Canvas { size: args.size, background: args.look.background.color },
+        overlay.as_ref(),
+    )?;
     write_png(&args.output, &image)?;
     eprintln!("{}×{} written to {}", args.size.0, args.size.1, args.output.display());
     Ok(())
@@ -195,7 +200,7 @@ pub fn factor_stills(model_path: &Path, dir: &Path) -> Result<()> {
             let mut values = vec![0.0; model.factors.len()];
             values[k] = sign;
             for view in [View::Front, View::ThreeQuarter] {
-                let image = scene.render(&gpu, &values, view, (640, 480), background, None)?;
+                let image = scene.render(&gpu, &values, view, Canvas { size: (640, 480), background }, None)?;
                 let view_name = if view == View::Front { "front" } else { "three-quarter" };
                 let name = format!("{}_{}2sd_{view_name}.png", factor.name, if sign < 0.0 { "minus" } else { "plus" });
                 write_png(&dir.join(name), &image)?;

@@ -10,7 +10,7 @@ use clap::{ArgMatches, Args, FromArgMatches};
 use super::paths::{OutDir, OutFile};
 use facefactor::anim::behaviour::{self, Blink, Saccade};
 use facefactor::anim::{FactorGroup, FactorTrack, Manipulation, Manipulations, Track};
-use facefactor::gpu::{Background, Gpu, GpuError, PendingFrame};
+use facefactor::gpu::{Canvas, Gpu, GpuError, PendingFrame};
 use facefactor::model::FactorModel;
 use facefactor::output::{self, FrameSource, Manifest, Provenance, sha256_hex};
 use facefactor::rig::LipContact;
@@ -485,7 +485,7 @@ impl Plan<'_> {
             manipulate: &self.manipulate,
             fps: m.fps,
             args,
-            background: args.look.background.color,
+            canvas: Canvas { size: args.size, background: args.look.background.color },
             overlay: self.overlay.as_ref(),
             saccades: &m.saccades,
             seed: args.behaviour.seed,
@@ -509,7 +509,7 @@ struct Frames<'a> {
     manipulate: &'a Manipulations,
     fps: f64,
     args: &'a SequenceArgs,
-    background: Background,
+    canvas: Canvas,
     overlay: Option<&'a OverlayKind>,
     saccades: &'a [Saccade],
     seed: u64,
@@ -527,7 +527,7 @@ impl FrameSource for Frames<'_> {
         if !self.saccades.is_empty() {
             self.scene.channels.gaze_offset = behaviour::gaze_offset(self.saccades, self.seed, t);
         }
-        self.scene.submit(self.gpu, &values, self.args.frame.view, self.args.size, self.background, self.overlay)
+        self.scene.submit(self.gpu, &values, self.args.frame.view, self.canvas, self.overlay)
     }
 
     fn finish(&mut self, pending: PendingFrame) -> Result<image::RgbaImage, GpuError> {

@@ -17,7 +17,8 @@ pub use camera::{Camera, Shot, View};
 pub use deform::{Carry, Pose, Tuck, incident_triangles};
 pub use material::{Blending, MaterialDesc, PartDraw, Pattern, SurfaceVertex, linear_to_srgb, srgb_to_linear};
 pub use renderer::{
-    Background, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS, max_factors,
+    Background, Canvas, Deformed, DrawnFace, FaceBuffers, FaceRenderer, Overlay, PendingFrame, SAMPLE_COUNTS,
+    max_factors,
 };
 pub use shadow::KEY_LIGHT;
 

@@ -74,6 +74,14 @@ pub enum Background {
     Transparent,
 }
 
+/// The picture a frame is drawn into, the same for every frame of a sequence: its size in
+/// pixels and what shows where the face does not.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Canvas {
+    pub size: (u32, u32),
+    pub background: Background,
+}
+
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct CameraUniform {
@@ -116,8 +124,7 @@ pub struct DrawnFace<'a> {
 pub struct PendingFrame {
     slot: usize,
     submission: wgpu::SubmissionIndex,
-    size: (u32, u32),
-    background: Background,
+    canvas: Canvas,
     mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
 }
 
@@ -523,11 +530,10 @@ impl FaceRenderer {
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: &Overlay,
     ) -> Result<image::RgbaImage, GpuError> {
-        let pending = self.submit(gpu, camera, size, background, overlay)?;
+        let pending = self.submit(gpu, camera, canvas, overlay)?;
         self.finish(gpu, pending)
     }
 
@@ -538,12 +544,11 @@ impl FaceRenderer {
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: &Overlay,
     ) -> Result<PendingFrame, GpuError> {
-        let (width, height) = size;
-        let mut encoder = self.encode_frame(gpu, camera, size, background, overlay)?;
+        let (width, height) = canvas.size;
+        let mut encoder = self.encode_frame(gpu, camera, canvas, overlay)?;
         let target = self.target.as_ref().expect("encode_frame made the target");
         let slot = self.next_slot;
         self.next_slot = (slot + 1) % READBACK_SLOTS;
@@ -564,7 +569,7 @@ impl FaceRenderer {
         target.readback[slot].map_async(wgpu::MapMode::Read, .., move |r| {
             let _ = tx.send(r);
         });
-        Ok(PendingFrame { slot, submission, size: (width, height), background, mapped })
+        Ok(PendingFrame { slot, submission, canvas, mapped })
     }
 
     /// Deforms and renders one image into the target of `size` and leaves it on the GPU for a
@@ -573,23 +578,21 @@ impl FaceRenderer {
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        size: (u32, u32),
-        background: Background,
+        canvas: Canvas,
         overlay: &Overlay,
     ) -> Result<DrawnFace<'_>, GpuError> {
-        let encoder = self.encode_frame(gpu, camera, size, background, overlay)?;
+        let encoder = self.encode_frame(gpu, camera, canvas, overlay)?;
         gpu.queue.submit([encoder.finish()]);
         let target = self.target.as_ref().expect("encode_frame made the target");
         Ok(DrawnFace { decoded: &target.resolve_view, encoded: &target.encoded_view })
     }
 
-    /// Records the deform passes and the face pass into a target of `size`.
+    /// Records the deform passes and the face pass into a target of the canvas's size.
     fn encode_frame(
         &mut self,
         gpu: &Gpu,
         camera: &Camera,
-        (width, height): (u32, u32),
-        background: Background,
+        Canvas { size: (width, height), background }: Canvas,
         overlay: &Overlay,
     ) -> Result<wgpu::CommandEncoder, GpuError> {
         self.ensure_target(gpu, width, height)?;
@@ -685,8 +688,8 @@ impl FaceRenderer {
 
     /// Waits for a submitted frame and reads its pixels back.
     pub fn finish(&mut self, gpu: &Gpu, pending: PendingFrame) -> Result<image::RgbaImage, GpuError> {
-        let (width, height) = pending.size;
-        let target = self.target.as_ref().filter(|t| t.size == pending.size).ok_or_else(|| {
+        let (width, height) = pending.canvas.size;
+        let target = self.target.as_ref().filter(|t| t.size == pending.canvas.size).ok_or_else(|| {
             GpuError::Readback(format!("the {width}×{height} target was replaced before its frame was read"))
         })?;
         let readback = &target.readback[pending.slot];
@@ -704,7 +707,7 @@ impl FaceRenderer {
             }
         }
         readback.unmap();
-        if pending.background == Background::Transparent {
+        if pending.canvas.background == Background::Transparent {
             unpremultiply(&mut pixels);
         }
         Ok(image::RgbaImage::from_raw(width, height, pixels).expect("width × height × 4 bytes"))

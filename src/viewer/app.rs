@@ -12,7 +12,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
 use crate::fsutil::write_atomically;
-use crate::gpu::{self, Blit, Gpu};
+use crate::gpu::{self, Blit, Canvas, Gpu};
 use crate::model::FactorModel;
 use crate::rig::{FaceBasis, Rig};
 use crate::scene::Scene;
@@ -374,8 +374,7 @@ impl App {
                 &running.gpu,
                 &key.values,
                 &key.camera,
-                face_size,
-                background,
+                Canvas { size: face_size, background },
                 key.overlay.as_ref(),
             )?;
             let view = if running.config.format.is_srgb() { face.decoded } else { face.encoded };
@@ -533,8 +532,7 @@ impl Running {
                     &self.gpu,
                     &state.values,
                     &camera,
-                    (w, h),
-                    background,
+                    Canvas { size: (w, h), background },
                     state.overlay.as_ref(),
                 )?;
                 let image = self.scene.renderer.finish(&self.gpu, pending)?;

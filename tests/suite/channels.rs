@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use facefactor::anim::Channels;
 use facefactor::appearance::eyes::{self, Eye};
-use facefactor::gpu::{Background, Gpu, View};
+use facefactor::gpu::{Background, Canvas, Gpu, View};
 use facefactor::rig::{self, Binding, Rig};
 use facefactor::scene::Scene;
 
@@ -32,7 +32,9 @@ fn channels(named: &[(&str, f64)]) -> Channels {
 fn draw(gpu: &Gpu, scene: &mut Scene, with: Channels) -> (image::RgbaImage, Vec<[f32; 3]>) {
     scene.channels = with;
     let zero = vec![0.0; scene.basis.factors];
-    let image = scene.render(gpu, &zero, View::Front, SIZE, Background::Color([0.0; 3]), None).unwrap();
+    let image = scene
+        .render(gpu, &zero, View::Front, Canvas { size: SIZE, background: Background::Color([0.0; 3]) }, None)
+        .unwrap();
     (image, scene.renderer.read_deformed(gpu).unwrap().positions)
 }
 

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use facefactor::gpu::{Background, Gpu, View};
+use facefactor::gpu::{Background, Canvas, Gpu, View};
 use facefactor::rig::{self, Binding, Rig};
 use facefactor::scene::{OverlayKind, Scene};
 use facefactor::{model, synth};
@@ -181,14 +181,15 @@ fn golden_renders_of_the_default_face() {
     let gpu = gpu();
     let model = speaker();
     let mut scene = default_scene(&gpu, &model);
-    let rest = scene.render(&gpu, &[0.0; 5], View::ThreeQuarter, (160, 120), BACKGROUND, None).unwrap();
+    let rest = scene
+        .render(&gpu, &[0.0; 5], View::ThreeQuarter, Canvas { size: (160, 120), background: BACKGROUND }, None)
+        .unwrap();
     golden("default_rest_three_quarter", &rest);
     let open = scene.render(
         &gpu,
         &[-2.0, 0.0, 0.0, 0.0, 0.0],
         View::Front,
-        (160, 120),
-        BACKGROUND,
+        Canvas { size: (160, 120), background: BACKGROUND },
         Some(&OverlayKind::Markers),
     );
     golden("default_f1_minus2_markers", &open.unwrap());
@@ -225,7 +226,11 @@ fn the_jaw_factor_moves_the_lower_face_only_and_renders_are_deterministic() {
     let model = speaker();
     let mut scene = default_scene(&gpu, &model);
     let size = (256, 256);
-    let mut at = |f1: f32| scene.render(&gpu, &[f1, 0.0, 0.0, 0.0, 0.0], View::Front, size, BACKGROUND, None).unwrap();
+    let mut at = |f1: f32| {
+        scene
+            .render(&gpu, &[f1, 0.0, 0.0, 0.0, 0.0], View::Front, Canvas { size, background: BACKGROUND }, None)
+            .unwrap()
+    };
     let (rest, up, down) = (at(0.0), at(2.0), at(-2.0));
     assert_eq!(rest, at(0.0), "the same values render the same image");
     // Image rows of the forehead (above the brows) and of the mouth and chin, from the camera.
@@ -259,7 +264,11 @@ fn the_rounding_factor_changes_the_mouth_width() {
     let size = (400, 400);
     let rows = image_row(&scene, size, -8.0)..image_row(&scene, size, -32.0);
     let columns = image_column(&scene, size, -50.0)..image_column(&scene, size, 50.0);
-    let mut at = |f4: f32| scene.render(&gpu, &[0.0, 0.0, 0.0, f4, 0.0], View::Front, size, BACKGROUND, None).unwrap();
+    let mut at = |f4: f32| {
+        scene
+            .render(&gpu, &[0.0, 0.0, 0.0, f4, 0.0], View::Front, Canvas { size, background: BACKGROUND }, None)
+            .unwrap()
+    };
     let width = |image: image::RgbaImage| lip_width(&image, rows.clone(), columns.clone());
     let (rest, plus, minus) = (width(at(0.0)), width(at(2.0)), width(at(-2.0)));
     assert!(rest > 40, "the lips are found ({rest} px)");
@@ -288,8 +297,17 @@ fn the_ict_head_renders_with_its_binding() {
     // mm of the speaker onto the head's cm: about a tenth.
     assert!((0.07..0.14).contains(&basis.registration.scale), "scale {}", basis.registration.scale);
     let mut scene = Scene::new(&gpu, rig, basis, 4);
-    let rest = scene.render(&gpu, &[0.0; 5], View::Front, (200, 200), BACKGROUND, None).unwrap();
-    let open = scene.render(&gpu, &[-2.5, 0.0, 0.0, 0.0, 0.0], View::Front, (200, 200), BACKGROUND, None).unwrap();
+    let rest =
+        scene.render(&gpu, &[0.0; 5], View::Front, Canvas { size: (200, 200), background: BACKGROUND }, None).unwrap();
+    let open = scene
+        .render(
+            &gpu,
+            &[-2.5, 0.0, 0.0, 0.0, 0.0],
+            View::Front,
+            Canvas { size: (200, 200), background: BACKGROUND },
+            None,
+        )
+        .unwrap();
     let bg = rest.get_pixel(0, 0).0;
     let face = rest.pixels().filter(|p| p.0 != bg).count() as f64 / 40_000.0;
     assert!((0.2..0.9).contains(&face), "the head covers {:.0} % of the image", face * 100.0);

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use facefactor::anim::{Channels, Track, read_labels};
-use facefactor::gpu::{Background, Gpu, View};
+use facefactor::gpu::{Background, Canvas, Gpu, View};
 use facefactor::model::FactorModel;
 use facefactor::rig::{self, Binding, Mesh, Rig};
 use facefactor::scene::Scene;
@@ -53,7 +53,9 @@ fn incisor_edges(scene: &Scene) -> [Vec3; 2] {
 /// Deforms the head at `values` and `channels`; the deformed positions.
 fn deformed(gpu: &Gpu, scene: &mut Scene, values: &[f32], channels: Channels) -> Vec<[f32; 3]> {
     scene.channels = channels;
-    scene.render(gpu, values, View::Front, (64, 64), Background::Color([0.0; 3]), None).unwrap();
+    scene
+        .render(gpu, values, View::Front, Canvas { size: (64, 64), background: Background::Color([0.0; 3]) }, None)
+        .unwrap();
     scene.renderer.read_deformed(gpu).unwrap().positions
 }
 

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use facefactor::appearance::{self, Tissue};
-use facefactor::gpu::{Background, Camera, FaceRenderer, Gpu, Overlay, View};
+use facefactor::gpu::{Background, Camera, Canvas, FaceRenderer, Gpu, Overlay, View};
 use facefactor::rig::{self, AlphaMode, Binding, Rig};
 use facefactor::scene::{self, Scene};
 
@@ -41,7 +41,7 @@ fn render_lit(gpu: &Gpu, mesh: &rig::Mesh, radius: f32, size: (u32, u32), shadow
         f32::NEG_INFINITY,
         size.0 as f32 / size.1 as f32,
     );
-    (renderer.render(gpu, &camera, size, BACKGROUND, &Overlay::default()).unwrap(), camera)
+    (renderer.render(gpu, &camera, Canvas { size, background: BACKGROUND }, &Overlay::default()).unwrap(), camera)
 }
 
 fn luminance(p: image::Rgba<u8>) -> f32 {
@@ -341,7 +341,9 @@ fn views_parse_and_angles_equal_the_presets() {
     let gpu = gpu();
     let model = speaker();
     let mut scene = default_scene(&gpu, &model);
-    let mut render = |view: View| scene.render(&gpu, &[0.0; 5], view, (96, 96), BACKGROUND, None).unwrap();
+    let mut render = |view: View| {
+        scene.render(&gpu, &[0.0; 5], view, Canvas { size: (96, 96), background: BACKGROUND }, None).unwrap()
+    };
     assert_eq!(render(View::Profile), render("yaw=90,pitch=0".parse().unwrap()));
     assert_ne!(render(View::Front), render(View::Back));
 }
@@ -357,7 +359,7 @@ fn the_ict_head_shows_its_eyes_and_red_lips() {
     let basis = rig.drive(&speaker()).unwrap();
     let mut scene = Scene::new(&gpu, rig, basis, 4);
     let size = (600, 600);
-    let image = scene.render(&gpu, &[0.0; 5], View::Front, size, BACKGROUND, None).unwrap();
+    let image = scene.render(&gpu, &[0.0; 5], View::Front, Canvas { size, background: BACKGROUND }, None).unwrap();
     let camera = scene.camera(View::Front, size);
     let mesh = &scene.rig.mesh;
     let material_of = |name: &str| {
@@ -470,12 +472,16 @@ fn the_default_head_is_a_head_in_profile() {
     let model = speaker();
     let mut scene = default_scene(&gpu, &model);
     let zero = [0.0; 5];
-    let profile = scene.render(&gpu, &zero, View::Profile, (400, 400), Background::Transparent, None).unwrap();
+    let profile = scene
+        .render(&gpu, &zero, View::Profile, Canvas { size: (400, 400), background: Background::Transparent }, None)
+        .unwrap();
     let (aspect, fill) = silhouette(&profile);
     eprintln!("default head in profile: aspect {aspect:.2}, fill {:.0} %", fill * 100.0);
     assert!(aspect >= 0.6 && fill >= 0.55, "profile silhouette: aspect {aspect:.2}, fill {:.0} %", fill * 100.0);
     // From behind it is a closed head too: no background shows through the middle.
-    let back = scene.render(&gpu, &zero, View::Back, (200, 200), Background::Transparent, None).unwrap();
+    let back = scene
+        .render(&gpu, &zero, View::Back, Canvas { size: (200, 200), background: Background::Transparent }, None)
+        .unwrap();
     assert!((60..140).all(|x| back.get_pixel(x, 100).0[3] == 255), "the back of the head is closed");
 }
 
@@ -488,7 +494,9 @@ fn fxaa_softens_the_silhouette_as_multisampling_does() {
     let soft = |image: &image::RgbaImage| image.pixels().filter(|p| p.0[3] > 8 && p.0[3] < 247).count();
     let mut one = default_scene(&gpu, &model);
     let render = |scene: &mut Scene| {
-        scene.render(&gpu, &zero, View::Profile, (240, 240), Background::Transparent, None).unwrap()
+        scene
+            .render(&gpu, &zero, View::Profile, Canvas { size: (240, 240), background: Background::Transparent }, None)
+            .unwrap()
     };
     let mut single = Scene::new(&gpu, one.rig.clone(), one.basis.clone(), 1);
     let (msaa, hard) = (render(&mut one), render(&mut single));
@@ -547,7 +555,15 @@ fn the_eyes_turn_in_their_sockets_to_look_at_the_camera() {
     let mut scene = default_scene(&gpu, &model);
     let zero = [0.0; 5];
     let shot = |scene: &mut Scene| {
-        scene.render(&gpu, &zero, View::ThreeQuarter, (320, 240), Background::Transparent, None).unwrap()
+        scene
+            .render(
+                &gpu,
+                &zero,
+                View::ThreeQuarter,
+                Canvas { size: (320, 240), background: Background::Transparent },
+                None,
+            )
+            .unwrap()
     };
     let ahead = shot(&mut scene);
     scene.gaze = Gaze::Camera;
