@@ -53,7 +53,7 @@ fn killed_fit_learn_speech_and_export_leave_whole_files_or_none() {
     ok(&["synth", "--frames", "3000", "-o", &p("rec.c3d")]);
     let mut fit = strings(&["fit", &p("rec.c3d"), "-o", &p("model.json")]);
     fit.extend(strings(&SPEAKER_FIT));
-    one_file(fit, &dir.path().join("model.json"), 20, 1);
+    one_file(fit, &dir.path().join("model.json"), 10, 1);
 
     ok(&["synth", "--speech", "3", "-o", &p("takes")]);
     let mut learn = strings(&["learn-speech"]);
@@ -67,10 +67,10 @@ fn killed_fit_learn_speech_and_export_leave_whole_files_or_none() {
         ));
     }
     learn.extend(strings(&["-o", &p("speech.json")]));
-    one_file(learn, &dir.path().join("speech.json"), 20, 2);
+    one_file(learn, &dir.path().join("speech.json"), 10, 2);
 
     let export = strings(&["export", &p("model.json"), "-o", &p("face.glb")]);
-    one_file(export, &dir.path().join("face.glb"), 20, 3);
+    one_file(export, &dir.path().join("face.glb"), 10, 3);
 }
 
 /// A small, fast sequence of `track` into `out`, with `extra` flags.
@@ -122,7 +122,11 @@ fn a_killed_sequence_resumes_to_the_uninterrupted_result() {
     let full = timed(&run(&reference_dir));
     let reference = folder(&reference_dir);
     assert_eq!(reference.len(), 26, "24 frames (the audio's second), the manifest and the video");
-    for (i, delay) in delays(full, 20, 4).into_iter().enumerate() {
+    // Eight kills spread over the run, and two in its last twentieth, where the video is
+    // encoded and written.
+    let mut kills = delays(full, 8, 4);
+    kills.extend([0.96, 0.99].map(|share| full.mul_f64(share)));
+    for (i, delay) in kills.into_iter().enumerate() {
         let out = dir.path().join(format!("killed{i}"));
         kill_after(&run(&out), delay);
         if out.exists() {

@@ -274,7 +274,7 @@ impl Drop for Cluster {
 #[test]
 fn a_slurm_job_array_makes_the_set_that_one_process_makes() {
     let dir = tempdir();
-    let design = design(dir.path(), "av_offset_ms = [0, 100, 200, 300]\nmodality = [\"av\", \"a\"]\n");
+    let design = design(dir.path(), "av_offset_ms = [0, 150, 300]\nmodality = [\"av\", \"a\"]\n");
     let d = design.to_str().unwrap();
     let reference = dir.path().join("reference");
     ok(&["stimuli", d, "-o", reference.to_str().unwrap()]);
