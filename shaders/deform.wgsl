@@ -101,7 +101,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             // A lid passing over the cornea rides over it.
             let r = length(turned);
             let facing = dot(turned, pose.forwards[i].xyz) / max(r, 1e-6);
-            let clear = pose.centres[i].w + eye.z * smoothstep(eye.w, 1.0, facing);
+            let clear = pose.centres[i].w + eye.z * sqrt(smoothstep(eye.w, 1.0, facing));
             if r < clear && r > 0.0 {
                 turned *= clear / r;
             }

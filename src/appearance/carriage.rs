@@ -48,7 +48,7 @@ pub struct Carriage {
 }
 
 /// How far the lids keep off the eyeball (mm): a hair's breadth.
-const LID_CLEARANCE_MM: f32 = 0.3;
+const LID_CLEARANCE_MM: f32 = 0.45;
 
 impl Carriage {
     /// The head's rigid motion for `channels` (mesh coordinates, `per_mm` mesh units to the mm):
@@ -114,11 +114,12 @@ impl Carriage {
                 let d = q - pose.centres[i];
                 let (s, co) = a.sin_cos();
                 let mut turned = Vec3::new(d.x, d.y * co - d.z * s, d.y * s + d.z * co);
-                // A lid passing over the cornea rides over it.
+                // A lid passing over the cornea rides over it (the square root keeps the rise
+                // above the cornea's profile, which is steepest at its edge).
                 let r = turned.length();
                 let (bulge, edge, looking) = pose.cornea[i];
                 let facing = turned.dot(looking) / r.max(1e-6);
-                let clear = pose.clear_radius[i] + bulge * smoothstep(edge, 1.0, facing);
+                let clear = pose.clear_radius[i] + bulge * smoothstep(edge, 1.0, facing).sqrt();
                 if r < clear && r > 0.0 {
                     turned *= clear / r;
                 }
@@ -141,6 +142,9 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
     let mut vertices = vec![Carry::default(); n];
     let tissue_of = look.vertex_tissues(mesh);
     let lash = lash_vertices(mesh);
+    // A mesh that models its lids as parts of their own closes those alone; the skin round them
+    // stays, so no crossing of the two moves over the eye.
+    let lid_parts = part_vertices(mesh, |name| name.contains("eyelid"));
     for (slot, eye) in eyes.iter().enumerate() {
         for &v in &eye.vertices {
             vertices[v as usize].eye = slot as u32 + 1;
@@ -150,6 +154,12 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
         let Some(margins) = Margins::find(mesh, &tissue_of, &vertices, eye) else { continue };
         for (v, carry) in vertices.iter_mut().enumerate() {
             if carry.eye != 0 || matches!(tissue_of[v], Tissue::Teeth | Tissue::Gums | Tissue::Mouth) {
+                continue;
+            }
+            if let Some(lids) = &lid_parts
+                && !lids[v]
+                && !lash[v]
+            {
                 continue;
             }
             let d = Vec3::from(mesh.positions[v]) - eye.centre;
@@ -189,6 +199,21 @@ fn cornea(mesh: &Mesh, eye: &Eye) -> (f32, f32) {
     let bulge = eye.vertices.iter().map(|&v| out(v).0).fold(0.0, f32::max);
     let edge = eye.vertices.iter().map(|&v| out(v)).filter(|o| o.0 > 0.1 * bulge).map(|o| o.1).fold(1.0, f32::min);
     (bulge, edge.min(0.999))
+}
+
+/// The vertices of the parts whose name `is` says, or None when no part's does.
+fn part_vertices(mesh: &Mesh, is: impl Fn(&str) -> bool) -> Option<Vec<bool>> {
+    let mut of = vec![false; mesh.vertex_count()];
+    let mut any = false;
+    for part in mesh.parts.iter().filter(|p| is(&p.name.to_lowercase())) {
+        any = true;
+        for t in &mesh.triangles[part.first..part.first + part.count] {
+            for &v in t {
+                of[v as usize] = true;
+            }
+        }
+    }
+    any.then_some(of)
 }
 
 /// The vertices of parts whose material or name says eyelashes.
@@ -287,6 +312,9 @@ impl Margins {
             let s = (elevation - lower) / gap.max(1e-6);
             (elevation - meet, -(FOLLOW[1] + s * (FOLLOW[0] - FOLLOW[1])))
         };
+        // A turn about the lateral axis moves a point at azimuth φ by cos φ of its angle in
+        // elevation: toward the corners the lids turn further, so that they meet there too.
+        let lid = lid / azimuth.cos().max(0.35);
         (lid * reach != 0.0 || follow * reach != 0.0).then_some((lid * reach, follow * reach))
     }
 }
