@@ -2,6 +2,8 @@
 //! `appearance`), the camera framing of the face, and the overlays of the method's figures
 //! (markers, ±kσ vectors).
 
+#![warn(missing_docs)]
+
 use glam::{Mat4, Vec3};
 
 use crate::anim::Channels;
@@ -26,6 +28,7 @@ const MIN_OPENING: f32 = 0.05;
 /// What to draw over the face.
 #[derive(Clone, Debug, PartialEq)]
 pub enum OverlayKind {
+    /// The bound markers where the model puts them.
     Markers,
     /// The ±kσ displacement vectors of factor index k (0-based).
     Vectors(usize),
@@ -143,12 +146,17 @@ pub fn carriage_of(rig: &Rig, look: &Look) -> Carriage {
 
 /// A rigged, model-driven face on the GPU.
 pub struct Scene {
+    /// The mesh and its binding to the model's markers.
     pub rig: Rig,
+    /// The model's factors as vertex displacements on the mesh.
     pub basis: FaceBasis,
+    /// The face's buffers and passes on the GPU.
     pub renderer: FaceRenderer,
+    /// What each part of the mesh is and how it is coloured.
     pub look: Look,
-    /// Sphere around the face region: what the preset cameras frame.
+    /// Sphere around the face region: what the preset cameras frame (its centre and radius).
     pub center: Vec3,
+    /// See `center`.
     pub radius: f32,
     /// The mesh's lowest height (see [`floor`]).
     pub floor: f32,
@@ -210,6 +218,7 @@ impl Scene {
         &self.carriage
     }
 
+    /// The preset camera for `view` and the scene's shot, in an image of `width` × `height`.
     pub fn camera(&self, view: View, (width, height): (u32, u32)) -> Camera {
         Camera::framing(view, self.shot, self.center, self.radius, self.floor, width as f32 / height as f32)
     }

@@ -30,9 +30,13 @@ const REFRACTORY_S: f64 = 0.25;
 /// One blink: when it starts and how long each phase takes (s).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Blink {
+    /// When the lids start to close.
     pub start_s: f64,
+    /// How long they take to shut.
     pub closing_s: f64,
+    /// How long they stay shut.
     pub shut_s: f64,
+    /// How long they take to open again.
     pub opening_s: f64,
 }
 
@@ -42,6 +46,7 @@ impl Blink {
         Blink { start_s, closing_s: 0.1, shut_s: 0.05, opening_s: 0.15 }
     }
 
+    /// When the lids are open again.
     pub fn end_s(&self) -> f64 {
         self.start_s + self.closing_s + self.shut_s + self.opening_s
     }
@@ -103,8 +108,11 @@ const DRIFT: f64 = 0.1;
 /// degrees from where `--gaze` aims them).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Saccade {
+    /// When the eyes start to move.
     pub start_s: f64,
+    /// How long the move takes (the main sequence's, for its amplitude).
     pub duration_s: f64,
+    /// Where the eyes then rest: yaw and pitch, degrees.
     pub to: [f64; 2],
 }
 
@@ -283,11 +291,15 @@ pub fn blink_keys(blinks: &[Blink]) -> Vec<(f64, f64)> {
     blinks.iter().flat_map(|b| b.keys()).collect()
 }
 
+/// A blink-times file that cannot be read, with the line at fault.
 #[derive(Debug, thiserror::Error)]
 #[error("{}:{line}: {message}", path.display())]
 pub struct BlinkFileError {
+    /// The file.
     pub path: PathBuf,
+    /// The line (1-based; 0 for the file as a whole).
     pub line: usize,
+    /// What is wrong there.
     pub message: String,
 }
 

@@ -6,27 +6,53 @@ use std::path::{Path, PathBuf};
 /// One labelled interval, in seconds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Interval {
+    /// Where it starts.
     pub start_s: f64,
+    /// Where it ends.
     pub end_s: f64,
+    /// Its label as written (a phone, a word, a pause).
     pub label: String,
 }
 
+/// A label file that cannot be read, naming the file (and the line where one is at fault).
 #[derive(Debug, thiserror::Error)]
 pub enum LabelError {
+    /// The file cannot be read. The error is shown in the message, not chained, so that it is
+    /// printed once.
     #[error("{}: {error}", path.display())]
-    /// The error is shown in the message, not chained, so that it is printed once.
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be read.
+        error: std::io::Error,
+    },
+    /// A line that is not what its format says.
     #[error("{}:{line}: {message}", path.display())]
-    Line { path: PathBuf, line: usize, message: String },
+    Line {
+        /// The file.
+        path: PathBuf,
+        /// The line, 1-based.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// The file as a whole (no tier, no labels, intervals out of order).
     #[error("{}: {message}", path.display())]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 /// Labels as read, with what the reader assumed where the file left it open (the tier, the time
 /// unit, the format's variant), for the command to tell the user.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LabelFile {
+    /// The intervals in time order.
     pub intervals: Vec<Interval>,
+    /// What the reader assumed, one sentence each.
     pub notes: Vec<String>,
 }
 

@@ -21,29 +21,53 @@ pub enum FactorGroup {
 pub enum Manipulation {
     /// Hold the factors at `value` (σ; 0 is the speaker's mean posture).
     Freeze {
+        /// The factors held.
         factors: Vec<String>,
+        /// Where they are held.
         value: f64,
     },
+    /// Multiply a factor's values.
     Scale {
+        /// The factor.
         factor: String,
+        /// The multiplier.
         by: f64,
     },
+    /// Add to a factor's values (σ).
     Offset {
+        /// The factor.
         factor: String,
+        /// What is added.
         by: f64,
     },
     /// Freeze every factor outside the group at 0.
     Only {
+        /// The group kept moving.
         group: FactorGroup,
     },
 }
 
+/// A manipulation that cannot be parsed or applied to the model.
 #[derive(Debug, thiserror::Error)]
 pub enum ManipulationError {
+    /// A flag's value that does not parse.
     #[error("--{flag} `{text}`: {message}")]
-    Syntax { flag: &'static str, text: String, message: String },
+    Syntax {
+        /// The flag, without its dashes.
+        flag: &'static str,
+        /// Its value as given.
+        text: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A factor the model does not have.
     #[error("the model has no factor `{name}` (it has {available})")]
-    UnknownFactor { name: String, available: String },
+    UnknownFactor {
+        /// The name given.
+        name: String,
+        /// The model's factors, comma-separated.
+        available: String,
+    },
 }
 
 impl Manipulation {
@@ -105,6 +129,7 @@ enum Step {
 }
 
 impl Manipulations {
+    /// The manipulations of `list`, in order, on `model`'s factors by index.
     pub fn resolve(list: &[Manipulation], model: &FactorModel) -> Result<Manipulations, ManipulationError> {
         let index = |name: &str| {
             model.factors.iter().position(|f| f.name == name).ok_or_else(|| ManipulationError::UnknownFactor {
@@ -150,6 +175,7 @@ impl Manipulations {
         map
     }
 
+    /// Applies them, in order, to one frame's factor values.
     pub fn apply(&self, values: &mut [f64]) {
         for step in &self.steps {
             match step {

@@ -1,6 +1,8 @@
 //! Time-aligned material for animation and analysis: phone labels, tracks (factor values over
 //! time) and the manipulations applied on top of them.
 
+#![warn(missing_docs)]
+
 pub mod behaviour;
 pub mod channels;
 mod labels;

@@ -24,6 +24,7 @@ pub const MAX_SIGMA: f64 = 1000.0;
 pub enum Interpolation {
     /// Hold the key's value until the next key.
     Step,
+    /// A straight line to the next key.
     Linear,
     /// Monotone cubic: smooth, no overshoot.
     #[default]
@@ -38,6 +39,7 @@ pub struct Keyframe {
     pub time: f64,
     /// Factor name → value in σ units. A factor a key leaves out has no key there.
     pub values: BTreeMap<String, f64>,
+    /// How the values go from this key to the next.
     #[serde(default)]
     pub interpolation: Interpolation,
 }
@@ -46,19 +48,49 @@ pub struct Keyframe {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackFile {
+    /// The keys, in any order.
     pub keys: Vec<Keyframe>,
 }
 
+/// A track that cannot be read or does not fit the model, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum TrackError {
+    /// The file cannot be read.
     #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be read.
+        error: std::io::Error,
+    },
+    /// A line (CSV) or a place (JSON) that does not parse.
     #[error("{}:{line}: {message}", path.display())]
-    Line { path: PathBuf, line: usize, message: String },
+    Line {
+        /// The file.
+        path: PathBuf,
+        /// The line, 1-based.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// The track as a whole (no keys, two keys at one time, a value out of range).
     #[error("{}: {message}", path.display())]
-    File { path: PathBuf, message: String },
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A factor the model does not have.
     #[error("{}: the model has no factor `{name}` (it has {available})", path.display())]
-    UnknownFactor { path: PathBuf, name: String, available: String },
+    UnknownFactor {
+        /// The file.
+        path: PathBuf,
+        /// The factor's name in the track.
+        name: String,
+        /// The model's factors, comma-separated.
+        available: String,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,6 +103,7 @@ struct Key {
 /// One factor's keys, sorted by time, with the monotone cubic's slope at each key.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Curve {
+    /// The factor (or channel) it drives.
     pub factor: String,
     keys: Vec<Key>,
     slopes: Vec<f64>,
@@ -82,6 +115,7 @@ impl Curve {
         Curve { factor, keys, slopes }
     }
 
+    /// The keys' times, in order.
     pub fn key_times(&self) -> impl Iterator<Item = f64> + '_ {
         self.keys.iter().map(|k| k.time_s)
     }
@@ -183,6 +217,7 @@ fn monotone_slopes(keys: &[Key]) -> Vec<f64> {
 pub struct Track {
     /// Where it was read from (for messages).
     pub path: PathBuf,
+    /// One curve per factor or channel keyed, by name.
     pub curves: Vec<Curve>,
 }
 
@@ -195,6 +230,7 @@ impl Track {
         if is_json { Track::from_json(path, &text) } else { Track::from_csv(path, &text) }
     }
 
+    /// A track from a keyframe file's text (`path` for messages).
     pub fn from_json(path: &Path, text: &str) -> Result<Track, TrackError> {
         let file: TrackFile = crate::text::json_keys_unique(text)
             .and_then(|()| serde_json::from_str(text))
@@ -202,6 +238,8 @@ impl Track {
         Track::from_keyframes(path, &file)
     }
 
+    /// A track from keyframes, checked: times ≥ 0, values within ±[`MAX_SIGMA`], one key per
+    /// factor and time.
     pub fn from_keyframes(path: &Path, file: &TrackFile) -> Result<Track, TrackError> {
         let fail = |message: String| TrackError::File { path: path.into(), message };
         let mut by_factor: BTreeMap<&str, Vec<Key>> = BTreeMap::new();
@@ -234,6 +272,7 @@ impl Track {
         Ok(Track { path: path.into(), curves })
     }
 
+    /// A track from a CSV's text: a `time` column and one per factor or channel.
     pub fn from_csv(path: &Path, text: &str) -> Result<Track, TrackError> {
         let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
         let (_, header) =

@@ -4,6 +4,7 @@
 use super::Gpu;
 use super::resources::{self, Slot};
 
+/// The pass that copies the face's image into its region of the window (see the module).
 pub struct Blit {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,

@@ -6,6 +6,7 @@ use glam::{Mat4, Vec3};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum View {
+    /// Straight on.
     Front,
     /// From the face's left (+x).
     Profile,
@@ -15,7 +16,9 @@ pub enum View {
     Back,
     /// Degrees about the vertical (0 = front, 90 = the face's left) and up.
     Angles {
+        /// About the vertical.
         yaw_deg: f32,
+        /// Up from the horizontal.
         pitch_deg: f32,
     },
 }
@@ -109,9 +112,13 @@ pub enum Shot {
 /// Looks at `target` from `distance`, rotated `yaw` about +y (0 = from +z) and `pitch` up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// The point looked at (mesh coordinates).
     pub target: Vec3,
+    /// How far the eye is from the target (mesh units).
     pub distance: f32,
+    /// Radians about +y; 0 looks from +z (the face's front).
     pub yaw: f32,
+    /// Radians up from the horizontal.
     pub pitch: f32,
     /// Vertical field of view, radians.
     pub fov_y: f32,
@@ -144,6 +151,7 @@ impl Camera {
         }
     }
 
+    /// Where the camera is (mesh coordinates).
     pub fn eye(&self) -> Vec3 {
         let dir = Vec3::new(self.yaw.sin() * self.pitch.cos(), self.pitch.sin(), self.yaw.cos() * self.pitch.cos());
         self.target + dir * self.distance

@@ -46,10 +46,12 @@ pub struct Tuck {
     pub goal: [f32; 3],
     /// The share of the contact the vertex follows (0: none).
     pub reach: f32,
+    /// The anchor whose motion the vertex follows (a vertex index).
     pub anchor: u32,
     /// 1: an upper lip's vertex, which only rises, as far as its anchor is below its goal's height;
     /// 2: a front tooth's, whose occlusion goes to `goal[0]` (it is not moved).
     pub lift: u32,
+    /// Pads the struct to the WGSL layout's 16-byte stride.
     pub _pad: [u32; 2],
 }
 

@@ -5,6 +5,7 @@
 use super::Gpu;
 use super::resources::{self, Slot};
 
+/// The FXAA pass: its pipeline and the sampler it reads the frame with.
 pub struct Fxaa {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,

@@ -16,6 +16,7 @@ pub struct SurfaceVertex {
     pub albedo: [f32; 3],
     /// Baked ambient occlusion: 1 = open sky.
     pub occlusion: f32,
+    /// Texture coordinates (0..1; the texture's top row at v = 0).
     pub uv: [f32; 2],
     /// GGX roughness (perceptual, 0..1).
     pub roughness: f32,
@@ -27,6 +28,7 @@ const _: () = assert!(std::mem::size_of::<SurfaceVertex>() == 32);
 /// How a part is composited.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Blending {
+    /// Drawn whole, depth-tested and written.
     Opaque,
     /// Drawn where alpha ≥ the cutoff.
     Mask(f32),
@@ -39,8 +41,11 @@ pub enum Blending {
 /// One material as the renderer takes it.
 #[derive(Clone, Debug)]
 pub struct MaterialDesc {
+    /// Multiplied into the texture's alpha (1: as the texture says).
     pub opacity: f32,
+    /// How the part is composited.
     pub blending: Blending,
+    /// Drawn from both sides (no back-face culling).
     pub double_sided: bool,
     /// sRGB-encoded RGBA, multiplied into the albedo.
     pub texture: Option<image::RgbaImage>,
@@ -78,8 +83,11 @@ impl Pattern {
 /// Triangles `first..first + count` drawn with material `material`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PartDraw {
+    /// The first triangle.
     pub first: u32,
+    /// How many triangles.
     pub count: u32,
+    /// An index into the renderer's materials.
     pub material: usize,
 }
 

@@ -3,6 +3,8 @@
 //! its overlays into an offscreen target read back as an image. Takes plain buffers; knows nothing
 //! of markers or models.
 
+#![warn(missing_docs)]
+
 mod blit;
 mod camera;
 mod deform;
@@ -54,23 +56,30 @@ fn wgsl_layout(source: &str, name: &str) -> (u32, Vec<(String, u32)>) {
     (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect())
 }
 
+/// What can go wrong on the GPU side.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
+    /// wgpu found no adapter at all, not even a CPU one.
     #[error(
         "no GPU adapter found: install a Vulkan driver (for software rendering, Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)"
     )]
     NoAdapter,
+    /// The adapter refused the device (the driver's words).
     #[error("the GPU device could not be created: {0}")]
     Device(String),
+    /// Mapping a readback buffer failed.
     #[error("reading back from the GPU failed: {0}")]
     Readback(String),
+    /// An image wider or taller than the device's largest 2D texture (width, height, limit).
     #[error("a {0}×{1} image is beyond this GPU's largest texture ({2})")]
     TooLarge(u32, u32, u32),
 }
 
 /// A device and its queue.
 pub struct Gpu {
+    /// The device every buffer, texture and pipeline is made on.
     pub device: wgpu::Device,
+    /// Its queue, that every pass is submitted to.
     pub queue: wgpu::Queue,
     /// Kept for a window's surface capabilities.
     pub adapter: wgpu::Adapter,
@@ -134,6 +143,7 @@ impl Gpu {
         self.info().device_type == wgpu::DeviceType::Cpu
     }
 
+    /// The adapter's name, driver and kind.
     pub fn info(&self) -> wgpu::AdapterInfo {
         self.adapter.get_info()
     }

@@ -27,11 +27,15 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// What the renderer draws: the rest mesh, its surface, its parts and its factor basis.
 pub struct FaceBuffers<'a> {
+    /// The rest positions.
     pub positions: &'a [[f32; 3]],
+    /// Vertex indices, counter-clockwise seen from outside.
     pub triangles: &'a [[u32; 3]],
     /// The vertices that the last ones copy at texture seams (see `rig::Mesh::copied_from`).
     pub copied_from: &'a [u32],
+    /// Each vertex's surface: albedo, occlusion, texture coordinates, roughness, specular.
     pub surface: &'a [SurfaceVertex],
+    /// The materials `parts` refer to.
     pub materials: &'a [MaterialDesc],
     /// Runs of triangles and their materials; triangles in no part are not drawn.
     pub parts: &'a [PartDraw],
@@ -39,6 +43,7 @@ pub struct FaceBuffers<'a> {
     pub basis: &'a [[f32; 3]],
     /// The change of each vertex's occlusion per σ of each factor, as `basis` (empty: none).
     pub occlusion_motion: &'a [f32],
+    /// How many factors `basis` holds per vertex.
     pub factors: usize,
     /// How each vertex moves with the eyes, lids and head (empty: it does not).
     pub carriage: &'a [Carry],
@@ -49,8 +54,11 @@ pub struct FaceBuffers<'a> {
 /// The deformation as the GPU computed it, per vertex.
 #[derive(Clone, Debug)]
 pub struct Deformed {
+    /// Deformed positions (mesh coordinates).
     pub positions: Vec<[f32; 3]>,
+    /// Their unit normals, recomputed from the deformed triangles.
     pub normals: Vec<[f32; 3]>,
+    /// Each vertex's occlusion at the factors' values.
     pub occlusion: Vec<f32>,
 }
 
@@ -67,10 +75,12 @@ pub struct Overlay {
     pub lift: f32,
 }
 
+/// What shows where the face does not.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Background {
     /// Linear RGB.
     Color([f32; 3]),
+    /// Alpha 0 (PNGs keep it; a video has none).
     Transparent,
 }
 
@@ -78,7 +88,9 @@ pub enum Background {
 /// pixels and what shows where the face does not.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Canvas {
+    /// Width and height in pixels.
     pub size: (u32, u32),
+    /// What shows where the face does not.
     pub background: Background,
 }
 
@@ -128,6 +140,8 @@ pub struct PendingFrame {
     mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
 }
 
+/// The face on the GPU: its buffers, the deformation passes, the pipelines that draw it (with
+/// its shadow, overlays and FXAA) and the target it draws into.
 pub struct FaceRenderer {
     deformation: Deformation,
     surface: wgpu::Buffer,

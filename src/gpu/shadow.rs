@@ -32,6 +32,7 @@ struct LightUniform {
     params: [f32; 4],
 }
 
+/// The key light's shadow map: the pass that casts it and what the face pass reads it with.
 pub struct KeyShadow {
     cast_pipeline: wgpu::RenderPipeline,
     cast_group: wgpu::BindGroup,

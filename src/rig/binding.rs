@@ -9,9 +9,12 @@ use super::{Mesh, RigError, Units};
 /// One marker's place on the mesh: a vertex, or a point that is snapped to its nearest vertex.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoundMarker {
+    /// The marker's name in the recording.
     pub name: String,
+    /// The vertex it sits on (0-based).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertex: Option<u32>,
+    /// Or a point in mesh units, snapped to the nearest skin vertex.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub point: Option<[f64; 3]>,
     /// Vertices that move exactly as this marker does (a lip's free edge beside its marker).
@@ -23,7 +26,9 @@ pub struct BoundMarker {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Still {
+    /// One vertex.
     Vertex(u32),
+    /// The vertices `first..=last`.
     Range([u32; 2]),
 }
 
@@ -68,6 +73,7 @@ pub struct Binding {
     pub description: String,
     /// The mesh's units.
     pub mesh_units: Units,
+    /// Where each marker of the model sits on the mesh.
     pub markers: Vec<BoundMarker>,
     /// Vertices held still (skull, back of head, eyes, upper teeth): single vertices or inclusive
     /// ranges `[first, last]`.
@@ -87,6 +93,7 @@ pub struct Binding {
 }
 
 impl Binding {
+    /// Reads a binding file (JSON), naming the line and column of what does not parse.
     pub fn read(path: &Path) -> Result<Binding, RigError> {
         let text = crate::text::read(path).map_err(|e| RigError::Io { path: path.into(), error: e })?;
         crate::text::json_keys_unique(&text).and_then(|()| serde_json::from_str(&text)).map_err(|e| RigError::Binding {
@@ -95,6 +102,7 @@ impl Binding {
         })
     }
 
+    /// The binding as its file holds it (pretty JSON, a final newline).
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("a binding serialises");
         s.push('\n');
@@ -203,6 +211,7 @@ fn nearest_vertex(mesh: &Mesh, p: [f64; 3]) -> u32 {
 /// A binding checked against its mesh.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResolvedBinding {
+    /// The markers' names, in the binding's order.
     pub names: Vec<String>,
     /// The vertex of each marker.
     pub vertices: Vec<u32>,
@@ -212,7 +221,9 @@ pub struct ResolvedBinding {
     pub still: Vec<bool>,
     /// The face region's vertices (the whole mesh unless the binding says).
     pub face: std::ops::Range<usize>,
+    /// The mesh's units.
     pub units: Units,
+    /// What the jaw carries rigidly, where the binding says.
     pub jaw: Option<ResolvedJaw>,
     /// The vermilion border's vertices in order (see [`Binding::lip_contour`]).
     pub lip_contour: Option<Vec<u32>>,
@@ -221,11 +232,14 @@ pub struct ResolvedBinding {
 /// The jaw's markers (indices into the binding's) and the vertices it carries.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResolvedJaw {
+    /// The markers on the jaw bone whose motion the jaw's rigid motion is fitted to.
     pub markers: Vec<usize>,
+    /// The vertices it carries (lower teeth, gums, tongue).
     pub carried: Vec<u32>,
 }
 
 impl ResolvedBinding {
+    /// The index of marker `name`.
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
     }

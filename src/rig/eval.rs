@@ -19,6 +19,7 @@ pub enum Interpolation {
 /// One shape's errors over the face region.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ShapeError {
+    /// The shape's name.
     pub name: String,
     /// ‖interpolated − true‖ / ‖true‖ over the region.
     pub relative_rms: f64,

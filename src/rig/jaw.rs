@@ -9,8 +9,11 @@ use glam::{DMat3, DVec3};
 /// 3 % of the lever arm).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RigidMotion {
+    /// The point the rotation is about.
     pub centre: DVec3,
+    /// The motion of `centre` per σ.
     pub translation: DVec3,
+    /// The rotation vector ω per σ (axis × radians).
     pub rotation: DVec3,
 }
 
@@ -39,6 +42,7 @@ impl RigidMotion {
         RigidMotion { centre, translation: mean, rotation }
     }
 
+    /// The displacement of point `p` per σ: t + ω × (p − c).
     pub fn displacement(&self, p: [f64; 3]) -> [f64; 3] {
         (self.translation + self.rotation.cross(DVec3::from(p) - self.centre)).to_array()
     }

@@ -9,6 +9,7 @@ use super::RigError;
 /// How a material's alpha is used (glTF's `alphaMode`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AlphaMode {
+    /// Alpha ignored.
     Opaque,
     /// Drawn where alpha ≥ the cutoff, not at all elsewhere.
     Mask(f32),
@@ -19,17 +20,20 @@ pub enum AlphaMode {
 /// One material of a mesh file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
+    /// Its name in the file.
     pub name: String,
     /// Linear RGBA base colour, when the file gives one (alpha: opacity).
     pub base_color: Option<[f32; 4]>,
     /// The base-colour texture (sRGB-encoded RGBA), sampled with the mesh's UVs.
     pub texture: Option<image::RgbaImage>,
+    /// How its alpha is used.
     pub alpha_mode: AlphaMode,
     /// `None` where the format does not say (OBJ): drawn from both sides.
     pub double_sided: Option<bool>,
 }
 
 impl Material {
+    /// A material with nothing but its name: opaque, the look's colours.
     pub fn named(name: &str) -> Material {
         Material {
             name: name.into(),

@@ -12,8 +12,11 @@ use super::material::Material;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Units {
+    /// Millimetres.
     Mm,
+    /// Centimetres.
     Cm,
+    /// Metres.
     M,
 }
 
@@ -27,6 +30,7 @@ impl Units {
         }
     }
 
+    /// The unit's symbol (mm, cm, m).
     pub fn symbol(self) -> &'static str {
         match self {
             Units::Mm => "mm",
@@ -39,18 +43,24 @@ impl Units {
 /// A named run of triangles with one material (an OBJ `usemtl`/`g` group, a glTF primitive).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Part {
+    /// The group's or the primitive's name.
     pub name: String,
+    /// The material's name.
     pub material: String,
     /// Triangles `first..first + count` of [`Mesh::triangles`].
     pub first: usize,
+    /// How many triangles.
     pub count: usize,
 }
 
 /// An indexed triangle mesh. By convention +y is up and +z points out of the face (glTF's axes).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
+    /// Vertex positions (the file's units).
     pub positions: Vec<[f32; 3]>,
+    /// Vertex indices, three a triangle.
     pub triangles: Vec<[u32; 3]>,
+    /// The triangles' runs by material.
     pub parts: Vec<Part>,
     /// Declared by the file (glTF: metres) or `None` (OBJ: the binding or the user says).
     pub units: Option<Units>,
@@ -123,6 +133,7 @@ impl Mesh {
         per_file_vertex
     }
 
+    /// How many vertices.
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
     }

@@ -1,6 +1,8 @@
 //! The rig: a face mesh, where the markers sit on it, and the per-vertex factor basis `B[v][k]` that
 //! turns factor values into vertex displacements. Knows models and meshes, nothing of the GPU.
 
+#![warn(missing_docs)]
+
 mod binding;
 mod contact;
 pub mod eval;
@@ -44,18 +46,42 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, RigError> {
 
 use crate::model::FactorModel;
 
+/// What can go wrong reading a mesh or a binding, and rigging one with the other.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
+    /// A file that cannot be read.
     #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be read.
+        error: std::io::Error,
+    },
+    /// A mesh file that is not what its format says.
     #[error("{path}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
-    Mesh { path: PathBuf, line: Option<usize>, message: String },
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// The line at fault (text formats).
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
+    /// A binding that does not parse or does not fit its mesh.
     #[error("{path}: {message}")]
-    Binding { path: PathBuf, message: String },
+    Binding {
+        /// The binding's file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The skinning weights cannot be solved (a singular system, two markers on one vertex).
     #[error("skinning: {0}")]
     Skin(String),
+    /// Markers the model has and the binding does not place.
     #[error("the binding lacks the model's markers {}", .0.join(", "))]
     MissingMarkers(Vec<String>),
+    /// The model's markers cannot be mapped onto the mesh's (degenerate or too few).
     #[error("cannot register the model to the mesh: {0}")]
     Registration(String),
 }
@@ -63,8 +89,11 @@ pub enum RigError {
 /// A mesh with its binding and skinning weights: everything that does not depend on the model.
 #[derive(Clone, Debug)]
 pub struct Rig {
+    /// The face mesh.
     pub mesh: Mesh,
+    /// Its binding, checked against it.
     pub binding: ResolvedBinding,
+    /// Each marker's weight at each vertex.
     pub weights: SkinWeights,
     /// The mesh's own expression shapes, when given: each factor's marker motion is first a mix of
     /// them, and the weights interpolate only what the mix leaves.
@@ -220,6 +249,7 @@ impl Rig {
 /// What a model does to a rigged mesh: per-vertex and per-marker displacement per σ of each factor.
 #[derive(Clone, Debug)]
 pub struct FaceBasis {
+    /// How many factors.
     pub factors: usize,
     /// `basis[v * factors + k]`: displacement of vertex v per σ of factor k (mesh units).
     pub basis: Vec<[f32; 3]>,
@@ -227,6 +257,7 @@ pub struct FaceBasis {
     pub marker_rest: Vec<[f32; 3]>,
     /// `marker_motion[m * factors + k]`: the model's displacement of marker m per σ of factor k.
     pub marker_motion: Vec<[f32; 3]>,
+    /// How the model's coordinates map onto the mesh's.
     pub registration: Similarity,
     /// Where the lips meet, when the rig knows (`drive_from_closed_lips`): postures past it are
     /// drawn with the lips just meeting ([`FaceBasis::held`]).

@@ -11,6 +11,7 @@ use super::Mesh;
 /// displacements at the bound vertices, the rest left to the interpolation.
 #[derive(Clone, Debug)]
 pub struct ShapePrior {
+    /// The shapes' names.
     pub names: Vec<String>,
     /// Per shape, every vertex's displacement from the rest (mesh units).
     pub displacements: Vec<Vec<[f64; 3]>>,

@@ -5,15 +5,20 @@ use crate::prep::kabsch_3d;
 /// x ↦ s R (x − from) + to.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Similarity {
+    /// s.
     pub scale: f64,
+    /// R, row-major.
     pub rotation: [[f64; 3]; 3],
+    /// The source centroid.
     pub from: [f64; 3],
+    /// The target centroid.
     pub to: [f64; 3],
     /// RMS distance between the mapped source points and their targets (target units).
     pub rms_residual: f64,
 }
 
 impl Similarity {
+    /// Maps a source point to the target.
     pub fn apply(&self, x: [f64; 3]) -> [f64; 3] {
         let d = [x[0] - self.from[0], x[1] - self.from[1], x[2] - self.from[2]];
         let v = self.apply_vector(d);

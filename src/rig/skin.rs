@@ -19,11 +19,14 @@ use super::{RigError, binding::ResolvedBinding};
 /// Per-vertex weights of each marker, vertex-major: `w[v * markers + m]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SkinWeights {
+    /// How many markers.
     pub markers: usize,
+    /// The weights.
     pub w: Vec<f32>,
 }
 
 impl SkinWeights {
+    /// Vertex `v`'s weight of each marker.
     pub fn vertex(&self, v: usize) -> &[f32] {
         &self.w[v * self.markers..(v + 1) * self.markers]
     }
