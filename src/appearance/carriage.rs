@@ -4,9 +4,10 @@
 //! distance from it and the eyeball never shows through; the head's turn fades out down the neck
 //! so the shoulders stay.
 //!
-//! The lid geometry is found from the mesh: seen from each eyeball's centre, the skin's lowest
-//! elevation above the gaze line and its highest below it, per azimuth, are the upper and lower
-//! lid margins. Closing turns the upper margin down to a fifth of the fissure's height above the
+//! A mesh whose lids are parts of their own (named `eyelids`) closes those alone; otherwise the
+//! skin round each eye closes. The lid geometry is found from the mesh: seen from each eyeball's
+//! centre, the skin's lowest elevation above the gaze line and its highest below it, per azimuth,
+//! are the upper and lower lid margins. Closing turns the upper margin down to a fifth of the fissure's height above the
 //! lower one, and the lower margin up to it; skin further from the margins turns less, fading out
 //! toward the brow and the cheek.
 
@@ -16,7 +17,7 @@ use super::eyes::{self, Eye};
 use super::{Look, Tissue, smoothstep};
 use crate::anim::{Channels, channels};
 use crate::gpu::{Carry, Pose};
-use crate::rig::Mesh;
+use crate::rig::{Mesh, Part};
 
 /// Where the closed lids meet, as a share of the fissure's height above the lower margin: the
 /// upper lid does most of a blink.
@@ -37,6 +38,7 @@ const JAW_RISE: f32 = 0.8;
 /// The carriage of every vertex and the point the head turns about.
 #[derive(Clone, Debug)]
 pub struct Carriage {
+    /// How each vertex is carried.
     pub vertices: Vec<Carry>,
     /// The head's pivot, in the neck about the height of the earlobes (mesh units).
     pub pivot: Vec3,
@@ -141,10 +143,12 @@ pub fn carriage(mesh: &Mesh, look: &Look, eyes: &[Eye], face_centre: Vec3, face_
     let n = mesh.vertex_count();
     let mut vertices = vec![Carry::default(); n];
     let tissue_of = look.vertex_tissues(mesh);
-    let lash = lash_vertices(mesh);
+    // Lashes turn with their lid, whatever their tissue.
+    let lash = part_vertices(mesh, |p| super::is_lash(&p.material) || super::is_lash(&p.name));
     // A mesh that models its lids as parts of their own closes those alone; the skin round them
     // stays, so no crossing of the two moves over the eye.
-    let lid_parts = part_vertices(mesh, |name| name.contains("eyelid"));
+    let lid_parts =
+        Some(part_vertices(mesh, |p| p.name.to_lowercase().contains("eyelid"))).filter(|of| of.contains(&true));
     for (slot, eye) in eyes.iter().enumerate() {
         for &v in &eye.vertices {
             vertices[v as usize].eye = slot as u32 + 1;
@@ -201,32 +205,17 @@ fn cornea(mesh: &Mesh, eye: &Eye) -> (f32, f32) {
     (bulge, edge.min(0.999))
 }
 
-/// The vertices of the parts whose name `is` says, or None when no part's does.
-fn part_vertices(mesh: &Mesh, is: impl Fn(&str) -> bool) -> Option<Vec<bool>> {
+/// The vertices of the parts that `is` picks.
+fn part_vertices(mesh: &Mesh, is: impl Fn(&Part) -> bool) -> Vec<bool> {
     let mut of = vec![false; mesh.vertex_count()];
-    let mut any = false;
-    for part in mesh.parts.iter().filter(|p| is(&p.name.to_lowercase())) {
-        any = true;
+    for part in mesh.parts.iter().filter(|p| is(p)) {
         for t in &mesh.triangles[part.first..part.first + part.count] {
             for &v in t {
                 of[v as usize] = true;
             }
         }
     }
-    any.then_some(of)
-}
-
-/// The vertices of parts whose material or name says eyelashes.
-fn lash_vertices(mesh: &Mesh) -> Vec<bool> {
-    let mut lash = vec![false; mesh.vertex_count()];
-    for part in mesh.parts.iter().filter(|p| super::is_lash(&p.material) || super::is_lash(&p.name)) {
-        for t in &mesh.triangles[part.first..part.first + part.count] {
-            for &v in t {
-                lash[v as usize] = true;
-            }
-        }
-    }
-    lash
+    of
 }
 
 /// Marks a lid vertex's `Carry::eye` (its eye's slot + 1 in the low bits).

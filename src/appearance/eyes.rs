@@ -27,9 +27,13 @@ pub enum Gaze {
 /// vertices.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Eye {
+    /// The fitted sphere's centre (mesh coordinates).
     pub centre: Vec3,
+    /// Its radius (mesh units).
     pub radius: f32,
+    /// Where the eye looks as modelled (a unit vector).
     pub forward: Vec3,
+    /// The eyeball's and its iris's vertices.
     pub vertices: Vec<u32>,
 }
 

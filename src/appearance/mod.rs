@@ -4,6 +4,8 @@
 //! pupil and a limbal ring; and ambient occlusion baked once per vertex. Plain data out, for the
 //! renderer; nothing here knows wgpu.
 
+#![warn(missing_docs)]
+
 pub mod carriage;
 pub mod eyes;
 pub mod labiodental;
@@ -17,12 +19,19 @@ use crate::rig::{AlphaMode, Mesh, ResolvedBinding};
 /// What a part of a face is, as far as its look goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tissue {
+    /// Skin, the default.
     Skin,
+    /// The lips' vermilion.
     Lips,
+    /// The eyeball's white.
     Sclera,
+    /// Iris, pupil and cornea.
     Iris,
+    /// Scalp hair, brows and lashes.
     Hair,
+    /// Teeth.
     Teeth,
+    /// Gums and tongue.
     Gums,
     /// The mouth's walls and floor.
     Mouth,
@@ -100,8 +109,11 @@ const VERMILION_DEPTH_MM: f32 = 9.0;
 
 /// A mesh's look, ready for the renderer.
 pub struct Look {
+    /// Per vertex: albedo, occlusion, texture coordinates, roughness, specular.
     pub surface: Vec<SurfaceVertex>,
+    /// The materials the parts are drawn with.
     pub materials: Vec<MaterialDesc>,
+    /// The mesh's parts as the renderer draws them.
     pub parts: Vec<PartDraw>,
     /// The tissue of each material (as `materials`).
     pub tissues: Vec<Tissue>,

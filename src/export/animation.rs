@@ -25,13 +25,16 @@ use crate::rig::{LipContact, Units};
 /// the head or the eyes.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Animation {
+    /// The morph targets' weights, where anything is keyed.
     pub weights: Option<WeightsAnimation>,
+    /// The head's and the eyes' joints, where the channels move them.
     pub joints: Option<JointsAnimation>,
 }
 
 /// The head's and the eyes' joints at each frame (linear between frames, rotations slerped).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointsAnimation {
+    /// The frames' times (s).
     pub times: Vec<f32>,
     /// The head joint's translation (metres, from the body's origin: the pivot, moved).
     pub head_translation: Vec<[f32; 3]>,
@@ -92,7 +95,9 @@ pub fn joints(track: &FactorTrack, carriage: &Carriage, units: Units, fps: f64) 
 /// glTF's sampler interpolations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sampling {
+    /// Each key's value held until the next.
     Step,
+    /// Straight lines between keys.
     Linear,
     /// Each key's outputs are its in-tangents, values, out-tangents (per second).
     CubicSpline,
@@ -101,7 +106,9 @@ pub enum Sampling {
 /// A weights sampler's data: times (s) and, per time, the outputs of every factor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WeightsAnimation {
+    /// How the sampler interpolates.
     pub sampling: Sampling,
+    /// The samples' times (s).
     pub times: Vec<f32>,
     /// `times.len() × factors` values (× 3 for cubic splines: in-tangents, values, out-tangents).
     pub outputs: Vec<f32>,

@@ -21,6 +21,8 @@
 //! eye joints (`eye_l`, `eye_r`) under the head turning about the eyeballs' centres. glTF applies
 //! morph targets before the skin, as the shader does its factors before the carriage.
 
+#![warn(missing_docs)]
+
 pub mod animation;
 mod glb;
 pub mod web;
@@ -47,24 +49,44 @@ const STILL_M: f32 = 1e-8;
 /// Normal changes below this (per σ) are none.
 const STILL_NORMAL: f32 = 1e-6;
 
+/// What can go wrong writing an export.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
+    /// An output path that is neither `.glb` nor `.gltf`.
     #[error("{0}: the output must end in .glb or .gltf")]
     Extension(PathBuf),
+    /// `--parts` names a part the mesh does not have.
     #[error("no part of the mesh is named {wanted} (it has {available})")]
-    NoPart { wanted: String, available: String },
+    NoPart {
+        /// The name asked for.
+        wanted: String,
+        /// The mesh's parts, comma-separated.
+        available: String,
+    },
+    /// A file that cannot be written.
     #[error("{}: {error}", path.display())]
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be written.
+        error: std::io::Error,
+    },
+    /// A texture that cannot be encoded as PNG.
     #[error("encoding a texture: {0}")]
     Texture(#[from] image::ImageError),
 }
 
 /// The driven face: the rig's mesh, its look and the model's basis on it.
 pub struct Face<'a> {
+    /// The rest mesh.
     pub mesh: &'a Mesh,
+    /// Its parts' materials and surface.
     pub look: &'a Look,
+    /// The factors' displacements on it.
     pub basis: &'a FaceBasis,
+    /// The mesh's units (the export is in metres).
     pub units: Units,
+    /// The factors' names, as the morph targets are named.
     pub factor_names: &'a [String],
     /// How the eyes, lids and head are carried (see `appearance::carriage`): with it, the blinks
     /// are morph targets and the head and eyes joints; without it, the factors alone.
@@ -80,7 +102,10 @@ pub enum Weights {
     /// Two targets per factor, its + and − direction at `range` σ (named `f1+3sd`, `f1-3sd`), each
     /// weighted 0 … 1: for tools that clamp weights to [0, 1] (Blender's importer, ARKit-style
     /// rigs, Unity and Unreal by default). The sum is the same face.
-    Unit { range: f32 },
+    Unit {
+        /// How many σ each target spans.
+        range: f32,
+    },
 }
 
 impl Weights {
@@ -173,6 +198,7 @@ pub struct Options {
     pub parts: Vec<String>,
     /// The pose shown when nothing plays (`mesh.weights`, σ per factor; empty: the rest pose).
     pub pose: Vec<f32>,
+    /// How the factors become morph targets (one each, or a pair in [0, 1]).
     pub weights: Weights,
     /// Cameras to write, each a node named as given (mesh units): facefactor's framings, so a
     /// viewer can open on the shot facefactor renders.
@@ -211,7 +237,9 @@ enum Target {
 
 /// A glTF document and its binary buffer.
 pub struct Document {
+    /// The glTF JSON.
     pub root: json::Root,
+    /// Its one buffer's bytes.
     pub bin: Vec<u8>,
 }
 
